@@ -1,0 +1,32 @@
+"""The converter interface: `probe(path) -> bool` and `read(path, **options) -> Iterator[Trial]`."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any, Protocol, runtime_checkable
+
+from ftlog.schema import Trial
+
+
+@runtime_checkable
+class Converter(Protocol):
+    """One input format.
+
+    `name` is what `--format` takes; `suffixes` are the file endings it claims (lower case, with
+    the dot; a folder format claims none and probes the folder). `probe` looks at the path
+    (suffix and content) and says whether it is this format; it must be cheap and never raise.
+    `read` yields the trials in the file; it takes its options as keyword arguments and raises
+    an `FtlogError` subclass (usually `FormatError`) on bad input.
+    """
+
+    name: str
+    suffixes: tuple[str, ...]
+
+    def probe(self, path: Path) -> bool:
+        """Return True when `path` looks like this format."""
+        ...
+
+    def read(self, path: Path, **options: Any) -> Iterator[Trial]:  # noqa: ANN401
+        """Yield the trials in `path`."""
+        ...

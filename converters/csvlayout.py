@@ -1,0 +1,170 @@
+"""Column names to schema channels: tokenizing headers, grouping them by topic or object, picking one."""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+
+from ftlog.errors import FormatError
+from ftlog.schema import FORCE, POSITION, TORQUE, WRENCH
+
+_TOKEN = re.compile(r"[A-Z]+(?![a-z])|[A-Z]?[a-z]+|\d+|%")
+_UNIT = re.compile(r"\s*[\(\[]([^\)\]]*)[\)\]]\s*$")
+# Tokens that name structure, not a stream: stripped from the end (and start) of a group.
+_STRUCTURAL = {"wrench", "pose", "position", "orientation", "field", "header", "transform",
+               "msg", "%", "value", "values"}
+_AXES = ("x", "y", "z")
+
+# Channel suffixes as token tuples -> channel name. Longest suffixes are tried first.
+_SUFFIXES: dict[tuple[str, ...], str] = {}
+for _i, _axis in enumerate(_AXES):
+    for _word in ("force", "forces", "f"):
+        _SUFFIXES[(_word, _axis)] = FORCE[_i]
+    _SUFFIXES[("f" + _axis,)] = FORCE[_i]
+    for _word in ("torque", "torques", "moment", "moments", "tau", "t", "m"):
+        _SUFFIXES[(_word, _axis)] = TORQUE[_i]
+    _SUFFIXES[("t" + _axis,)] = TORQUE[_i]
+    _SUFFIXES[("m" + _axis,)] = TORQUE[_i]
+    _SUFFIXES[("tau" + _axis,)] = TORQUE[_i]
+    for _word in ("position", "pos", "translation", "p"):
+        _SUFFIXES[(_word, _axis)] = POSITION[_i]
+    _SUFFIXES[("p" + _axis,)] = POSITION[_i]
+    _SUFFIXES[(_axis,)] = POSITION[_i]
+for _axis in ("x", "y", "z", "w"):
+    for _word in ("orientation", "rotation", "quaternion", "q"):
+        _SUFFIXES[(_word, _axis)] = "q" + _axis
+    _SUFFIXES[("q" + _axis,)] = "q" + _axis
+for _row in "123":
+    for _col in "123":
+        _SUFFIXES[("r", _row + _col)] = f"r{_row}{_col}"
+_SUFFIXES.update({
+    ("roll",): "roll", ("pitch",): "pitch", ("yaw",): "yaw",
+    ("az",): "Az", ("theta",): "Az", ("heading",): "Az",
+    ("time",): "time", ("t",): "time", ("timestamp",): "time", ("stamp",): "time",
+    ("time", "stamp"): "time", ("header", "stamp"): "stamp", ("cont",): "cont", ("counter",): "cont", ("seq",): "cont",
+    ("frame", "id"): "frame", ("trial",): "trial", ("trial", "id"): "trial",
+    ("episode",): "trial", ("run", "id"): "trial",
+})
+_MAX_SUFFIX = max(len(k) for k in _SUFFIXES)
+QUATERNION = ("qx", "qy", "qz", "qw")
+RPY = ("roll", "pitch", "yaw")
+MATRIX = tuple(f"r{r}{c}" for r in "123" for c in "123")
+ORIENTATION = ("Az", *QUATERNION, *RPY, *MATRIX)
+MAP_TARGETS = ("t", "cont", *WRENCH, *POSITION, *ORIENTATION, "frame", "trial")
+QUANTITY = {**dict.fromkeys(FORCE, "force"), **dict.fromkeys(TORQUE, "torque"),
+            **dict.fromkeys(POSITION, "length"), "Az": "angle", "roll": "angle",
+            "pitch": "angle", "yaw": "angle", "time": "time", "t": "time", "stamp": "time"}
+
+
+@dataclass(frozen=True)
+class Column:
+    """One header cell: its name as written, the unit in its brackets, and what it means."""
+
+    name: str
+    unit: str | None
+    group: str  # display name of the stream: '/netft_data', 'objectRight', '' for none
+    channel: str | None  # Fx..Mz, Px..Pz, Az, qx..qw, roll/pitch/yaw, r11..r33, time, cont, ...
+
+
+@dataclass
+class Group:
+    """Channels of one stream (topic, object) in a CSV: channel -> column name."""
+
+    name: str
+    channels: dict[str, str] = field(default_factory=dict)
+
+    def has_wrench(self) -> bool:
+        """Return True when all six F/T channels are present."""
+        return all(c in self.channels for c in WRENCH)
+
+    def pose_channels(self) -> list[str]:
+        """Return the pose channels present (position and orientation)."""
+        return [c for c in (*POSITION, *ORIENTATION) if c in self.channels]
+
+    def orientation(self) -> str | None:
+        """Return the orientation kind present: 'Az', 'quaternion', 'rpy', 'matrix' or None."""
+        if "Az" in self.channels:
+            return "Az"
+        if all(c in self.channels for c in QUATERNION):
+            return "quaternion"
+        if "yaw" in self.channels:
+            return "rpy"
+        if all(c in self.channels for c in ("r11", "r21")):
+            return "matrix"
+        return None
+
+
+def split_unit(name: str) -> tuple[str, str | None]:
+    """Split 'objectRightFx (N)' into ('objectRightFx', 'N')."""
+    match = _UNIT.search(name)
+    if match is None:
+        return name.strip(), None
+    return name[: match.start()].strip(), match.group(1).strip() or None
+
+
+def parse_column(name: str) -> Column:
+    """Tell what a header cell names, by its trailing tokens; the leading ones name the group."""
+    bare, unit = split_unit(name)
+    tokens = [(m.group().lower(), m.start(), m.end()) for m in _TOKEN.finditer(bare)]
+    words = [t[0] for t in tokens]
+    for size in range(min(_MAX_SUFFIX, len(words)), 0, -1):
+        channel = _SUFFIXES.get(tuple(words[-size:]))
+        if channel is None:
+            continue
+        head = tokens[:-size]
+        while head and _is_structural(bare, head[-1]):
+            head.pop()
+        while head and _is_structural(bare, head[0]):
+            head.pop(0)
+        group = bare[head[0][1] : head[-1][2]] if head else ""
+        if head and bare[: head[0][1]].strip("_.-") == "/":
+            group = "/" + group
+        return Column(name=name, unit=unit, group=group, channel=channel)
+    return Column(name=name, unit=unit, group="", channel=None)
+
+
+def _is_structural(bare: str, token: tuple[str, int, int]) -> bool:
+    """Return True for a token like 'wrench' that stands alone as a path segment."""
+    word, start, end = token
+    if word == "%":
+        return True
+    alone_before = start == 0 or bare[start - 1] in "/. "
+    alone_after = end == len(bare) or bare[end] in "/. "
+    return word in _STRUCTURAL and alone_before and alone_after
+
+
+def group_columns(names: list[str]) -> tuple[dict[str, Group], list[Column]]:
+    """Return the groups of the header (in column order) and every parsed column."""
+    parsed = [parse_column(n) for n in names]
+    groups: dict[str, Group] = {}
+    for column in parsed:
+        if column.channel is None:
+            continue
+        group = groups.setdefault(column.group, Group(column.group))
+        group.channels.setdefault(column.channel, column.name)
+    return groups, parsed
+
+
+def describe_columns(names: list[str], limit: int = 12) -> str:
+    """Return 'a, b, c (N more)' for messages."""
+    shown = ", ".join(repr(n) for n in names[:limit])
+    return shown + (f" ({len(names) - limit} more)" if len(names) > limit else "")
+
+
+def pick_group(
+    groups: dict[str, Group], wanted: str | None, kind: str, names: list[str], path: str
+) -> Group | None:
+    """Return the group named `wanted`, or None when no name is wanted (the caller ranks)."""
+    if wanted is None:
+        return None
+    if wanted in groups:
+        return groups[wanted]
+    stripped = wanted.strip("/")
+    for group in groups.values():
+        if group.name.strip("/") == stripped:
+            return group
+    found = ", ".join(repr(g) for g in groups) or "none"
+    raise FormatError(
+        f"{path}: no column group {wanted!r} for {kind}; groups found: {found} "
+        f"(columns: {describe_columns(names)})"
+    )

@@ -1,0 +1,53 @@
+"""ftlog: force/torque recordings of robot contact tasks in one schema, for analysis and Rerun."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+__version__ = "0.1.0"
+
+from ftlog.convert import ConvertReport, convert, read_trials
+from ftlog.dataset import Dataset
+from ftlog.errors import DatasetError, FormatError, FtlogError, OptionsError, SchemaError
+from ftlog.meta import MetaSpec
+from ftlog.schema import Counts, Offset, Source, Trial, TrialMeta
+from ftlog.units import Units
+
+
+def load(path: Path | str, **options: Any) -> list[Trial]:  # noqa: ANN401
+    """Load every trial at `path`: a dataset folder, a trial Parquet file, or any input."""
+    path = Path(path)
+    if Dataset.is_dataset(path):
+        return list(Dataset(path))
+    return read_trials(path, format=options.pop("format", None), options=options)
+
+
+def save(trials: Trial | Iterable[Trial], path: Path | str) -> Dataset:
+    """Write one trial or many into the dataset folder `path` (same ids are replaced)."""
+    dataset = Dataset.create(path)
+    dataset.write([trials] if isinstance(trials, Trial) else trials)
+    return dataset
+
+
+__all__ = [
+    "ConvertReport",
+    "Counts",
+    "Dataset",
+    "DatasetError",
+    "FormatError",
+    "FtlogError",
+    "MetaSpec",
+    "Offset",
+    "OptionsError",
+    "SchemaError",
+    "Source",
+    "Trial",
+    "TrialMeta",
+    "Units",
+    "__version__",
+    "convert",
+    "load",
+    "save",
+]

@@ -1,0 +1,228 @@
+"""Datasets on disk: one Parquet file per trial plus index.parquet, written atomically."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import re
+import tempfile
+from collections.abc import Iterable, Iterator, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from ftlog.errors import DatasetError, SchemaError
+from ftlog.schema import POSE, Trial, TrialMeta
+
+META_KEY = b"ftlog"
+INDEX = "index.parquet"
+SUFFIX = ".parquet"
+_SAFE = re.compile(r"[A-Za-z0-9._-]+")
+_UMASK = os.umask(0o22)
+os.umask(_UMASK)
+
+INDEX_SCHEMA = pa.schema(
+    [
+        ("id", pa.string()),
+        ("file", pa.string()),
+        ("samples", pa.int64()),
+        ("duration", pa.float64()),
+        ("sample_rate", pa.float64()),
+        ("shape_sides", pa.int64()),
+        ("offset_x", pa.float64()),
+        ("offset_y", pa.float64()),
+        ("offset_angle", pa.float64()),
+        ("clearance", pa.float64()),
+        ("has_pose", pa.bool_()),
+        ("source_file", pa.string()),
+        ("source_format", pa.string()),
+        ("labels", pa.string()),
+        ("meta", pa.string()),
+    ]
+)
+
+
+def file_name(trial_id: str) -> str:
+    """Return the file name of a trial: its id when that is a safe name, else a slug + hash."""
+    if _SAFE.fullmatch(trial_id) and not trial_id.startswith(".") and trial_id != "index":
+        return trial_id + SUFFIX
+    slug = re.sub(r"[^A-Za-z0-9._-]+", "_", trial_id).strip("._") or "trial"
+    digest = hashlib.sha1(trial_id.encode(), usedforsecurity=False).hexdigest()[:8]
+    return f"{slug}-{digest}{SUFFIX}"
+
+
+def write_atomic(table: pa.Table, path: Path) -> None:
+    """Write a Parquet file under a temporary name in the same folder, then rename it."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        pq.write_table(table, tmp, compression="zstd")
+        Path(tmp).chmod(0o666 & ~_UMASK)
+        Path(tmp).replace(path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def trial_table(trial: Trial) -> pa.Table:
+    """Return the trial as an Arrow table with its metadata in the key-value metadata."""
+    arrays = trial.to_dict()
+    table = pa.table({k: pa.array(v) for k, v in arrays.items()})
+    meta = json.dumps(trial.meta.to_dict(), allow_nan=False, sort_keys=True)
+    return table.replace_schema_metadata({META_KEY: meta.encode()})
+
+
+def write_trial(trial: Trial, path: Path) -> None:
+    """Write one trial to a Parquet file, atomically."""
+    write_atomic(trial_table(trial), path)
+
+
+def read_meta(path: Path) -> TrialMeta:
+    """Read a trial's metadata from its Parquet footer, without its samples."""
+    schema = _open(path, pq.read_schema)
+    return _meta_of(schema, path)
+
+
+def read_trial(path: Path) -> Trial:
+    """Read one trial back from its Parquet file."""
+    table = _open(path, pq.read_table)
+    meta = _meta_of(table.schema, path)
+    columns = {name: table.column(name).to_numpy() for name in table.column_names}
+    try:
+        return Trial(columns, meta)
+    except SchemaError as exc:
+        raise DatasetError(f"{path}: {exc}") from exc
+
+
+def _open(path: Path, reader: Any) -> Any:  # noqa: ANN401 - pyarrow is untyped
+    try:
+        return reader(path)
+    except FileNotFoundError:
+        raise DatasetError(f"{path}: no such file") from None
+    except (pa.ArrowInvalid, OSError) as exc:
+        raise DatasetError(f"{path}: not a readable Parquet file ({exc})") from exc
+
+
+def _meta_of(schema: pa.Schema, path: Path) -> TrialMeta:
+    raw = (schema.metadata or {}).get(META_KEY)
+    if raw is None:
+        raise DatasetError(f"{path}: a Parquet file without ftlog metadata (not an ftlog trial)")
+    try:
+        return TrialMeta.from_dict(json.loads(raw))
+    except (ValueError, SchemaError) as exc:
+        raise DatasetError(f"{path}: damaged ftlog metadata ({exc})") from exc
+
+
+def index_row(trial: Trial, file: str) -> dict[str, Any]:
+    """Return the index.parquet row that describes a trial stored in `file`."""
+    meta = trial.meta
+    offset = meta.offset
+    return {
+        "id": meta.id,
+        "file": file,
+        "samples": len(trial),
+        "duration": trial.duration,
+        "sample_rate": meta.sample_rate,
+        "shape_sides": meta.shape_sides,
+        "offset_x": offset.x if offset else None,
+        "offset_y": offset.y if offset else None,
+        "offset_angle": offset.angle if offset else None,
+        "clearance": meta.clearance,
+        "has_pose": any(bool(np.isfinite(trial[k]).any()) for k in POSE),
+        "source_file": meta.source.file,
+        "source_format": meta.source.format,
+        "labels": json.dumps(meta.labels, sort_keys=True),
+        "meta": json.dumps(meta.to_dict(), allow_nan=False, sort_keys=True),
+    }
+
+
+class Dataset:
+    """A folder of trials: `index.parquet` lists them, one Parquet file holds each."""
+
+    def __init__(self, root: Path | str) -> None:
+        self.root = Path(root)
+
+    def __repr__(self) -> str:
+        return f"Dataset({str(self.root)!r}, trials={len(self)})"
+
+    @classmethod
+    def create(cls, root: Path | str) -> Dataset:
+        """Open a dataset for writing, making the folder; refuse a folder that holds other things."""
+        path = Path(root)
+        if path.exists() and not path.is_dir():
+            raise DatasetError(f"{path} exists and is a file; the output must be a folder")
+        if path.is_dir() and not (path / INDEX).exists():
+            strangers = [p.name for p in path.iterdir() if not p.name.startswith(".")]
+            if strangers:
+                raise DatasetError(
+                    f"{path} exists and is not an ftlog dataset (it holds {strangers[0]!r}); "
+                    "choose a new or empty folder"
+                )
+        path.mkdir(parents=True, exist_ok=True)
+        return cls(path)
+
+    @classmethod
+    def is_dataset(cls, root: Path | str) -> bool:
+        """Return True when `root` is a dataset folder."""
+        return (Path(root) / INDEX).is_file()
+
+    def index(self) -> pa.Table:
+        """Return the index table (one row per trial), empty for a new dataset."""
+        path = self.root / INDEX
+        if not path.exists():
+            if not self.root.is_dir():
+                raise DatasetError(f"{self.root}: no such dataset folder")
+            return INDEX_SCHEMA.empty_table()
+        return _open(path, pq.read_table)
+
+    def ids(self) -> list[str]:
+        """Return the trial ids in index order."""
+        return [str(v) for v in self.index().column("id").to_pylist()]
+
+    def __len__(self) -> int:
+        return self.index().num_rows
+
+    def __iter__(self) -> Iterator[Trial]:
+        for file in self.index().column("file").to_pylist():
+            yield read_trial(self.root / str(file))
+
+    def __getitem__(self, trial_id: str) -> Trial:
+        index = self.index()
+        ids = index.column("id").to_pylist()
+        if trial_id not in ids:
+            raise DatasetError(f"{self.root}: no trial {trial_id!r}")
+        return read_trial(self.root / str(index.column("file")[ids.index(trial_id)]))
+
+    def write(self, trials: Iterable[Trial]) -> list[dict[str, Any]]:
+        """Write trials (replacing those with the same id) and update the index."""
+        rows = [self.write_file(trial) for trial in trials]
+        self.update_index(rows)
+        return rows
+
+    def write_file(self, trial: Trial) -> dict[str, Any]:
+        """Write one trial's file without touching the index; return its index row."""
+        name = file_name(trial.meta.id)
+        write_trial(trial, self.root / name)
+        return index_row(trial, name)
+
+    def update_index(self, rows: Sequence[dict[str, Any]]) -> None:
+        """Merge rows into index.parquet (same id replaces), atomically."""
+        old = self.index().to_pylist()
+        new_ids = {row["id"] for row in rows}
+        merged = [row for row in old if row["id"] not in new_ids] + list(rows)
+        merged.sort(key=lambda row: str(row["id"]))
+        write_atomic(pa.Table.from_pylist(merged, schema=INDEX_SCHEMA), self.root / INDEX)
+
+    def reindex(self) -> int:
+        """Rebuild index.parquet from the trial files' footers; return the number of trials."""
+        rows = []
+        for path in sorted(self.root.glob(f"*{SUFFIX}")):
+            if path.name == INDEX:
+                continue
+            rows.append(index_row(read_trial(path), path.name))
+        write_atomic(pa.Table.from_pylist(rows, schema=INDEX_SCHEMA), self.root / INDEX)
+        return len(rows)

@@ -1,0 +1,27 @@
+"""The one exception hierarchy of ftlog: every error a user can cause is an FtlogError."""
+
+from __future__ import annotations
+
+
+class FtlogError(Exception):
+    """Base class of every error ftlog raises on bad input; the CLI prints it as one line."""
+
+    exit_code = 1
+
+
+class SchemaError(FtlogError):
+    """Data that does not fit the trial schema (dtypes, lengths, values, units)."""
+
+
+class FormatError(FtlogError):
+    """An input file that no converter can read, or that its converter cannot make sense of."""
+
+
+class OptionsError(FtlogError):
+    """Options that contradict each other or do not apply to the input."""
+
+    exit_code = 2
+
+
+class DatasetError(FtlogError):
+    """A dataset folder that is missing, damaged, or not an ftlog dataset."""

@@ -1,0 +1,88 @@
+"""What a file or dataset holds: trials, rates, durations, channel ranges, topics and metadata."""
+
+from __future__ import annotations
+
+import json
+from collections import Counter
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ftlog.convert import read_trials
+from ftlog.dataset import Dataset
+from ftlog.meta import MetaSpec
+from ftlog.schema import POSE, STAMP, WRENCH, Trial
+
+
+def describe_trial(trial: Trial) -> dict[str, Any]:
+    """Return a JSON-ready description of one trial."""
+    ranges: dict[str, list[float] | None] = {}
+    for name in (*WRENCH, *POSE):
+        values = trial[name]
+        finite = values[np.isfinite(values)]
+        ranges[name] = [float(finite.min()), float(finite.max())] if len(finite) else None
+    meta = trial.meta.to_dict()
+    out: dict[str, Any] = {
+        "id": trial.meta.id,
+        "samples": len(trial),
+        "duration": trial.duration,
+        "sample_rate": trial.meta.sample_rate,
+        "columns": list(trial.columns),
+        "ranges": ranges,
+        "has_pose": trial.has_pose,
+        "meta": meta,
+    }
+    if STAMP in trial and len(trial):
+        out["start_ns"] = int(trial[STAMP][0])
+    return out
+
+
+def describe_dataset(dataset: Dataset) -> dict[str, Any]:
+    """Return a JSON-ready description of a dataset, from its index (no samples read)."""
+    rows = dataset.index().to_pylist()
+    trials = []
+    for row in rows:
+        meta = json.loads(row["meta"])
+        trials.append({
+            "id": row["id"], "file": row["file"], "samples": row["samples"],
+            "duration": row["duration"], "sample_rate": row["sample_rate"],
+            "shape_sides": row["shape_sides"], "has_pose": row["has_pose"],
+            "offset": meta.get("offset"), "labels": json.loads(row["labels"]),
+            "source": row["source_file"], "format": row["source_format"],
+            "dropped": meta.get("counts", {}).get("dropped", {}),
+        })
+    return {
+        "kind": "dataset",
+        "path": str(dataset.root),
+        "trials": len(rows),
+        "samples": sum(int(r["samples"]) for r in rows),
+        "duration": sum(float(r["duration"]) for r in rows),
+        "sample_rates": sorted({r["sample_rate"] for r in rows if r["sample_rate"]}),
+        "shapes": dict(Counter(str(r["shape_sides"] or "unknown") for r in rows)),
+        "formats": dict(Counter(str(r["source_format"]) for r in rows)),
+        "list": trials,
+    }
+
+
+def describe(
+    path: Path,
+    *,
+    format: str | None = None,  # noqa: A002 - the --format option
+    options: Mapping[str, Any] | None = None,
+    meta: MetaSpec | None = None,
+) -> dict[str, Any]:
+    """Describe a dataset folder, or any input ftlog reads (converted in memory)."""
+    if Dataset.is_dataset(path):
+        return describe_dataset(Dataset(path))
+    trials = read_trials(path, format=format, options=options, meta=meta)
+    return {
+        "kind": "file",
+        "path": str(path),
+        "format": trials[0].meta.source.format if trials else format,
+        "trials": len(trials),
+        "samples": sum(len(t) for t in trials),
+        "duration": sum(t.duration for t in trials),
+        "list": [describe_trial(t) for t in trials],
+    }

@@ -1,0 +1,42 @@
+"""Pose helpers: yaw from quaternions, rotation matrices and roll/pitch/yaw, and resampling onto F/T times."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+Array = npt.NDArray[Any]
+
+
+def yaw_from_quaternion(x: Array, y: Array, z: Array, w: Array) -> Array:
+    """Return the rotation about z (rad) of unit quaternions (x, y, z, w)."""
+    return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def yaw_from_matrix(r11: Array, r21: Array) -> Array:
+    """Return the rotation about z (rad) from the first column of rotation matrices."""
+    return np.arctan2(r21, r11)
+
+
+def resample(times: Array, values: Array, at: Array, *, angle: bool = False) -> Array:
+    """Interpolate `values` known at `times` onto `at`, linearly; NaN outside the known span.
+
+    With `angle`, values are unwrapped first so that the interpolation takes the short way
+    round, and the result is wrapped back into (-pi, pi].
+    """
+    known = np.isfinite(values) & np.isfinite(times)
+    times, values = times[known], values[known]
+    out = np.full(len(at), np.nan)
+    if len(times) == 0:
+        return out
+    order = np.argsort(times, kind="stable")
+    times, values = times[order], values[order]
+    if angle:
+        values = np.unwrap(values)
+    inside = (at >= times[0]) & (at <= times[-1])
+    out[inside] = np.interp(at[inside], times, values)
+    if angle:
+        out[inside] = np.angle(np.exp(1j * out[inside]))
+    return out

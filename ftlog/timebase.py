@@ -1,0 +1,94 @@
+"""Time columns made sane: units guessed from magnitude, epochs to int64 ns, sample indices to seconds."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from ftlog.errors import FormatError
+from ftlog.units import factor
+
+Array = npt.NDArray[Any]
+NS_PER_UNIT = {"s": 1_000_000_000, "ms": 1_000_000, "us": 1_000, "ns": 1}
+# Epoch magnitudes (2001..2286) by unit: a value above the bound is an epoch in that unit.
+_EPOCH_BOUNDS = (("ns", 1e18), ("us", 1e15), ("ms", 1e12), ("s", 1e9))
+
+
+@dataclass(frozen=True)
+class Timebase:
+    """How a raw time column was read: `t` in s from the first sample, `stamp_ns` when absolute."""
+
+    t: Array
+    stamp_ns: Array | None
+    note: str
+
+
+def guess_epoch_unit(values: Array) -> str | None:
+    """Return 's', 'ms', 'us' or 'ns' when the values look like Unix epoch times, else None."""
+    finite = values[np.isfinite(values.astype(np.float64))]
+    if len(finite) == 0:
+        return None
+    first = float(np.abs(finite).min())
+    for unit, bound in _EPOCH_BOUNDS:
+        if first >= bound and first < bound * 10:
+            return unit
+    return None
+
+
+def looks_like_index(values: Array) -> bool:
+    """Return True when the values count samples: whole numbers, almost all steps exactly 1."""
+    as_float = values.astype(np.float64)
+    if len(as_float) < 2 or not np.all(np.isfinite(as_float)):
+        return False
+    if not np.all(as_float == np.round(as_float)):
+        return False
+    steps = np.diff(as_float)
+    return bool(np.mean(steps == 1.0) > 0.99) and as_float[0] < 1e6
+
+
+def from_index(values: Array, rate: float) -> Timebase:
+    """Return the time of sample-index values at `rate` Hz."""
+    index = values.astype(np.float64)
+    t = (index - index.min()) / rate
+    return Timebase(t=t, stamp_ns=None, note=f"sample index at {rate:g} Hz")
+
+
+def from_values(values: Array, unit: str | None, *, name: str, how: str = "given") -> Timebase:
+    """Read a time column of `unit` (guessed when None): absolute epochs give stamp_ns too.
+
+    `how` says where the unit came from, for the note ('option', 'header', …).
+    """
+    epoch = guess_epoch_unit(values)
+    if unit is None:
+        unit = epoch or "s"
+        how = "guessed from magnitude" if epoch else "assumed"
+    key = unit.lower().replace("µ", "u")
+    factor("time", unit)  # raises on an unknown unit
+    if key in ("sec",):
+        key = "s"
+    stamp = None
+    if epoch is not None:
+        stamp = to_ns(values, key)
+        t = (stamp - stamp.min()).astype(np.float64) / 1e9
+        kind = "epoch "
+    else:
+        seconds = values.astype(np.float64) * factor("time", unit)
+        t = seconds - seconds.min()
+        kind = ""
+    names = {"s": "seconds", "ms": "milliseconds", "us": "microseconds", "ns": "nanoseconds"}
+    note = f"time column {name!r} read as {kind}{names.get(key, key)} ({how}"
+    note += "; --units time=UNIT overrides)" if how.startswith(("guessed", "assumed")) else ")"
+    return Timebase(t=t, stamp_ns=stamp, note=note)
+
+
+def to_ns(values: Array, unit: str) -> Array:
+    """Return absolute times as int64 ns, exactly for integer inputs."""
+    per = NS_PER_UNIT.get(unit)
+    if per is None:
+        raise FormatError(f"time unit {unit!r} cannot be an absolute time")
+    if np.issubdtype(values.dtype, np.integer):
+        return values.astype(np.int64) * per
+    return np.round(values.astype(np.float64) * per).astype(np.int64)
