@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Any, Protocol, runtime_checkable
+from typing import Protocol, runtime_checkable
 
 from ftlog.schema import Trial
 
@@ -23,10 +23,11 @@ class Converter(Protocol):
     name: str
     suffixes: tuple[str, ...]
 
-    def probe(self, path: Path) -> bool:
-        """Return True when `path` looks like this format."""
+    @property
+    def read(self) -> Callable[..., Iterator[Trial]]:
+        """`read(path, *, option=..., ...)`: each converter names the options it takes."""
         ...
 
-    def read(self, path: Path, **options: Any) -> Iterator[Trial]:  # noqa: ANN401
-        """Yield the trials in `path`."""
+    def probe(self, path: Path) -> bool:
+        """Return True when `path` looks like this format."""
         ...

@@ -70,8 +70,8 @@ class _Plan:
 class CsvConverter:
     """Delimited text files with F/T columns; the layout is found from the header."""
 
-    name = "csv"
-    suffixes = (".csv", ".tsv", ".txt", ".data", ".dat")
+    name: str = "csv"
+    suffixes: tuple[str, ...] = (".csv", ".tsv", ".txt", ".data", ".dat")
 
     def probe(self, path: Path) -> bool:
         """Return True for a text file with a consistent delimited or block layout."""
@@ -136,9 +136,7 @@ def _load(
         )
     names = list(columns) if columns else _clean_names(sniffed.header or [])
     if columns and len(names) != sniffed.width:
-        raise OptionsError(
-            f"--columns names {len(names)} columns but {path} has {sniffed.width} per row"
-        )
+        raise OptionsError(f"--columns names {len(names)} columns but {path} has {sniffed.width} per row")
     if sniffed.blocks:
         return _load_blocks(path, names)
     if len(names) < sniffed.width:
@@ -150,17 +148,16 @@ def _load(
         return "skip"
 
     parse = pacsv.ParseOptions(
-        delimiter=sniffed.delimiter or " ", invalid_row_handler=skip,
+        delimiter=sniffed.delimiter or " ",
+        invalid_row_handler=skip,
         ignore_empty_lines=True,
     )
-    read = pacsv.ReadOptions(skip_rows=sniffed.data_line, column_names=names,
-                             block_size=16 << 20)
+    read = pacsv.ReadOptions(skip_rows=sniffed.data_line, column_names=names, block_size=16 << 20)
     convert = pacsv.ConvertOptions(decimal_point=sniffed.decimal, strings_can_be_null=True)
     if sniffed.delimiter is None:
         return _load_whitespace(path, sniffed, names)
     try:
-        table = pacsv.read_csv(path, read_options=read, parse_options=parse,
-                               convert_options=convert)
+        table = pacsv.read_csv(path, read_options=read, parse_options=parse, convert_options=convert)
     except pa.ArrowInvalid as exc:
         raise FormatError(f"{path}: unreadable CSV ({exc})") from exc
     empty = [n for n in names if not n.strip() or n.startswith("column")]
@@ -245,8 +242,7 @@ def _plan(
             raise OptionsError(f"--map target {target!r} is not one of {', '.join(MAP_TARGETS)}")
         if column not in names:
             raise FormatError(
-                f"{path}: --map {target}={column}: no such column; columns: "
-                f"{describe_columns(names)}"
+                f"{path}: --map {target}={column}: no such column; columns: {describe_columns(names)}"
             )
     groups, _ = group_columns([n for n in names if n not in column_map.values()])
     notes: list[str] = []
@@ -268,13 +264,17 @@ def _plan(
     _plan_pose(plan, path, names, groups, column_map, wanted_pose, table)
     home = groups.get(wrench_group, Group(wrench_group))
     anywhere = groups.get("", Group(""))
-    plan.time = column_map.get("t") or _header_stamp(home, table) or home.channels.get(
-        "time") or anywhere.channels.get("time")
+    plan.time = (
+        column_map.get("t")
+        or _header_stamp(home, table)
+        or home.channels.get("time")
+        or anywhere.channels.get("time")
+    )
     if plan.time is None:
-        plan.time = next((g.channels[c] for g in groups.values() for c in ("time", "stamp")
-                          if c in g.channels), None)
-    plan.cont = column_map.get("cont") or home.channels.get("cont") or anywhere.channels.get(
-        "cont")
+        plan.time = next(
+            (g.channels[c] for g in groups.values() for c in ("time", "stamp") if c in g.channels), None
+        )
+    plan.cont = column_map.get("cont") or home.channels.get("cont") or anywhere.channels.get("cont")
     plan.frame = column_map.get("frame") or home.channels.get("frame")
     plan.trial = trial_col or column_map.get("trial") or anywhere.channels.get("trial")
     if trial_col and trial_col != BLOCK_COL and trial_col not in names:
@@ -302,13 +302,14 @@ def _no_wrench(path: Path, names: list[str], groups: dict[str, Group]) -> Format
         got = partial[0]
         have = [c for c in WRENCH if c in got.channels]
         missing = [c for c in WRENCH if c not in got.channels]
-        hint = (f"; group {got.name or '(unnamed)'!r} has {','.join(have)} but no "
-                f"{','.join(missing)}")
+        hint = f"; group {got.name or '(unnamed)'!r} has {','.join(have)} but no {','.join(missing)}"
     pose_only = [g for g in groups.values() if g.pose_channels()]
     if pose_only and not partial:
-        hint = (f"; it has pose columns ({','.join(pose_only[0].pose_channels())}): "
-                "if it is the pose of an F/T file, pass it to that file's conversion "
-                "with --pose-file")
+        hint = (
+            f"; it has pose columns ({','.join(pose_only[0].pose_channels())}): "
+            "if it is the pose of an F/T file, pass it to that file's conversion "
+            "with --pose-file"
+        )
     return FormatError(
         f"{path}: no force/torque columns found{hint}; columns: {describe_columns(names)}; "
         "name them with --map Fx=COL,Fy=COL,Fz=COL,Mx=COL,My=COL,Mz=COL"
@@ -328,16 +329,15 @@ def _rank_wrench(
     def score(g: Group) -> tuple[int, float]:
         fx = table.column(g.channels["Fx"])
         count = len(fx) - fx.null_count
-        magnitude = np.sqrt(sum(
-            np.nan_to_num(_floats(table.column(g.channels[c]))) ** 2 for c in WRENCH[:3]
-        ))
+        magnitude = np.sqrt(sum(np.nan_to_num(_floats(table.column(g.channels[c]))) ** 2 for c in WRENCH[:3]))
         return count, float(np.ptp(magnitude)) if len(magnitude) else 0.0
 
     scores = [score(g) for g in complete]
     best = max(range(len(complete)), key=lambda i: (scores[i], -i))
     others = ", ".join(
         f"{g.name!r} ({s[0]} rows, force range {s[1]:.3g})"
-        for i, (g, s) in enumerate(zip(complete, scores, strict=True)) if i != best
+        for i, (g, s) in enumerate(zip(complete, scores, strict=True))
+        if i != best
     )
     notes.append(
         f"F/T group {complete[best].name!r} chosen ({scores[best][0]} rows, force range "
@@ -356,8 +356,9 @@ def _plan_pose(
     wanted: str | None,
     table: pa.Table,
 ) -> None:
-    mapped = {k: v for k, v in column_map.items() if k not in WRENCH and k not in
-              ("t", "cont", "frame", "trial")}
+    mapped = {
+        k: v for k, v in column_map.items() if k not in WRENCH and k not in ("t", "cont", "frame", "trial")
+    }
     if mapped:
         chosen = Group("--map", mapped)
     else:
@@ -383,8 +384,13 @@ def _plan_pose(
         chosen = chosen_or_none
     kind = chosen.orientation()
     keep = [c for c in POSITION if c in chosen.channels]
-    keep += {"Az": ["Az"], "quaternion": ["qx", "qy", "qz", "qw"], "rpy": ["yaw"],
-             "matrix": ["r11", "r21"], None: []}[kind]
+    keep += {
+        "Az": ["Az"],
+        "quaternion": ["qx", "qy", "qz", "qw"],
+        "rpy": ["yaw"],
+        "matrix": ["r11", "r21"],
+        None: [],
+    }[kind]
     plan.pose = {c: chosen.channels[c] for c in keep}
     plan.orientation = kind
     plan.pose_group = chosen.name
@@ -438,9 +444,7 @@ class _PoseSource:
         groups, _ = group_columns(names)
         candidates = [g for g in groups.values() if g.pose_channels()]
         if not candidates:
-            raise FormatError(
-                f"{path}: --pose-file has no pose columns; columns: {describe_columns(names)}"
-            )
+            raise FormatError(f"{path}: --pose-file has no pose columns; columns: {describe_columns(names)}")
         plan = _Plan(wrench={}, wrench_group="")
         _plan_pose(plan, path, names, groups, {}, None, table)
         time = next((g.channels["time"] for g in groups.values() if "time" in g.channels), None)
@@ -553,8 +557,7 @@ class _Builder:
     def _trial_values(self, n: int) -> list[tuple[str | None, Array]]:
         if self.plan.trial is None:
             return [(None, np.arange(n))]
-        values = self.table.column(self.plan.trial).cast(pa.string()).to_numpy(
-            zero_copy_only=False)
+        values = self.table.column(self.plan.trial).cast(pa.string()).to_numpy(zero_copy_only=False)
         known = np.array([v is not None and v != "" for v in values], dtype=bool)
         order: dict[str, list[int]] = {}
         for i in np.flatnonzero(known):
@@ -621,14 +624,16 @@ class _Builder:
         for i, channel in enumerate(WRENCH):
             columns[channel] = np.ascontiguousarray(w[keep, i])
         columns.update(self._pose_at(pose_rows, t, keep, pose_ok, timebase, rows, notes))
-        read = {self.path.name: len(rows) + (self.malformed + self.no_trial
-                                             if extra_dropped else 0)}
+        read = {self.path.name: len(rows) + (self.malformed + self.no_trial if extra_dropped else 0)}
         merged_count = int(merged.sum())
         if self.pose_source is not None:
             read[self.pose_source.name] = self.pose_source.rows
             merged_count += self.pose_source.complete
-            _add(dropped, f"incomplete pose row ({self.pose_source.name})",
-                 self.pose_source.rows - self.pose_source.complete)
+            _add(
+                dropped,
+                f"incomplete pose row ({self.pose_source.name})",
+                self.pose_source.rows - self.pose_source.complete,
+            )
         counts = Counts(read=read, written=len(keep), merged=merged_count, dropped=dropped)
         trial_id = self.path.stem if value is None else f"{self.path.stem}-{value}"
         if self.plan.trial == BLOCK_COL and value is not None:
@@ -641,15 +646,15 @@ class _Builder:
             topics[self.pose_source.name] = "pose file"
         frame = None
         if self.plan.frame:
-            frames = self.table.column(self.plan.frame).cast(pa.string()).to_numpy(
-                zero_copy_only=False)
+            frames = self.table.column(self.plan.frame).cast(pa.string()).to_numpy(zero_copy_only=False)
             frame = next((str(f) for f in frames[rows] if f), None)
         meta = TrialMeta(
             id=trial_id,
             sensor_frame=frame,
             sample_rate=self.rate or _estimate_rate(columns[TIME]),
-            source=Source(file=str(self.path), format="csv", topics=topics,
-                          units=dict(self.applied), notes=notes),
+            source=Source(
+                file=str(self.path), format="csv", topics=topics, units=dict(self.applied), notes=notes
+            ),
             counts=counts,
         )
         if self.plan.trial == BLOCK_COL and value is not None:
@@ -683,8 +688,7 @@ class _Builder:
                 notes.append("F/T and pose file aligned on their relative times")
             for channel, values in source.values.items():
                 out[channel] = resample(times, values, at, angle=channel == "Az")
-            notes.append(f"pose ({', '.join(source.values)}) from {source.name}, interpolated "
-                         "onto F/T times")
+            notes.append(f"pose ({', '.join(source.values)}) from {source.name}, interpolated onto F/T times")
             return out
         if not pose_rows:
             return out
@@ -693,8 +697,7 @@ class _Builder:
             if same_rows:
                 out[channel] = np.ascontiguousarray(values[keep])
             else:
-                out[channel] = resample(t[pose_ok], values[pose_ok], t[keep],
-                                        angle=channel == "Az")
+                out[channel] = resample(t[pose_ok], values[pose_ok], t[keep], angle=channel == "Az")
         if not same_rows:
             notes.append(f"pose group {self.plan.pose_group!r} interpolated onto F/T times")
         return out

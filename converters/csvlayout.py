@@ -11,8 +11,19 @@ from ftlog.schema import FORCE, POSITION, TORQUE, WRENCH
 _TOKEN = re.compile(r"[A-Z]+(?![a-z])|[A-Z]?[a-z]+|\d+|%")
 _UNIT = re.compile(r"\s*[\(\[]([^\)\]]*)[\)\]]\s*$")
 # Tokens that name structure, not a stream: stripped from the end (and start) of a group.
-_STRUCTURAL = {"wrench", "pose", "position", "orientation", "field", "header", "transform",
-               "msg", "%", "value", "values"}
+_STRUCTURAL = {
+    "wrench",
+    "pose",
+    "position",
+    "orientation",
+    "field",
+    "header",
+    "transform",
+    "msg",
+    "%",
+    "value",
+    "values",
+}
 _AXES = ("x", "y", "z")
 
 # Channel suffixes as token tuples -> channel name. Longest suffixes are tried first.
@@ -37,23 +48,48 @@ for _axis in ("x", "y", "z", "w"):
 for _row in "123":
     for _col in "123":
         _SUFFIXES[("r", _row + _col)] = f"r{_row}{_col}"
-_SUFFIXES.update({
-    ("roll",): "roll", ("pitch",): "pitch", ("yaw",): "yaw",
-    ("az",): "Az", ("theta",): "Az", ("heading",): "Az",
-    ("time",): "time", ("t",): "time", ("timestamp",): "time", ("stamp",): "time",
-    ("time", "stamp"): "time", ("header", "stamp"): "stamp", ("cont",): "cont", ("counter",): "cont", ("seq",): "cont",
-    ("frame", "id"): "frame", ("trial",): "trial", ("trial", "id"): "trial",
-    ("episode",): "trial", ("run", "id"): "trial",
-})
+_SUFFIXES.update(
+    {
+        ("roll",): "roll",
+        ("pitch",): "pitch",
+        ("yaw",): "yaw",
+        ("az",): "Az",
+        ("theta",): "Az",
+        ("heading",): "Az",
+        ("time",): "time",
+        ("t",): "time",
+        ("timestamp",): "time",
+        ("stamp",): "time",
+        ("time", "stamp"): "time",
+        ("header", "stamp"): "stamp",
+        ("cont",): "cont",
+        ("counter",): "cont",
+        ("seq",): "cont",
+        ("frame", "id"): "frame",
+        ("trial",): "trial",
+        ("trial", "id"): "trial",
+        ("episode",): "trial",
+        ("run", "id"): "trial",
+    }
+)
 _MAX_SUFFIX = max(len(k) for k in _SUFFIXES)
 QUATERNION = ("qx", "qy", "qz", "qw")
 RPY = ("roll", "pitch", "yaw")
 MATRIX = tuple(f"r{r}{c}" for r in "123" for c in "123")
 ORIENTATION = ("Az", *QUATERNION, *RPY, *MATRIX)
 MAP_TARGETS = ("t", "cont", *WRENCH, *POSITION, *ORIENTATION, "frame", "trial")
-QUANTITY = {**dict.fromkeys(FORCE, "force"), **dict.fromkeys(TORQUE, "torque"),
-            **dict.fromkeys(POSITION, "length"), "Az": "angle", "roll": "angle",
-            "pitch": "angle", "yaw": "angle", "time": "time", "t": "time", "stamp": "time"}
+QUANTITY = {
+    **dict.fromkeys(FORCE, "force"),
+    **dict.fromkeys(TORQUE, "torque"),
+    **dict.fromkeys(POSITION, "length"),
+    "Az": "angle",
+    "roll": "angle",
+    "pitch": "angle",
+    "yaw": "angle",
+    "time": "time",
+    "t": "time",
+    "stamp": "time",
+}
 
 
 @dataclass(frozen=True)

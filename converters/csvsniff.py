@@ -100,8 +100,7 @@ def sniff(path: Path) -> Sniffed:
     delimiter = _choose_delimiter(lines)
     decimal = "," if delimiter == ";" and _uses_decimal_comma(lines) else "."
     first_data = next(
-        (i for i, line in enumerate(lines)
-         if _numeric_share(split(line, delimiter), decimal) >= 0.5),
+        (i for i, line in enumerate(lines) if _numeric_share(split(line, delimiter), decimal) >= 0.5),
         None,
     )
     if first_data is None:
@@ -119,8 +118,15 @@ def sniff(path: Path) -> Sniffed:
                 preamble = [*preamble, header_cells[0][: prose.end()]]
                 header_cells[0] = header_cells[0][prose.end() :].strip()
     rate = _stated_rate(" ".join(preamble))
-    return Sniffed(delimiter=delimiter, header=header_cells, data_line=numbered[first_data][0],
-                   width=width, preamble=preamble, rate=rate, decimal=decimal)
+    return Sniffed(
+        delimiter=delimiter,
+        header=header_cells,
+        data_line=numbered[first_data][0],
+        width=width,
+        preamble=preamble,
+        rate=rate,
+        decimal=decimal,
+    )
 
 
 def _uses_decimal_comma(lines: list[str]) -> bool:
@@ -149,5 +155,4 @@ def _is_blocks(lines: list[str]) -> bool:
     labels = [line for line in rows if len(line.split()) == 1 and not is_number(line.strip())]
     numeric = [line for line in rows if all(is_number(c) for c in line.split())]
     widths = {len(line.split()) for line in numeric}
-    return bool(numeric) and len(widths) == 1 and len(labels) + len(numeric) == len(rows) \
-        and widths.pop() > 1
+    return bool(numeric) and len(widths) == 1 and len(labels) + len(numeric) == len(rows) and widths.pop() > 1

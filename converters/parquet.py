@@ -13,8 +13,8 @@ from ftlog.schema import Trial
 class ParquetConverter:
     """One trial per Parquet file, with ftlog metadata in its footer."""
 
-    name = "parquet"
-    suffixes = (".parquet",)
+    name: str = "parquet"
+    suffixes: tuple[str, ...] = (".parquet",)
 
     def probe(self, path: Path) -> bool:
         """Return True for a Parquet file that carries ftlog trial metadata."""

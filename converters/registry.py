@@ -16,9 +16,17 @@ from .base import Converter
 
 ENTRY_POINT_GROUP = "ftlog.converters"
 # Keyword -> the command-line flag that sets it, for messages.
-FLAGS = {"column_map": "--map", "time_col": "--time-col", "rate": "--rate", "units": "--units",
-         "group": "--group", "pose_group": "--pose-group", "pose_file": "--pose-file",
-         "trial_col": "--trial-col", "columns": "--columns"}
+FLAGS = {
+    "column_map": "--map",
+    "time_col": "--time-col",
+    "rate": "--rate",
+    "units": "--units",
+    "group": "--group",
+    "pose_group": "--pose-group",
+    "pose_file": "--pose-file",
+    "trial_col": "--trial-col",
+    "columns": "--columns",
+}
 
 
 def _builtin() -> list[Converter]:
@@ -61,9 +69,7 @@ def detect(path: Path) -> Converter:
         if candidate.probe(path):
             return candidate
     names = ", ".join(sorted(c.name for c in candidates))
-    raise FormatError(
-        f"{path}: not a format ftlog reads (tried {names}); pass --format NAME to force one"
-    )
+    raise FormatError(f"{path}: not a format ftlog reads (tried {names}); pass --format NAME to force one")
 
 
 def recognized(path: Path) -> bool:

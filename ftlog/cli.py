@@ -32,36 +32,66 @@ err = Console(stderr=True, highlight=False, soft_wrap=True)
 def _input_options(command: F) -> F:
     """Add the options that say how to read inputs (shared by convert and info)."""
     options = [
-        click.option("--format", "format_", metavar="NAME",
-                     help="Force an input format (csv, parquet, …) instead of detecting it."),
-        click.option("--map", "column_map", multiple=True, metavar="CH=COL,…",
-                     help="Column map, e.g. --map Fx=force_x,Fy=force_y,t=time. Channels: "
-                          "t cont Fx Fy Fz Mx My Mz Px Py Pz Az qx qy qz qw roll pitch yaw "
-                          "r11…r33 frame trial."),
+        click.option(
+            "--format",
+            "format_",
+            metavar="NAME",
+            help="Force an input format (csv, parquet, …) instead of detecting it.",
+        ),
+        click.option(
+            "--map",
+            "column_map",
+            multiple=True,
+            metavar="CH=COL,…",
+            help="Column map, e.g. --map Fx=force_x,Fy=force_y,t=time. Channels: "
+            "t cont Fx Fy Fz Mx My Mz Px Py Pz Az qx qy qz qw roll pitch yaw "
+            "r11…r33 frame trial.",
+        ),
         click.option("--time-col", metavar="COL", help="The column that holds time."),
-        click.option("--rate", type=float, metavar="HZ",
-                     help="Sample rate, for a time column that counts samples or no time."),
-        click.option("--units", "units", metavar="Q=UNIT,…",
-                     help="Source units, e.g. length=mm,angle=deg,time=ms,force=N,torque=Nmm "
-                          "(or P=mm,A=deg,t=ms,F=N,M=Nmm). Default: the header's, else SI."),
-        click.option("--group", metavar="NAME",
-                     help="The column group (topic or object prefix) that holds the F/T."),
+        click.option(
+            "--rate",
+            type=float,
+            metavar="HZ",
+            help="Sample rate, for a time column that counts samples or no time.",
+        ),
+        click.option(
+            "--units",
+            "units",
+            metavar="Q=UNIT,…",
+            help="Source units, e.g. length=mm,angle=deg,time=ms,force=N,torque=Nmm "
+            "(or P=mm,A=deg,t=ms,F=N,M=Nmm). Default: the header's, else SI.",
+        ),
+        click.option(
+            "--group", metavar="NAME", help="The column group (topic or object prefix) that holds the F/T."
+        ),
         click.option("--pose-group", metavar="NAME", help="The column group that holds the pose."),
-        click.option("--pose-file", type=click.Path(exists=True, dir_okay=False, path_type=Path),
-                     help="A separate CSV with the pose (aligned on time, interpolated)."),
-        click.option("--trial-col", metavar="COL",
-                     help="Split one file into trials by this column's values."),
-        click.option("--columns", metavar="NAME,…",
-                     help="Column names for a file without a header row."),
-        click.option("--meta", "meta_items", multiple=True, metavar="KEY=VALUE,…",
-                     help="Trial metadata, e.g. --meta shape_sides=4,offset_x=1.5mm,"
-                          "offset_angle=5deg,label.t1=left. Unknown keys become user fields."),
-        click.option("--sidecar", type=click.Path(exists=True, dir_okay=False, path_type=Path),
-                     help="A JSON/YAML file of metadata (default: NAME.json/.yaml beside the "
-                          "input, if any)."),
-        click.option("--name-pattern", metavar="PATTERN",
-                     help="Read metadata from file names, e.g. "
-                          "'peg{shape_sides}_x{offset_x:mm}_y{offset_y:mm}'."),
+        click.option(
+            "--pose-file",
+            type=click.Path(exists=True, dir_okay=False, path_type=Path),
+            help="A separate CSV with the pose (aligned on time, interpolated).",
+        ),
+        click.option(
+            "--trial-col", metavar="COL", help="Split one file into trials by this column's values."
+        ),
+        click.option("--columns", metavar="NAME,…", help="Column names for a file without a header row."),
+        click.option(
+            "--meta",
+            "meta_items",
+            multiple=True,
+            metavar="KEY=VALUE,…",
+            help="Trial metadata, e.g. --meta shape_sides=4,offset_x=1.5mm,"
+            "offset_angle=5deg,label.t1=left. Unknown keys become user fields.",
+        ),
+        click.option(
+            "--sidecar",
+            type=click.Path(exists=True, dir_okay=False, path_type=Path),
+            help="A JSON/YAML file of metadata (default: NAME.json/.yaml beside the input, if any).",
+        ),
+        click.option(
+            "--name-pattern",
+            metavar="PATTERN",
+            help="Read metadata from file names, e.g. 'peg{shape_sides}_x{offset_x:mm}_y{offset_y:mm}'.",
+        ),
     ]
     for option in reversed(options):
         command = option(command)
@@ -87,8 +117,11 @@ def _reader_args(kwargs: dict[str, Any]) -> tuple[str | None, dict[str, Any], Me
         "trial_col": kwargs.pop("trial_col"),
         "columns": [c.strip() for c in columns.split(",")] if columns else None,
     }
-    spec = MetaSpec(values=parse_pairs(kwargs.pop("meta_items"), "--meta"),
-                    sidecar=kwargs.pop("sidecar"), name_pattern=kwargs.pop("name_pattern"))
+    spec = MetaSpec(
+        values=parse_pairs(kwargs.pop("meta_items"), "--meta"),
+        sidecar=kwargs.pop("sidecar"),
+        name_pattern=kwargs.pop("name_pattern"),
+    )
     return kwargs.pop("format_"), options, spec
 
 
@@ -101,32 +134,47 @@ def app(debug: bool) -> None:
 
 
 @app.command("convert")
-@click.argument("inputs", nargs=-1, required=True,
-                type=click.Path(exists=True, path_type=Path))
-@click.option("-o", "--out", required=True, type=click.Path(path_type=Path),
-              help="The dataset folder to write (created; an existing dataset is updated).")
-@click.option("-j", "--jobs", type=click.IntRange(min=1), default=None,
-              help="Worker processes (default: one per core).")
+@click.argument("inputs", nargs=-1, required=True, type=click.Path(exists=True, path_type=Path))
+@click.option(
+    "-o",
+    "--out",
+    required=True,
+    type=click.Path(path_type=Path),
+    help="The dataset folder to write (created; an existing dataset is updated).",
+)
+@click.option(
+    "-j", "--jobs", type=click.IntRange(min=1), default=None, help="Worker processes (default: one per core)."
+)
 @click.option("-v", "--verbose", is_flag=True, help="Print every note about every trial.")
 @_input_options
-def convert_command(inputs: tuple[Path, ...], out: Path, jobs: int | None, verbose: bool,
-                    **kwargs: Any) -> int:  # noqa: ANN401
+def convert_command(
+    inputs: tuple[Path, ...],
+    out: Path,
+    jobs: int | None,
+    verbose: bool,
+    **kwargs: Any,  # noqa: ANN401 - the shared input options
+) -> int:
     """Convert recordings (files or folders of CSV, …) into a dataset folder of Parquet trials.
 
     Folders are walked; inputs are converted in parallel; one bad input does not stop the
     others (it is reported and the exit code is 1).
     """
     format_, options, spec = _reader_args(kwargs)
-    progress = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                        TimeElapsedColumn(), console=err, transient=True)
+    progress = Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=err,
+        transient=True,
+    )
     with progress:
         task = progress.add_task("converting", total=None)
 
         def done(result: InputResult) -> None:
             progress.update(task, advance=1, description=Path(result.path).name)
 
-        report = convert(inputs, out, format=format_, options=options, meta=spec, jobs=jobs,
-                         on_result=done)
+        report = convert(inputs, out, format=format_, options=options, meta=spec, jobs=jobs, on_result=done)
     _print_report(report, verbose=verbose)
     return 0 if report.ok else 1
 
@@ -134,9 +182,9 @@ def convert_command(inputs: tuple[Path, ...], out: Path, jobs: int | None, verbo
 def _print_report(report: ConvertReport, *, verbose: bool) -> None:
     table = Table(title=f"ftlog convert -> {report.out}", title_justify="left")
     for name in ("input", "trials", "samples", "duration s", "dropped"):
-        table.add_column(name, overflow="fold",
-                         justify="right" if name in ("trials", "samples", "duration s")
-                         else "left")
+        table.add_column(
+            name, overflow="fold", justify="right" if name in ("trials", "samples", "duration s") else "left"
+        )
     samples = 0
     duration = 0.0
     for result in report.results:
@@ -152,19 +200,29 @@ def _print_report(report: ConvertReport, *, verbose: bool) -> None:
         d = sum(float(row["duration"]) for row in result.rows)
         samples += n
         duration += d
-        table.add_row(result.path, str(len(result.rows)), str(n), f"{d:.2f}",
-                      "; ".join(f"{c} {r}" for r, c in dropped.items()) or "0")
+        table.add_row(
+            result.path,
+            str(len(result.rows)),
+            str(n),
+            f"{d:.2f}",
+            "; ".join(f"{c} {r}" for r, c in dropped.items()) or "0",
+        )
         for note in dict.fromkeys(n for meta in metas for n in meta["source"]["notes"]):
             if verbose or any(word in note for word in NOTEWORTHY):
                 err.print(f"note: {Path(result.path).name}: {note}", markup=False)
     err.file.flush()
     out.print(table)
     trials = len(report.rows())
-    out.print(f"{trials} trials, {samples} samples, {duration:.2f} s written to {report.out}; "
-              f"{len(report.failed)} of {len(report.results)} inputs failed")
+    out.print(
+        f"{trials} trials, {samples} samples, {duration:.2f} s written to {report.out}; "
+        f"{len(report.failed)} of {len(report.results)} inputs failed"
+    )
     if report.skipped:
-        err.print(f"note: {len(report.skipped)} files in the folders are no format ftlog reads, "
-                  f"passed over (first: {report.skipped[0]})", markup=False)
+        err.print(
+            f"note: {len(report.skipped)} files in the folders are no format ftlog reads, "
+            f"passed over (first: {report.skipped[0]})",
+            markup=False,
+        )
     for result in report.failed:
         if _state["debug"] and result.detail:
             err.print(result.detail, markup=False)
@@ -182,16 +240,23 @@ def info_command(path: Path, as_json: bool, **kwargs: Any) -> int:  # noqa: ANN4
     if as_json:
         out.print_json(json.dumps(info, default=str))
         return 0
-    out.print(f"{info['kind']} {info['path']}: {info['trials']} trials, {info['samples']} "
-              f"samples, {info['duration']:.2f} s")
+    out.print(
+        f"{info['kind']} {info['path']}: {info['trials']} trials, {info['samples']} "
+        f"samples, {info['duration']:.2f} s"
+    )
     if info["kind"] == "dataset":
-        out.print(f"rates (Hz): {info['sample_rates']}; shapes: {info['shapes']}; "
-                  f"formats: {info['formats']}")
+        out.print(f"rates (Hz): {info['sample_rates']}; shapes: {info['shapes']}; formats: {info['formats']}")
         table = Table("id", "samples", "duration s", "rate Hz", "shape", "pose", "source")
         for t in info["list"]:
-            table.add_row(t["id"], str(t["samples"]), f"{t['duration']:.2f}",
-                          f"{t['sample_rate'] or 0:g}", str(t["shape_sides"] or "-"),
-                          "yes" if t["has_pose"] else "no", t["source"])
+            table.add_row(
+                t["id"],
+                str(t["samples"]),
+                f"{t['duration']:.2f}",
+                f"{t['sample_rate'] or 0:g}",
+                str(t["shape_sides"] or "-"),
+                "yes" if t["has_pose"] else "no",
+                t["source"],
+            )
         out.print(table)
         return 0
     for trial in info["list"]:
@@ -201,9 +266,11 @@ def info_command(path: Path, as_json: bool, **kwargs: Any) -> int:  # noqa: ANN4
 
 def _print_trial(trial: dict[str, Any]) -> None:
     meta = trial["meta"]
-    out.print(f"\n[bold]{trial['id']}[/bold]: {trial['samples']} samples, "
-              f"{trial['duration']:.3f} s at {trial['sample_rate'] or 0:g} Hz; "
-              f"pose: {'yes' if trial['has_pose'] else 'no'}")
+    out.print(
+        f"\n[bold]{trial['id']}[/bold]: {trial['samples']} samples, "
+        f"{trial['duration']:.3f} s at {trial['sample_rate'] or 0:g} Hz; "
+        f"pose: {'yes' if trial['has_pose'] else 'no'}"
+    )
     table = Table("channel", "unit", "min", "max")
     units = {"F": "N", "M": "N·m", "P": "m", "A": "rad"}
     for name, span in trial["ranges"].items():
@@ -216,8 +283,11 @@ def _print_trial(trial: dict[str, Any]) -> None:
     out.print(f"source: {source['file']} ({source['format']}); streams: {source['topics']}")
     out.print(f"units read: {source['units']}", markup=False)
     counts = meta["counts"]
-    out.print(f"read {counts['read']}, written {counts['written']}, merged {counts['merged']}, "
-              f"dropped {counts['dropped'] or 0}", markup=False)
+    out.print(
+        f"read {counts['read']}, written {counts['written']}, merged {counts['merged']}, "
+        f"dropped {counts['dropped'] or 0}",
+        markup=False,
+    )
     for key in ("shape_sides", "offset", "clearance", "sensor_frame", "labels", "user"):
         if meta.get(key):
             out.print(f"{key}: {meta[key]}", markup=False)
@@ -228,8 +298,9 @@ def _print_trial(trial: dict[str, Any]) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the exit code (0 ok, 1 bad input, 2 usage)."""
     try:
-        code = app.main(args=list(argv) if argv is not None else None, prog_name="ftlog",
-                        standalone_mode=False)
+        code = app.main(
+            args=list(argv) if argv is not None else None, prog_name="ftlog", standalone_mode=False
+        )
     except click.exceptions.Exit as exc:
         return int(exc.exit_code)
     except click.ClickException as exc:

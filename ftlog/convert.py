@@ -105,8 +105,7 @@ def walk(paths: Iterable[Path | str]) -> tuple[list[Path], list[str]]:
 
 def _is_folder_format(path: Path) -> bool:
     """Return True for a folder that is one recording itself (e.g. a ROS 2 bag)."""
-    return path.is_dir() and any(c.probe(path) for c in registry.converters().values()
-                                 if not c.suffixes)
+    return path.is_dir() and any(c.probe(path) for c in registry.converters().values() if not c.suffixes)
 
 
 def _root(stem: str, words: Sequence[str]) -> str | None:
@@ -206,12 +205,16 @@ def _commit(
         for row in result.rows:
             source = str(row["source_file"])
             if row["id"] in made:
-                result.error = (f"{job.path}: trial id {row['id']!r} was also made from "
-                                f"{made[row['id']]}; pass --meta id=NEW or rename one file")
+                result.error = (
+                    f"{job.path}: trial id {row['id']!r} was also made from "
+                    f"{made[row['id']]}; pass --meta id=NEW or rename one file"
+                )
             elif existing.get(row["id"], source) != source:
-                result.error = (f"{job.path}: trial id {row['id']!r} is already in {root} "
-                                f"from {existing[row['id']]}; pass --meta id=NEW or convert "
-                                "into another folder")
+                result.error = (
+                    f"{job.path}: trial id {row['id']!r} is already in {root} "
+                    f"from {existing[row['id']]}; pass --meta id=NEW or convert "
+                    "into another folder"
+                )
     if not result.ok:
         result.rows = []
         return
@@ -232,8 +235,7 @@ def _run(todo: list[Job], executor: Executor | None, jobs: int | None) -> Iterab
         yield from (convert_one(job) for job in todo)
         return
     own = executor is None
-    pool = executor or ProcessPoolExecutor(max_workers=min(jobs or os.cpu_count() or 1,
-                                                           len(todo)))
+    pool = executor or ProcessPoolExecutor(max_workers=min(jobs or os.cpu_count() or 1, len(todo)))
     try:
         futures: list[Future[InputResult]] = [pool.submit(convert_one, job) for job in todo]
         for future in futures:  # in input order: deterministic reports
@@ -262,8 +264,7 @@ def read_trials(
     base = str(fields.pop("id", id_base or stem))
     trials = []
     for trial in raw:
-        suffix = trial.meta.id[len(stem):] if trial.meta.id.startswith(stem) else (
-            "-" + trial.meta.id)
+        suffix = trial.meta.id[len(stem) :] if trial.meta.id.startswith(stem) else ("-" + trial.meta.id)
         changed = metadata.apply(trial.meta, fields).replaced(id=base + suffix)
         if changed.source.file == str(path):
             changed.source.file = str(path.resolve())
@@ -275,8 +276,9 @@ def convert_one(job: Job) -> InputResult:
     """Convert one input into trial files in its stage folder; never raises."""
     result = InputResult(path=str(job.path))
     try:
-        trials = read_trials(job.path, format=job.format, options=job.options, meta=job.meta,
-                             id_base=job.id_base)
+        trials = read_trials(
+            job.path, format=job.format, options=job.options, meta=job.meta, id_base=job.id_base
+        )
         job.stage.mkdir(exist_ok=True)
         result.rows = [Dataset(job.stage).write_file(trial) for trial in trials]
     except FtlogError as exc:

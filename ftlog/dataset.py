@@ -184,7 +184,7 @@ class Dataset:
         return [str(v) for v in self.index().column("id").to_pylist()]
 
     def __len__(self) -> int:
-        return self.index().num_rows
+        return int(self.index().num_rows)
 
     def __iter__(self) -> Iterator[Trial]:
         for file in self.index().column("file").to_pylist():

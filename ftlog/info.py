@@ -45,14 +45,22 @@ def describe_dataset(dataset: Dataset) -> dict[str, Any]:
     trials = []
     for row in rows:
         meta = json.loads(row["meta"])
-        trials.append({
-            "id": row["id"], "file": row["file"], "samples": row["samples"],
-            "duration": row["duration"], "sample_rate": row["sample_rate"],
-            "shape_sides": row["shape_sides"], "has_pose": row["has_pose"],
-            "offset": meta.get("offset"), "labels": json.loads(row["labels"]),
-            "source": row["source_file"], "format": row["source_format"],
-            "dropped": meta.get("counts", {}).get("dropped", {}),
-        })
+        trials.append(
+            {
+                "id": row["id"],
+                "file": row["file"],
+                "samples": row["samples"],
+                "duration": row["duration"],
+                "sample_rate": row["sample_rate"],
+                "shape_sides": row["shape_sides"],
+                "has_pose": row["has_pose"],
+                "offset": meta.get("offset"),
+                "labels": json.loads(row["labels"]),
+                "source": row["source_file"],
+                "format": row["source_format"],
+                "dropped": meta.get("counts", {}).get("dropped", {}),
+            }
+        )
     return {
         "kind": "dataset",
         "path": str(dataset.root),

@@ -149,8 +149,11 @@ def apply(meta: TrialMeta, fields: Mapping[str, Any]) -> TrialMeta:
         return meta
     changes: dict[str, Any] = {}
     offset = meta.offset or Offset()
-    offset_given = {k[len("offset_"):]: float(v) for k, v in fields.items()
-                    if k in ("offset_x", "offset_y", "offset_angle")}
+    offset_given = {
+        k[len("offset_") :]: float(v)
+        for k, v in fields.items()
+        if k in ("offset_x", "offset_y", "offset_angle")
+    }
     if offset_given:
         changes["offset"] = Offset(**{**offset.__dict__, **offset_given})
     labels = dict(meta.labels)
@@ -163,7 +166,7 @@ def apply(meta: TrialMeta, fields: Mapping[str, Any]) -> TrialMeta:
         elif key == "labels" and isinstance(value, dict):
             labels.update(value)
         elif key.startswith("label."):
-            labels[key[len("label."):]] = value
+            labels[key[len("label.") :]] = value
         elif key == "user" and isinstance(value, dict):
             user.update(value)
         else:

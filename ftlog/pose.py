@@ -12,7 +12,8 @@ Array = npt.NDArray[Any]
 
 def yaw_from_quaternion(x: Array, y: Array, z: Array, w: Array) -> Array:
     """Return the rotation about z (rad) of unit quaternions (x, y, z, w)."""
-    return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    yaw: Array = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return yaw
 
 
 def yaw_from_matrix(r11: Array, r21: Array) -> Array:

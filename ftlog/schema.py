@@ -35,8 +35,16 @@ DTYPES: dict[str, np.dtype[Any]] = {
     PHASE: np.dtype(np.int8),
     **{name: np.dtype(np.float64) for name in (*WRENCH, *POSE)},
 }
-UNITS = {TIME: "s", STAMP: "ns", **dict.fromkeys(FORCE, "N"), **dict.fromkeys(TORQUE, "N·m"),
-         **dict.fromkeys(POSITION, "m"), "Az": "rad", COUNTER: "", PHASE: ""}
+UNITS = {
+    TIME: "s",
+    STAMP: "ns",
+    **dict.fromkeys(FORCE, "N"),
+    **dict.fromkeys(TORQUE, "N·m"),
+    **dict.fromkeys(POSITION, "m"),
+    "Az": "rad",
+    COUNTER: "",
+    PHASE: "",
+}
 PHASES = {0: "non-contact", 1: "transient", 2: "steady"}
 
 Array = npt.NDArray[Any]
@@ -141,7 +149,7 @@ class TrialMeta:
         except TypeError as exc:
             raise SchemaError(f"trial metadata does not fit the schema: {exc}") from exc
 
-    def replaced(self, **changes: Any) -> TrialMeta:
+    def replaced(self, **changes: Any) -> TrialMeta:  # noqa: ANN401 - fields of many types
         """Return a copy with some fields changed."""
         return replace(self, **changes)
 
@@ -176,11 +184,8 @@ class Trial:
             return NotImplemented
         return (
             self.meta == other.meta
-            and list(self._columns) == list(other._columns)
-            and all(
-                np.array_equal(self._columns[k], other._columns[k], equal_nan=k in POSE)
-                for k in self._columns
-            )
+            and self.columns == other.columns
+            and all(np.array_equal(self._columns[k], other[k], equal_nan=k in POSE) for k in self._columns)
         )
 
     __hash__ = None  # type: ignore[assignment]
@@ -233,9 +238,7 @@ class Trial:
 def _validated(columns: Mapping[str, Array]) -> dict[str, Array]:
     unknown = [k for k in columns if k not in DTYPES]
     if unknown:
-        raise SchemaError(
-            f"unknown column {unknown[0]!r}; the schema has {', '.join(COLUMNS)}"
-        )
+        raise SchemaError(f"unknown column {unknown[0]!r}; the schema has {', '.join(COLUMNS)}")
     for name in REQUIRED:
         if name not in columns:
             raise SchemaError(f"column {name!r} is missing; required: {', '.join(REQUIRED)}")
@@ -245,16 +248,12 @@ def _validated(columns: Mapping[str, Array]) -> dict[str, Array]:
         if array.ndim != 1:
             raise SchemaError(f"column {name!r} must be 1-D, got shape {array.shape}")
         if array.dtype != DTYPES[name]:
-            raise SchemaError(
-                f"column {name!r} has dtype {array.dtype}, expected {DTYPES[name]}"
-            )
+            raise SchemaError(f"column {name!r} has dtype {array.dtype}, expected {DTYPES[name]}")
         arrays[name] = array
     n = len(arrays[TIME])
     for name, array in arrays.items():
         if len(array) != n:
-            raise SchemaError(
-                f"column {name!r} has {len(array)} rows, column 't' has {n}"
-            )
+            raise SchemaError(f"column {name!r} has {len(array)} rows, column 't' has {n}")
     if COUNTER not in arrays:
         arrays[COUNTER] = np.arange(n, dtype=np.int64)
     for name in POSE:
@@ -273,9 +272,7 @@ def _check_values(arrays: dict[str, Array]) -> None:
         bad = ~np.isfinite(arrays[name])
         if bad.any():
             row = _first(bad)
-            raise SchemaError(
-                f"column {name!r} has a non-finite value ({arrays[name][row]}) at row {row}"
-            )
+            raise SchemaError(f"column {name!r} has a non-finite value ({arrays[name][row]}) at row {row}")
     for name in POSE:
         bad = np.isinf(arrays[name])
         if bad.any():
@@ -284,9 +281,7 @@ def _check_values(arrays: dict[str, Array]) -> None:
     back = np.diff(t) < 0
     if back.any():
         row = _first(back) + 1
-        raise SchemaError(
-            f"column 't' goes backwards at row {row} ({t[row - 1]!r} -> {t[row]!r})"
-        )
+        raise SchemaError(f"column 't' goes backwards at row {row} ({t[row - 1]!r} -> {t[row]!r})")
     if STAMP in arrays:
         back = np.diff(arrays[STAMP]) < 0
         if back.any():

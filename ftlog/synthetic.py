@@ -29,7 +29,7 @@ def make_trial(
 ) -> Trial:
     """Return one synthetic push trial: approach, contact, transient, 30 N steady push.
 
-    `offset` is (x m, y m, angle rad) of the peg from the hole. The moments follow r × F of a
+    `offset` is (x m, y m, angle rad) of the peg from the hole. The moments follow r x F of a
     push at the offset (+x gives +My, +y gives -Mx), the lateral forces a small fraction of the
     push against the offset, Mz the angle. Ground truth goes into `meta.user`.
     """
@@ -61,8 +61,10 @@ def make_trial(
         "t": t,
         "cont": np.arange(n, dtype=np.int64),
         "stamp_ns": START_NS + seed * 60_000_000_000 + np.round(t * 1e9).astype(np.int64),
-        **{name: np.ascontiguousarray(wrench[:, i]) for i, name in
-           enumerate(("Fx", "Fy", "Fz", "Mx", "My", "Mz"))},
+        **{
+            name: np.ascontiguousarray(wrench[:, i])
+            for i, name in enumerate(("Fx", "Fy", "Fz", "Mx", "My", "Mz"))
+        },
         "Px": np.full(n, x),
         "Py": np.full(n, y),
         "Pz": height,
@@ -77,7 +79,11 @@ def make_trial(
         sample_rate=rate,
         source=Source(format="synthetic", notes=["analytic model of ftlog.synthetic"]),
         counts=Counts(read={"synthetic": n}, written=n),
-        user={"synthetic": True, "seed": seed, "true_contact_time": float(tc),
-              "true_settling_time": float(settle)},
+        user={
+            "synthetic": True,
+            "seed": seed,
+            "true_contact_time": float(tc),
+            "true_settling_time": float(settle),
+        },
     )
     return Trial(columns, meta)

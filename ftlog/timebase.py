@@ -67,7 +67,7 @@ def from_values(values: Array, unit: str | None, *, name: str, how: str = "given
         how = "guessed from magnitude" if epoch else "assumed"
     key = unit.lower().replace("µ", "u")
     factor("time", unit)  # raises on an unknown unit
-    if key in ("sec",):
+    if key == "sec":
         key = "s"
     stamp = None
     if epoch is not None:

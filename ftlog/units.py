@@ -21,14 +21,28 @@ FACTORS: dict[str, dict[str, float]] = {
         "lbfft": 1.3558179483314004,
     },
     "length": {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6, "in": 0.0254, "ft": 0.3048},
-    "angle": {"rad": 1.0, "radian": 1.0, "radians": 1.0, "deg": math.pi / 180.0,
-              "degree": math.pi / 180.0, "degrees": math.pi / 180.0},
+    "angle": {
+        "rad": 1.0,
+        "radian": 1.0,
+        "radians": 1.0,
+        "deg": math.pi / 180.0,
+        "degree": math.pi / 180.0,
+        "degrees": math.pi / 180.0,
+    },
     "time": {"s": 1.0, "sec": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9},
 }
 SI_NAMES = {"force": "N", "torque": "N·m", "length": "m", "angle": "rad", "time": "s"}
 # Channel letters a user may write instead of the quantity: --units P=mm,A=deg.
-ALIASES = {"f": "force", "m": "torque", "t": "time", "p": "length", "a": "angle",
-           "position": "length", "moment": "torque", "rotation": "angle"}
+ALIASES = {
+    "f": "force",
+    "m": "torque",
+    "t": "time",
+    "p": "length",
+    "a": "angle",
+    "position": "length",
+    "moment": "torque",
+    "rotation": "angle",
+}
 
 
 def normalize_unit(text: str) -> str:
@@ -44,9 +58,7 @@ def factor(quantity: str, unit: str) -> float:
         raise SchemaError(f"unknown quantity {quantity!r}; known: {', '.join(FACTORS)}")
     key = normalize_unit(unit)
     if key not in table:
-        raise SchemaError(
-            f"unknown {quantity} unit {unit!r}; known: {', '.join(sorted(table))}"
-        )
+        raise SchemaError(f"unknown {quantity} unit {unit!r}; known: {', '.join(sorted(table))}")
     return table[key]
 
 

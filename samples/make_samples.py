@@ -29,11 +29,12 @@ def _fmt(values: np.ndarray, digits: int) -> list[str]:
 
 
 def write_paper(folder: Path) -> None:
-    """The paper's per-trial layout: Fx..Mz N and N·m, Px..Pz mm, Az deg, t s, cont."""
+    """Write the paper's per-trial layout: Fx..Mz N and N·m, Px..Pz mm, Az deg, t s, cont."""
     folder.mkdir(parents=True, exist_ok=True)
     for sides, x, y, angle, seed in PAPER_TRIALS:
-        trial = make_trial(shape_sides=sides, offset=(x / 1e3, y / 1e3, np.deg2rad(angle)),
-                           seed=seed, duration=8.0)
+        trial = make_trial(
+            shape_sides=sides, offset=(x / 1e3, y / 1e3, np.deg2rad(angle)), seed=seed, duration=8.0
+        )
         name = f"peg{sides}_x{x:+.1f}_y{y:+.1f}_a{angle:+.0f}"
         cols = {
             **{k: _fmt(trial[k], 2 if k[0] == "F" else 3) for k in ("Fx", "Fy", "Fz")},
@@ -56,7 +57,7 @@ def write_paper(folder: Path) -> None:
 
 
 def write_rostopic(folder: Path) -> None:
-    """A `rostopic echo -p /ft_sensor/wrench` export: ns times, header fields, nested names."""
+    """Write a `rostopic echo -p /ft_sensor/wrench` export: ns times, header fields, nested names."""
     folder.mkdir(parents=True, exist_ok=True)
     trial = make_trial(shape_sides=4, offset=(0.003, 0.0, 0.0), seed=6, duration=6.0)
     stamp = trial["stamp_ns"]
@@ -72,10 +73,9 @@ def write_rostopic(folder: Path) -> None:
 
 
 def write_plotjuggler(folder: Path) -> None:
-    """A PlotJuggler CSV export: `__time` in s, one column per field, pose at half the rate."""
+    """Write a PlotJuggler CSV export: `__time` in s, one column per field, pose at half the rate."""
     folder.mkdir(parents=True, exist_ok=True)
-    trial = make_trial(shape_sides=5, offset=(-0.003, 0.0045, np.deg2rad(3.0)), seed=7,
-                       duration=6.0)
+    trial = make_trial(shape_sides=5, offset=(-0.003, 0.0045, np.deg2rad(3.0)), seed=7, duration=6.0)
     ft = [f"/ft_sensor/wrench/{p}/{a}" for p in ("force", "torque") for a in "xyz"]
     pose = [f"/peg_pose/pose/position/{a}" for a in "xyz"]
     pose += [f"/peg_pose/pose/orientation/{a}" for a in "xyzw"]
@@ -85,12 +85,10 @@ def write_plotjuggler(folder: Path) -> None:
     quat = ["0.000000", "0.000000", f"{np.sin(half):.6f}", f"{np.cos(half):.6f}"]
     wrench = trial.wrench
     for i in range(len(trial)):
-        lines.append(",".join([f"{seconds[i]:.6f}", *[f"{v:.4f}" for v in wrench[i]],
-                               *[""] * len(pose)]))
+        lines.append(",".join([f"{seconds[i]:.6f}", *[f"{v:.4f}" for v in wrench[i]], *[""] * len(pose)]))
         if i % 2 == 0:  # the pose topic, 50 Hz, 4 ms after the F/T sample, on its own row
             position = [f"{trial[k][i]:.6f}" for k in ("Px", "Py", "Pz")]
-            lines.append(",".join([f"{seconds[i] + 0.004:.6f}", *[""] * len(ft), *position,
-                                   *quat]))
+            lines.append(",".join([f"{seconds[i] + 0.004:.6f}", *[""] * len(ft), *position, *quat]))
     (folder / "push_plotjuggler.csv").write_text("\n".join(lines) + "\n")
 
 

@@ -1,0 +1,43 @@
+# ftlog: `make demo` sets up and converts the bundled samples; `make test` sets up and runs every check.
+PYTHON ?= python3
+VENV ?= .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: setup demo test lint typecheck pytest bench clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet -e ".[dev]"
+	touch $(STAMP)
+
+setup: $(STAMP)
+
+demo: $(STAMP)
+	rm -rf demo-dataset
+	$(BIN)/ftlog convert samples -o demo-dataset
+	$(BIN)/ftlog info demo-dataset
+
+lint: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+
+# mypy sees ftlog.converters and ftlog.blueprints where they install: a tree of links.
+typecheck: $(STAMP)
+	rm -rf build/typecheck && mkdir -p build/typecheck/ftlog
+	ln -s $(CURDIR)/ftlog/* build/typecheck/ftlog/
+	ln -s $(CURDIR)/converters build/typecheck/ftlog/converters
+	ln -s $(CURDIR)/blueprints build/typecheck/ftlog/blueprints
+	cd build/typecheck && $(CURDIR)/$(BIN)/mypy --config-file $(CURDIR)/pyproject.toml -p ftlog
+
+pytest: $(STAMP)
+	$(BIN)/pytest
+
+test: lint typecheck pytest
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/bench_csv.py
+
+clean:
+	rm -rf build dist demo-dataset *.egg-info
