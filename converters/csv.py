@@ -513,23 +513,22 @@ class _Builder:
         self.no_trial = 0
 
     def trials(self) -> Iterator[Trial]:
-        n = self.table.num_rows
-        wrench = np.empty((n, 6))
-        for i, channel in enumerate(WRENCH):
+        wrench: list[Array] = []
+        for channel in WRENCH:
             column = self.plan.wrench[channel]
             f, unit, origin = _unit_factor(column, channel, self.units)
             self.applied[QUANTITY[channel]] = f"{unit} ({origin})"
-            wrench[:, i] = _floats(self.table.column(column)) * f
+            values = _floats(self.table.column(column))
+            wrench.append(values * f if f != 1.0 else values)
         pose = _pose_values(self.table, self.plan, self.units)
         for channel in pose:
             if self.plan.orientation in ("Az", "rpy") or channel in POSITION:
                 column = self.plan.pose.get(channel) or self.plan.pose.get("yaw", "")
                 _, unit, origin = _unit_factor(column, channel, self.units)
                 self.applied[QUANTITY[channel]] = f"{unit} ({origin})"
-        timebase = self._timebase(n)
-        trial_ids = self._trial_values(n)
+        timebase = self._timebase(self.table.num_rows)
         first = True
-        for value, rows in trial_ids:
+        for value, rows in self._trial_values():
             yield self._trial(value, rows, wrench, pose, timebase, extra_dropped=first)
             first = False
 
@@ -554,9 +553,10 @@ class _Builder:
             return from_index(raw, self.rate)
         return from_values(raw, unit, name=column, how=how)
 
-    def _trial_values(self, n: int) -> list[tuple[str | None, Array]]:
+    def _trial_values(self) -> list[tuple[str | None, Array | None]]:
+        """Return (trial value, its rows) per trial; rows None means every row."""
         if self.plan.trial is None:
-            return [(None, np.arange(n))]
+            return [(None, None)]
         values = self.table.column(self.plan.trial).cast(pa.string()).to_numpy(zero_copy_only=False)
         known = np.array([v is not None and v != "" for v in values], dtype=bool)
         order: dict[str, list[int]] = {}
@@ -568,22 +568,26 @@ class _Builder:
     def _trial(
         self,
         value: str | None,
-        rows: Array,
-        wrench: Array,
+        rows: Array | None,
+        wrench: list[Array],
         pose: dict[str, Array],
         timebase: Timebase,
         *,
         extra_dropped: bool,
     ) -> Trial:
         dropped: dict[str, int] = {}
-        t = timebase.t[rows]
-        w = wrench[rows]
-        finite = np.isfinite(w)
+        t = _take(timebase.t, rows)
+        w = [_take(values, rows) for values in wrench]
         has_time = np.isfinite(t)
-        full = finite.all(axis=1) & has_time
-        none = ~finite.any(axis=1)
-        pose_rows = {k: v[rows] for k, v in pose.items()}
-        pose_ok = np.zeros(len(rows), dtype=bool)
+        full = has_time.copy()
+        some = np.zeros(len(t), dtype=bool)
+        for values in w:
+            finite = np.isfinite(values)
+            full &= finite
+            some |= finite
+        none = ~some
+        pose_rows = {k: _take(v, rows) for k, v in pose.items()}
+        pose_ok = np.zeros(len(t), dtype=bool)
         for values in pose_rows.values():
             pose_ok |= np.isfinite(values)
         merged = none & pose_ok & has_time
@@ -591,40 +595,32 @@ class _Builder:
             merged[:] = False
         _count(dropped, "no time value", ~has_time)
         _count(dropped, "no F/T values in the row", none & has_time & ~merged)
-        _count(dropped, "incomplete or unparseable F/T values", ~full & ~none & has_time)
+        _count(dropped, "incomplete or unparseable F/T values", ~full & some & has_time)
         if extra_dropped:
             _add(dropped, "malformed row (wrong number of cells)", self.malformed)
             _add(dropped, "no trial id value", self.no_trial)
-        keep = np.flatnonzero(full)
-        order = np.argsort(t[keep], kind="stable")
         notes = list(self.plan.notes)
-        if np.any(np.diff(order) < 0):
-            notes.append(f"{int(np.sum(np.diff(t[keep]) < 0))} rows out of time order were sorted")
-        keep = keep[order]
-        duplicate = np.zeros(len(keep), dtype=bool)
-        if len(keep) > 1:
-            same_t = np.diff(t[keep]) == 0
-            same_w = np.all(w[keep][1:] == w[keep][:-1], axis=1)
-            duplicate[1:] = same_t & same_w
-        _count(dropped, "duplicate row (same time and values)", duplicate)
-        keep = keep[~duplicate]
-        if len(keep) == 0:
+        keep = _kept(t, w, full, dropped, notes)
+        n_rows = len(t)
+        if (len(t) if keep is None else len(keep)) == 0:
             raise FormatError(
                 f"{self.path}: no complete F/T rows"
                 + (f" for trial {value!r}" if value else "")
                 + f" ({', '.join(f'{k}: {v}' for k, v in dropped.items())})"
             )
-        columns: dict[str, Array] = {TIME: t[keep] - t[keep][0]}
+        kept_t = _take(t, keep)
+        columns: dict[str, Array] = {TIME: kept_t - kept_t[0]}
         if self.plan.cont:
-            cont = _floats(self.table.column(self.plan.cont))[rows][keep]
+            cont = _take(_take(_floats(self.table.column(self.plan.cont)), rows), keep)
             if np.all(np.isfinite(cont)):
                 columns[COUNTER] = cont.astype(np.int64)
         if timebase.stamp_ns is not None:
-            columns[STAMP] = timebase.stamp_ns[rows][keep]
-        for i, channel in enumerate(WRENCH):
-            columns[channel] = np.ascontiguousarray(w[keep, i])
+            columns[STAMP] = _take(_take(timebase.stamp_ns, rows), keep)
+        for channel, values in zip(WRENCH, w, strict=True):
+            columns[channel] = _take(values, keep)
         columns.update(self._pose_at(pose_rows, t, keep, pose_ok, timebase, rows, notes))
-        read = {self.path.name: len(rows) + (self.malformed + self.no_trial if extra_dropped else 0)}
+        written = len(kept_t)
+        read = {self.path.name: n_rows + (self.malformed + self.no_trial if extra_dropped else 0)}
         merged_count = int(merged.sum())
         if self.pose_source is not None:
             read[self.pose_source.name] = self.pose_source.rows
@@ -634,7 +630,7 @@ class _Builder:
                 f"incomplete pose row ({self.pose_source.name})",
                 self.pose_source.rows - self.pose_source.complete,
             )
-        counts = Counts(read=read, written=len(keep), merged=merged_count, dropped=dropped)
+        counts = Counts(read=read, written=written, merged=merged_count, dropped=dropped)
         trial_id = self.path.stem if value is None else f"{self.path.stem}-{value}"
         if self.plan.trial == BLOCK_COL and value is not None:
             trial_id = f"{self.path.stem}-{int(value):03d}"
@@ -647,7 +643,7 @@ class _Builder:
         frame = None
         if self.plan.frame:
             frames = self.table.column(self.plan.frame).cast(pa.string()).to_numpy(zero_copy_only=False)
-            frame = next((str(f) for f in frames[rows] if f), None)
+            frame = next((str(f) for f in _take(frames, rows) if f), None)
         meta = TrialMeta(
             id=trial_id,
             sensor_frame=frame,
@@ -665,10 +661,10 @@ class _Builder:
         self,
         pose_rows: dict[str, Array],
         t: Array,
-        keep: Array,
+        keep: Array | None,
         pose_ok: Array,
         timebase: Timebase,
-        rows: Array,
+        rows: Array | None,
         notes: list[str],
     ) -> dict[str, Array]:
         """Return the pose at the kept F/T samples: same rows, or interpolated (never past the ends)."""
@@ -681,10 +677,10 @@ class _Builder:
                     "other relative; they cannot be aligned"
                 )
             if timebase.stamp_ns is not None and source.timebase.stamp_ns is not None:
-                at = (timebase.stamp_ns[rows][keep] - source.timebase.stamp_ns.min()) / 1e9
+                at = (_take(_take(timebase.stamp_ns, rows), keep) - source.timebase.stamp_ns.min()) / 1e9
                 times = (source.timebase.stamp_ns - source.timebase.stamp_ns.min()) / 1e9
             else:
-                at, times = t[keep], source.timebase.t
+                at, times = _take(t, keep), source.timebase.t
                 notes.append("F/T and pose file aligned on their relative times")
             for channel, values in source.values.items():
                 out[channel] = resample(times, values, at, angle=channel == "Az")
@@ -695,12 +691,42 @@ class _Builder:
         same_rows = self.plan.pose_group == self.plan.wrench_group
         for channel, values in pose_rows.items():
             if same_rows:
-                out[channel] = np.ascontiguousarray(values[keep])
+                out[channel] = _take(values, keep)
             else:
-                out[channel] = resample(t[pose_ok], values[pose_ok], t[keep], angle=channel == "Az")
+                out[channel] = resample(t[pose_ok], values[pose_ok], _take(t, keep), angle=channel == "Az")
         if not same_rows:
             notes.append(f"pose group {self.plan.pose_group!r} interpolated onto F/T times")
         return out
+
+
+def _take(values: Array, index: Array | None) -> Array:
+    """Return values[index]; None stands for every row (no copy)."""
+    return values if index is None else values[index]
+
+
+def _kept(
+    t: Array, wrench: list[Array], full: Array, dropped: dict[str, int], notes: list[str]
+) -> Array | None:
+    """Return the rows to keep, in time order, without exact duplicates; None for all rows as they are."""
+    keep = None if full.all() else np.flatnonzero(full)
+    kept_t = _take(t, keep)
+    if not np.all(kept_t[1:] >= kept_t[:-1]):
+        order = np.argsort(kept_t, kind="stable")
+        notes.append(f"{int(np.sum(np.diff(kept_t) < 0))} rows out of time order were sorted")
+        keep = order if keep is None else keep[order]
+        kept_t = t[keep]
+    same_t = np.flatnonzero(kept_t[1:] == kept_t[:-1])
+    if len(same_t):
+        index = np.arange(len(t)) if keep is None else keep
+        same = np.ones(len(same_t), dtype=bool)
+        for values in wrench:
+            same &= values[index[same_t + 1]] == values[index[same_t]]
+        duplicate = np.zeros(len(index), dtype=bool)
+        duplicate[same_t[same] + 1] = True
+        _count(dropped, "duplicate row (same time and values)", duplicate)
+        if duplicate.any():
+            keep = index[~duplicate]
+    return keep
 
 
 def _count(dropped: dict[str, int], reason: str, mask: Array) -> None:

@@ -199,7 +199,12 @@ def pick_group(
     for group in groups.values():
         if group.name.strip("/") == stripped:
             return group
-    found = ", ".join(repr(g) for g in groups) or "none"
+    relevant = [
+        g.name
+        for g in groups.values()
+        if (kind == "pose" and g.pose_channels()) or (kind != "pose" and any(c in g.channels for c in WRENCH))
+    ]
+    found = ", ".join(repr(g) for g in relevant) or "none"
     raise FormatError(
         f"{path}: no column group {wanted!r} for {kind}; groups found: {found} "
         f"(columns: {describe_columns(names)})"

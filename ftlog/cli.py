@@ -167,6 +167,7 @@ def convert_command(
         TimeElapsedColumn(),
         console=err,
         transient=True,
+        disable=not err.is_terminal,
     )
     with progress:
         task = progress.add_task("converting", total=None)
@@ -174,7 +175,12 @@ def convert_command(
         def done(result: InputResult) -> None:
             progress.update(task, advance=1, description=Path(result.path).name)
 
-        report = convert(inputs, out, format=format_, options=options, meta=spec, jobs=jobs, on_result=done)
+        def start(total: int) -> None:
+            progress.update(task, total=total)
+
+        report = convert(
+            inputs, out, format=format_, options=options, meta=spec, jobs=jobs, on_start=start, on_result=done
+        )
     _print_report(report, verbose=verbose)
     return 0 if report.ok else 1
 

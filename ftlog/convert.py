@@ -159,14 +159,19 @@ def convert(
     meta: metadata.MetaSpec | None = None,
     executor: Executor | None = None,
     jobs: int | None = None,
+    on_start: Callable[[int], None] | None = None,
     on_result: Callable[[InputResult], None] | None = None,
 ) -> ConvertReport:
     """Convert inputs (files, folders) into the dataset folder `out`; return what happened.
 
     Each input is read and written by one task of `executor` (a local process pool by default;
     any `concurrent.futures.Executor` such as a cluster's works). One bad input does not stop
-    the others: its error is in the report. The index is updated once, at the end.
+    the others: its error is in the report. Workers write into hidden stage folders; their
+    files are moved into place as each input finishes, and the index is updated at the end.
+    `on_start(n)` is told the number of inputs, `on_result` each result as it comes.
     """
+    if format is not None:
+        registry.get(format)  # an unknown format is a usage error, before any work
     inputs, skipped = walk(paths)
     dataset = Dataset.create(out)
     report = ConvertReport(out=dataset.root, skipped=skipped)
@@ -183,6 +188,8 @@ def convert(
         job_options = {**given, "pose_file": pairs[path]} if path in pairs else given
         stage = dataset.root / f"{STAGE_PREFIX}{os.getpid()}-{i}"
         todo.append(Job(path, stage, base, format, job_options, spec))
+    if on_start is not None:
+        on_start(len(todo))
     made: dict[str, str] = {}
     try:
         for job, result in zip(todo, _run(todo, executor, jobs), strict=True):

@@ -42,7 +42,7 @@ def make_trial(
     damp = np.exp(-after / settle_tau)
     step = np.where(touching, 1.0 - damp * np.cos(2 * np.pi * ring_hz * after), 0.0)
     bump = np.where(touching, damp * np.sin(2 * np.pi * ring_hz * after), 0.0)
-    x, y, angle = offset
+    x, y, angle = (float(v) for v in offset)
     fz = -PUSH_FORCE * step
     fx = -0.8 * PUSH_FORCE * x / 0.0085 * 0.1 * step + 2.0 * np.sign(x) * bump
     fy = -0.8 * PUSH_FORCE * y / 0.0085 * 0.1 * step + 2.0 * np.sign(y) * bump

@@ -1,0 +1,147 @@
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+import ftlog
+from ftlog import dataset as dataset_module
+from ftlog.dataset import INDEX, Dataset, file_name, read_meta, read_trial, write_trial
+from ftlog.errors import DatasetError
+from ftlog.schema import Offset, Trial, TrialMeta
+from ftlog.synthetic import make_trial
+
+
+def awkward_trial() -> Trial:
+    """Floats that a lossy path would change: subnormals, -0.0, huge, many digits; NaN pose."""
+    rng = np.random.default_rng(0)
+    n = 257
+    cols = {
+        "t": np.cumsum(rng.uniform(0.001, 0.02, n)),
+        "cont": np.arange(n, dtype=np.int64) * 3,
+        "stamp_ns": 1_700_000_000_123_456_789 + np.arange(n, dtype=np.int64) * 10_000_001,
+    }
+    for name in ("Fx", "Fy", "Fz", "Mx", "My", "Mz"):
+        cols[name] = rng.normal(0, 10, n)
+    cols["Fx"][:4] = [5e-324, -0.0, 1.7976931348623157e308, 0.1 + 0.2]
+    cols["Px"] = np.where(np.arange(n) < 100, rng.normal(0, 1e-3, n), np.nan)
+    cols["Az"] = np.full(n, np.nan)
+    cols["phase"] = np.repeat(np.array([0, 1, 2], dtype=np.int8), [50, 50, n - 100])
+    meta = TrialMeta(
+        id="awkward trial/é",
+        shape_sides=6,
+        offset=Offset(0.0015, -0.0030000000000000001, 0.08726646259971647),
+        clearance=0.0005,
+        sensor_frame="ft150",
+        sample_rate=100.0,
+        phase_boundaries={"contact": 0.5, "steady": 1.0},
+        labels={"t1": "move left", "shape": 6},
+        user={"operator": "kim", "nested": {"a": [1, 2.5]}},
+    )
+    return Trial(cols, meta)
+
+
+def test_round_trip_is_bit_exact(tmp_path):
+    trial = awkward_trial()
+    path = tmp_path / "t.parquet"
+    write_trial(trial, path)
+    back = read_trial(path)
+    assert back == trial
+    for name in trial.columns:
+        assert back[name].dtype == trial[name].dtype
+        assert back[name].tobytes() == trial[name].tobytes()
+    assert read_meta(path) == trial.meta
+
+
+def test_dataset_write_index_and_replace_one(tmp_path):
+    trials = [make_trial(seed=s, offset=(s * 1e-3, 0.0, 0.0)) for s in range(3)]
+    ds = ftlog.save(trials, tmp_path / "ds")
+    assert ds.ids() == sorted(t.meta.id for t in trials)
+    index = ds.index().to_pandas()
+    assert list(index["samples"]) == [len(t) for t in trials]
+    assert index["offset_x"].tolist() == pytest.approx([0.0, 0.001, 0.002])
+    before = {p.name: p.stat().st_mtime_ns for p in (tmp_path / "ds").iterdir()}
+    changed = make_trial(seed=1, offset=(0.009, 0.0, 0.0), trial_id=trials[1].meta.id)
+    ds.write([changed])
+    after = {p.name: p.stat().st_mtime_ns for p in (tmp_path / "ds").iterdir()}
+    assert after[file_name(trials[0].meta.id)] == before[file_name(trials[0].meta.id)]
+    assert after[file_name(trials[2].meta.id)] == before[file_name(trials[2].meta.id)]
+    assert ds[trials[1].meta.id] == changed
+    assert len(ds) == 3
+    assert ds.index().to_pandas()["offset_x"].tolist() == pytest.approx([0.0, 0.009, 0.002])
+    assert [t.meta.id for t in ds] == ds.ids()
+
+
+def test_dataset_reads_without_ftlog(tmp_path):
+    """The folder is usable with plain pandas and pyarrow: ftlog is made unimportable."""
+    ftlog.save([make_trial(seed=s) for s in range(2)], tmp_path / "ds")
+    script = f"""
+import sys, json
+sys.modules["ftlog"] = None
+import pandas as pd, pyarrow.parquet as pq
+index = pd.read_parquet({str(tmp_path / "ds" / INDEX)!r})
+trial = pd.read_parquet({str(tmp_path / "ds")!r} + "/" + index["file"][0])
+meta = json.loads(pq.read_schema({str(tmp_path / "ds")!r} + "/" + index["file"][0]).metadata[b"ftlog"])
+print(json.dumps([len(index), len(trial), list(trial.columns), meta["id"], float(trial["Fz"].min())]))
+"""
+    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True)
+    rows, samples, cols, trial_id, fz_min = json.loads(result.stdout)
+    first = make_trial(seed=0)
+    assert rows == 2
+    assert samples == len(first)
+    assert cols == list(first.columns)
+    assert trial_id == first.meta.id
+    assert fz_min == first["Fz"].min()
+
+
+def test_write_is_atomic(tmp_path, monkeypatch):
+    ds = ftlog.save(make_trial(seed=0), tmp_path / "ds")
+    good = (tmp_path / "ds" / file_name("synthetic-n4-s0")).read_bytes()
+
+    def crash(table, where, **kwargs):
+        with open(where, "wb") as half:
+            half.write(b"PAR1 half a file")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(dataset_module.pq, "write_table", crash)
+    with pytest.raises(KeyboardInterrupt):
+        ds.write([make_trial(seed=0, offset=(0.005, 0, 0))])
+    names = sorted(p.name for p in (tmp_path / "ds").iterdir())
+    assert names == [INDEX, file_name("synthetic-n4-s0")]
+    assert (tmp_path / "ds" / file_name("synthetic-n4-s0")).read_bytes() == good
+
+
+def test_unsafe_ids_get_safe_unique_file_names():
+    assert file_name("peg4_x+1.5") != file_name("peg4_x-1.5")
+    assert file_name("a/b") != file_name("a_b")
+    assert file_name("index").endswith(".parquet")
+    assert file_name("index") != INDEX
+    assert "/" not in file_name("../../etc/passwd")
+
+
+def test_reindex_rebuilds_from_footers(tmp_path):
+    ds = ftlog.save([make_trial(seed=s) for s in range(3)], tmp_path / "ds")
+    (tmp_path / "ds" / INDEX).unlink()
+    assert ds.reindex() == 3
+    assert len(ds) == 3
+
+
+def test_errors_name_the_file(tmp_path):
+    bad = tmp_path / "x.parquet"
+    bad.write_bytes(b"not parquet")
+    with pytest.raises(DatasetError, match="x.parquet: not a readable Parquet file"):
+        read_trial(bad)
+    plain = tmp_path / "plain.parquet"
+    pq.write_table(make_trial().to_pandas().pipe(__import__("pyarrow").Table.from_pandas), plain)
+    with pytest.raises(DatasetError, match="without ftlog metadata"):
+        read_trial(plain)
+    with pytest.raises(DatasetError, match="no trial 'nope'"):
+        ftlog.save(make_trial(), tmp_path / "ds")["nope"]
+
+
+def test_create_refuses_a_foreign_folder(tmp_path):
+    (tmp_path / "notes.txt").write_text("mine")
+    with pytest.raises(DatasetError, match="is not an ftlog dataset"):
+        Dataset.create(tmp_path)
