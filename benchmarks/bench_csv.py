@@ -59,13 +59,15 @@ def main() -> None:
                 start = time.perf_counter()
                 run(csv, target)
                 times[name].append(time.perf_counter() - start)
-        (trial,) = Dataset(work / f"out-0-ftlog")
+        (trial,) = Dataset(work / "out-0-ftlog")
         assert len(trial) == args.rows
         medians = {name: statistics.median(ts) for name, ts in times.items()}
         for name, median in medians.items():
             rate = args.rows / median
-            print(f"{name:30s} median {median:6.3f} s  ({rate / 1e6:5.2f} M samples/s)  runs: "
-                  + " ".join(f"{t:.3f}" for t in times[name]))
+            print(
+                f"{name:30s} median {median:6.3f} s  ({rate / 1e6:5.2f} M samples/s)  runs: "
+                + " ".join(f"{t:.3f}" for t in times[name])
+            )
         ratio = medians["ftlog convert"] / medians["pandas read_csv + to_parquet"]
         print(f"ratio ftlog / anchor: {ratio:.2f} (target <= 1.5)")
     finally:

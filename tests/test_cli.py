@@ -53,8 +53,10 @@ def test_one_bad_input_does_not_stop_the_others(cli, tmp_path):
     assert run.code == 1
     errors = [line for line in run.err.splitlines() if line.startswith("ftlog: error:")]
     assert errors == [
-        f"ftlog: error: {bad}: no force/torque columns found; columns: 'a', 'b'; "
-        "name them with --map Fx=COL,Fy=COL,Fz=COL,Mx=COL,My=COL,Mz=COL"
+        (
+            f"ftlog: error: {bad}: no force/torque columns found; columns: 'a', 'b'; "
+            "name them with --map Fx=COL,Fy=COL,Fz=COL,Mx=COL,My=COL,Mz=COL"
+        )
     ]
     assert Dataset(tmp_path / "ds").ids() == ["good"]
     assert "1 of 2 inputs failed" in run.out
@@ -105,7 +107,14 @@ def test_version_and_help_of_every_command(cli):
 
 def test_python_dash_m(tmp_path):
     result = subprocess.run(
-        [sys.executable, "-m", "ftlog", "info", str(SAMPLES / "rostopic" / "push_rostopic_wrench.csv"), "--json"],
+        [
+            sys.executable,
+            "-m",
+            "ftlog",
+            "info",
+            str(SAMPLES / "rostopic" / "push_rostopic_wrench.csv"),
+            "--json",
+        ],
         capture_output=True,
         text=True,
         check=False,

@@ -81,7 +81,10 @@ def test_same_stems_in_one_run_get_folder_qualified_ids(tmp_path):
     assert trial_ids(paths)[0].endswith("day1-push")
     report = convert([tmp_path], tmp_path / "ds")
     assert report.ok
-    assert [i.rsplit("-", 2)[-2:] for i in Dataset(tmp_path / "ds").ids()] == [["day1", "push"], ["day2", "push"]]
+    assert [i.rsplit("-", 2)[-2:] for i in Dataset(tmp_path / "ds").ids()] == [
+        ["day1", "push"],
+        ["day2", "push"],
+    ]
 
 
 def test_clash_inside_one_run_is_reported_not_overwritten(tmp_path):

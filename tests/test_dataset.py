@@ -1,6 +1,7 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pyarrow.parquet as pq
@@ -101,8 +102,7 @@ def test_write_is_atomic(tmp_path, monkeypatch):
     good = (tmp_path / "ds" / file_name("synthetic-n4-s0")).read_bytes()
 
     def crash(table, where, **kwargs):
-        with open(where, "wb") as half:
-            half.write(b"PAR1 half a file")
+        Path(where).write_bytes(b"PAR1 half a file")
         raise KeyboardInterrupt
 
     monkeypatch.setattr(dataset_module.pq, "write_table", crash)
@@ -131,7 +131,7 @@ def test_reindex_rebuilds_from_footers(tmp_path):
 def test_errors_name_the_file(tmp_path):
     bad = tmp_path / "x.parquet"
     bad.write_bytes(b"not parquet")
-    with pytest.raises(DatasetError, match="x.parquet: not a readable Parquet file"):
+    with pytest.raises(DatasetError, match=r"x\.parquet: not a readable Parquet file"):
         read_trial(bad)
     plain = tmp_path / "plain.parquet"
     pq.write_table(make_trial().to_pandas().pipe(__import__("pyarrow").Table.from_pandas), plain)

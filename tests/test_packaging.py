@@ -36,7 +36,14 @@ def test_wheel_installs_subpackages_under_ftlog(tmp_path):
         "sys.exit(main(['info', sys.argv[2], '--json']))"
     )
     result = subprocess.run(
-        [sys.executable, "-S", "-c", script, str(unpacked), str(SAMPLES / "rostopic" / "push_rostopic_wrench.csv")],
+        [
+            sys.executable,
+            "-S",
+            "-c",
+            script,
+            str(unpacked),
+            str(SAMPLES / "rostopic" / "push_rostopic_wrench.csv"),
+        ],
         capture_output=True,
         text=True,
         env=env,

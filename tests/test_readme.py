@@ -18,7 +18,7 @@ def test_every_command_and_option_is_documented():
         for param in command.params:
             if isinstance(param, click.Option):
                 longest = max(param.opts, key=len)
-                assert f"`{longest}" in README or f"{longest} " in README, f"{name} {longest}"
+                assert re.search(rf"(?<![\w-]){re.escape(longest)}(?![\w-])", README), f"{name} {longest}"
     for param in app.params:
         assert max(param.opts, key=len) in README
 

@@ -4,8 +4,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from ftlog.converters import detect, read
+
 from ftlog.errors import FormatError, OptionsError, SchemaError
 
 from ..conftest import SAMPLES, write_csv
@@ -61,7 +61,9 @@ def test_plotjuggler_sample_merges_pose_rows():
 
 
 def test_prose_preamble_header_units_and_index_time(tmp_path):
-    header = "Freq 250 --> Features: time; armFx (N);armFy (N);armFz (N);armTx (N mm);armTy (N mm);armTz (N mm)"
+    header = (
+        "Freq 250 --> Features: time; armFx (N);armFy (N);armFz (N);armTx (N mm);armTy (N mm);armTz (N mm)"
+    )
     body = "\n".join(f"{i};1;2;3;1000;2000;3000" for i in range(20))
     trial = one(write_csv(tmp_path / "lab.csv", header + "\n" + body + "\n"))
     assert trial.meta.sample_rate == 250.0
@@ -73,7 +75,9 @@ def test_prose_preamble_header_units_and_index_time(tmp_path):
 
 def test_unknown_header_unit_is_an_error(tmp_path):
     text = "t,Fx (counts),Fy,Fz,Mx,My,Mz\n" + "\n".join(",".join(map(str, r)) for r in rows(3)) + "\n"
-    with pytest.raises(SchemaError, match=r"column 'Fx \(counts\)' says its unit is 'counts'.*--units force="):
+    with pytest.raises(
+        SchemaError, match=r"column 'Fx \(counts\)' says its unit is 'counts'.*--units force="
+    ):
         one(write_csv(tmp_path / "c.csv", text))
     trial = one(tmp_path / "c.csv", units={"force": "kN"})
     assert trial["Fx"][1] == 1000.0
@@ -154,7 +158,7 @@ def test_headerless_file_needs_columns(tmp_path):
     trial = one(path, columns=["Fx", "Fy", "Fz", "Mx", "My", "Mz"], rate=10.0)
     assert trial["Fx"].tolist() == [0, 1, 2, 3, 4]
     assert trial["t"][-1] == pytest.approx(0.4)
-    with pytest.raises(OptionsError, match="--columns names 2 columns but .* has 6"):
+    with pytest.raises(OptionsError, match=r"--columns names 2 columns but .* has 6"):
         one(path, columns=["a", "b"])
 
 
@@ -179,7 +183,9 @@ def test_epoch_units_are_guessed_and_exact(tmp_path):
 
 
 def test_pose_file_alignment(tmp_path):
-    ft = "t,fx,fy,fz,tx,ty,tz\n" + "".join(f"{1_700_000_000_000_000 + i * 10_000},1,2,3,4,5,6\n" for i in range(12))
+    ft = "t,fx,fy,fz,tx,ty,tz\n" + "".join(
+        f"{1_700_000_000_000_000 + i * 10_000},1,2,3,4,5,6\n" for i in range(12)
+    )
     pose = "t,yaw\n" + "".join(f"{1_700_000_000_000_000 + i * 50_000},{0.1 * i}\n" for i in range(3))
     write_csv(tmp_path / "p.csv", pose)
     trial = one(write_csv(tmp_path / "w.csv", ft), pose_file=tmp_path / "p.csv")

@@ -2,9 +2,9 @@
 
 import numpy as np
 import pytest
+from ftlog.converters import read
 
 from ftlog.convert import convert
-from ftlog.converters import read
 from ftlog.dataset import Dataset
 from ftlog.errors import FormatError
 
@@ -44,7 +44,9 @@ def test_ais2202_wrench_with_its_orientation_file(realdata):
 
 
 def test_ais2202_orientation_alone_says_what_to_pass(realdata):
-    with pytest.raises(FormatError, match=r"no force/torque columns found; it has pose columns .* --pose-file"):
+    with pytest.raises(
+        FormatError, match=r"no force/torque columns found; it has pose columns .* --pose-file"
+    ):
         list(read(realdata / "csv" / "ais2202" / "1-baseline_orientations.csv"))
 
 

@@ -4,7 +4,6 @@ import sys
 import textwrap
 
 import pytest
-
 from ftlog.converters import ENTRY_POINT_GROUP, registry
 
 
@@ -13,7 +12,7 @@ def plugin(tmp_path, monkeypatch):
     """A third-party package with a converter, installed as a dist-info on sys.path."""
     (tmp_path / "ftlog_fake.py").write_text(
         textwrap.dedent(
-            '''
+            """
             import numpy as np
             from ftlog import Trial, TrialMeta
 
@@ -31,7 +30,7 @@ def plugin(tmp_path, monkeypatch):
                     yield Trial(cols, TrialMeta(id=path.stem))
 
             converter = FakeConverter()
-            '''
+            """
         )
     )
     dist = tmp_path / "ftlog_fake-1.0.dist-info"
