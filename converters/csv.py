@@ -138,7 +138,7 @@ def _load(
     if columns and len(names) != sniffed.width:
         raise OptionsError(f"--columns names {len(names)} columns but {path} has {sniffed.width} per row")
     if sniffed.blocks:
-        return _load_blocks(path, names)
+        return _load_blocks(path, sniffed, names)
     if len(names) < sniffed.width:
         names += [f"column{i}" for i in range(len(names), sniffed.width)]
     bad_rows: list[str] = []
@@ -152,7 +152,12 @@ def _load(
         invalid_row_handler=skip,
         ignore_empty_lines=True,
     )
-    read = pacsv.ReadOptions(skip_rows=sniffed.data_line, column_names=names, block_size=16 << 20)
+    read = pacsv.ReadOptions(
+        skip_rows=sniffed.data_line,
+        column_names=names,
+        block_size=16 << 20,
+        encoding="utf8" if sniffed.encoding.startswith("utf") else sniffed.encoding,
+    )
     convert = pacsv.ConvertOptions(decimal_point=sniffed.decimal, strings_can_be_null=True)
     if sniffed.delimiter is None:
         return _load_whitespace(path, sniffed, names)
@@ -187,7 +192,7 @@ def _load_whitespace(
 ) -> tuple[pa.Table, list[str], int, dict[int, str]]:
     rows: list[list[float]] = []
     malformed = 0
-    with path.open(encoding="utf-8-sig", errors="replace") as stream:
+    with path.open(encoding=sniffed.encoding, errors="replace") as stream:
         for i, line in enumerate(stream):
             if i < sniffed.data_line or not line.strip():
                 continue
@@ -201,14 +206,16 @@ def _load_whitespace(
     return table, names, malformed, {}
 
 
-def _load_blocks(path: Path, names: list[str]) -> tuple[pa.Table, list[str], int, dict[int, str]]:
+def _load_blocks(
+    path: Path, sniffed: Sniffed, names: list[str]
+) -> tuple[pa.Table, list[str], int, dict[int, str]]:
     """Read a UCI-style file: each one-word line labels the block of numeric rows below it."""
     rows: list[list[float]] = []
     blocks: list[int] = []
     labels: dict[int, str] = {}
     malformed = 0
     block = -1
-    with path.open(encoding="utf-8-sig", errors="replace") as stream:
+    with path.open(encoding=sniffed.encoding, errors="replace") as stream:
         for line in stream:
             cells = line.split()
             if not cells:
@@ -450,17 +457,44 @@ class _PoseSource:
         time = next((g.channels["time"] for g in groups.values() if "time" in g.channels), None)
         if time is None:
             raise FormatError(f"{path}: --pose-file has no time column to align it with")
-        unit, how = _time_unit(time, dict(units))
-        timebase = from_values(_raw_time(table.column(time)), unit, name=time, how=how)
+        timebase = _time_of(table, time, dict(units), None, path)
         values = _pose_values(table, plan, dict(units))
         complete = np.all([np.isfinite(v) for v in values.values()], axis=0)
         return cls(path.name, timebase, values, table.num_rows + malformed, int(complete.sum()))
 
 
-def _raw_time(column: pa.ChunkedArray) -> Array:
+def _raw_time(column: pa.ChunkedArray) -> tuple[Array, Array | None]:
+    """Return a time column as numbers (int64 kept exact) and the mask of its empty cells."""
+    if pa.types.is_timestamp(column.type):
+        column = column.cast(pa.timestamp("ns")).cast(pa.int64())
     if pa.types.is_integer(column.type):
-        return np.asarray(column.fill_null(0).to_numpy(), dtype=np.int64)
-    return _floats(column)
+        missing = np.asarray(column.is_null().to_numpy(zero_copy_only=False), dtype=bool)
+        if not missing.any():
+            return np.asarray(column.to_numpy(), dtype=np.int64), None
+        valid = column.drop_null()
+        filler = valid[0].as_py() if len(valid) else 0  # keeps min() of the column as it is
+        return np.asarray(column.fill_null(filler).to_numpy(), dtype=np.int64), missing
+    return _floats(column), None
+
+
+def _time_of(table: pa.Table, column: str, units: dict[str, str], rate: float | None, path: Path) -> Timebase:
+    """Return the timebase of a time column: epochs, relative times, date-times or sample indices."""
+    raw, missing = _raw_time(table.column(column))
+    unit, how = _time_unit(column, units)
+    if pa.types.is_timestamp(table.column(column).type):
+        unit, how = "ns", "date-time text"
+    if unit is None and looks_like_index(raw[np.isfinite(raw.astype(np.float64))]):
+        if rate is None:
+            raise FormatError(
+                f"{path}: time column {column!r} counts samples (0, 1, 2, …); "
+                "pass --rate HZ (or --units time=UNIT if it is a time)"
+            )
+        timebase = from_index(raw, rate)
+    else:
+        timebase = from_values(raw, unit, name=column, how=how)
+    if missing is not None:
+        timebase.t[missing] = np.nan
+    return timebase
 
 
 def _time_unit(column: str, units: dict[str, str]) -> tuple[str | None, str]:
@@ -542,16 +576,7 @@ class _Builder:
                     "or --rate HZ for evenly spaced samples"
                 )
             return from_index(np.arange(n, dtype=np.float64), self.rate)
-        raw = _raw_time(self.table.column(column))
-        unit, how = _time_unit(column, self.units)
-        if unit is None and looks_like_index(raw[np.isfinite(raw.astype(np.float64))]):
-            if self.rate is None:
-                raise FormatError(
-                    f"{self.path}: time column {column!r} counts samples (0, 1, 2, …); "
-                    "pass --rate HZ (or --units time=UNIT if it is a time)"
-                )
-            return from_index(raw, self.rate)
-        return from_values(raw, unit, name=column, how=how)
+        return _time_of(self.table, column, self.units, self.rate, self.path)
 
     def _trial_values(self) -> list[tuple[str | None, Array | None]]:
         """Return (trial value, its rows) per trial; rows None means every row."""

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 from ftlog.errors import FormatError
 from ftlog.schema import FORCE, POSITION, TORQUE, WRENCH
+from ftlog.units import quantity_of_unit
 
 _TOKEN = re.compile(r"[A-Z]+(?![a-z])|[A-Z]?[a-z]+|\d+|%")
 _UNIT = re.compile(r"\s*[\(\[]([^\)\]]*)[\)\]]\s*$")
@@ -156,6 +157,8 @@ def parse_column(name: str) -> Column:
         if head and bare[: head[0][1]].strip("_.-") == "/":
             group = "/" + group
         return Column(name=name, unit=unit, group=group, channel=channel)
+    if unit is not None and quantity_of_unit(unit) == "time":  # 'Zeit (s)', 'elapsed [ms]'
+        return Column(name=name, unit=unit, group="", channel="time")
     return Column(name=name, unit=unit, group="", channel=None)
 
 

@@ -30,9 +30,10 @@ class Sniffed:
     rate: float | None = None  # a sample rate stated in the preamble
     decimal: str = "."
     blocks: bool = False  # a label line before each block of numeric rows (UCI style)
+    encoding: str = "utf-8-sig"
 
 
-def read_head(path: Path) -> str:
+def read_head(path: Path) -> tuple[str, str]:
     """Return the first bytes of a file as text, or raise FormatError for binary files."""
     try:
         with path.open("rb") as stream:
@@ -43,10 +44,21 @@ def read_head(path: Path) -> str:
         raise FormatError(f"{path}: the file is empty")
     if b"\0" in raw:
         raise FormatError(f"{path}: a binary file, not delimited text")
-    text = raw.decode("utf-8-sig", errors="replace")
+    encoding = _encoding(raw)
+    text = raw.decode(encoding, errors="replace")
     if len(raw) == HEAD_BYTES and "\n" in text:
         text = text[: text.rindex("\n")]  # drop a partial last line
-    return text
+    return text, encoding
+
+
+def _encoding(raw: bytes) -> str:
+    """Return 'utf-8-sig' for UTF-8 text, else 'latin-1' (older lab PCs write that)."""
+    try:
+        raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        if exc.start < len(raw) - 4:  # not just a character cut at the end of the head
+            return "latin-1"
+    return "utf-8-sig"
 
 
 def is_number(cell: str, decimal: str = ".") -> bool:
@@ -88,7 +100,7 @@ def _choose_delimiter(lines: list[str]) -> str | None:
 
 def sniff(path: Path) -> Sniffed:
     """Find the layout of a delimited text file from its head."""
-    text = read_head(path)
+    text, encoding = read_head(path)
     raw_lines = [line.rstrip("\r") for line in text.split("\n")]
     numbered = [(i, line) for i, line in enumerate(raw_lines) if line.strip()]
     lines = [line for _, line in numbered]
@@ -96,7 +108,7 @@ def sniff(path: Path) -> Sniffed:
         raise FormatError(f"{path}: the file is empty")
     if _is_blocks(lines):
         width = len(lines[1].split())
-        return Sniffed(delimiter=None, header=None, data_line=0, width=width, blocks=True)
+        return Sniffed(delimiter=None, header=None, data_line=0, width=width, blocks=True, encoding=encoding)
     delimiter = _choose_delimiter(lines)
     decimal = "," if delimiter == ";" and _uses_decimal_comma(lines) else "."
     first_data = next(
@@ -126,6 +138,7 @@ def sniff(path: Path) -> Sniffed:
         preamble=preamble,
         rate=rate,
         decimal=decimal,
+        encoding=encoding,
     )
 
 

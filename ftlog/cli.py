@@ -25,8 +25,10 @@ F = TypeVar("F", bound=Callable[..., Any])
 _state = {"debug": False}
 # Notes printed without --verbose: choices among candidates and guesses the user may correct.
 NOTEWORTHY = ("chosen", "guessed", "from ", "sorted")
-out = Console(highlight=False, soft_wrap=True)
-err = Console(stderr=True, highlight=False, soft_wrap=True)
+# Off a terminal (pipes, CI logs) tables get a fixed, wide width instead of rich's 80 columns.
+_WIDTH = None if sys.stdout.isatty() else 140
+out = Console(highlight=False, soft_wrap=True, width=_WIDTH)
+err = Console(stderr=True, highlight=False, soft_wrap=True, width=_WIDTH)
 
 
 def _input_options(command: F) -> F:
@@ -50,7 +52,7 @@ def _input_options(command: F) -> F:
         click.option("--time-col", metavar="COL", help="The column that holds time."),
         click.option(
             "--rate",
-            type=float,
+            type=click.FloatRange(min=0, min_open=True),
             metavar="HZ",
             help="Sample rate, for a time column that counts samples or no time.",
         ),
@@ -252,7 +254,9 @@ def info_command(path: Path, as_json: bool, **kwargs: Any) -> int:  # noqa: ANN4
     )
     if info["kind"] == "dataset":
         out.print(f"rates (Hz): {info['sample_rates']}; shapes: {info['shapes']}; formats: {info['formats']}")
-        table = Table("id", "samples", "duration s", "rate Hz", "shape", "pose", "source")
+        table = Table("samples", "duration s", "rate Hz", "shape", "pose", "source file")
+        table.add_column("id", overflow="fold", ratio=1)
+        table.columns.insert(0, table.columns.pop())
         for t in info["list"]:
             table.add_row(
                 t["id"],
@@ -261,7 +265,7 @@ def info_command(path: Path, as_json: bool, **kwargs: Any) -> int:  # noqa: ANN4
                 f"{t['sample_rate'] or 0:g}",
                 str(t["shape_sides"] or "-"),
                 "yes" if t["has_pose"] else "no",
-                t["source"],
+                Path(t["source"]).name,
             )
         out.print(table)
         return 0

@@ -68,7 +68,10 @@ def describe_dataset(dataset: Dataset) -> dict[str, Any]:
         "samples": sum(int(r["samples"]) for r in rows),
         "duration": sum(float(r["duration"]) for r in rows),
         "sample_rates": sorted({r["sample_rate"] for r in rows if r["sample_rate"]}),
-        "shapes": dict(Counter(str(r["shape_sides"] or "unknown") for r in rows)),
+        "shapes": {
+            str(k or "unknown"): v
+            for k, v in sorted(Counter(r["shape_sides"] for r in rows).items(), key=lambda kv: kv[0] or 1e9)
+        },
         "formats": dict(Counter(str(r["source_format"]) for r in rows)),
         "list": trials,
     }

@@ -227,3 +227,28 @@ def test_options_that_do_not_apply_are_refused(tmp_path, trial):
     with pytest.raises(OptionsError, match=r"--map does not apply to parquet input"):
         list(read(tmp_path / "t.parquet", column_map={"Fx": "a"}))
     assert list(read(tmp_path / "t.parquet")) == [trial]
+
+
+def test_iso_date_times_and_empty_time_cells(tmp_path):
+    text = (
+        "time,Fx,Fy,Fz,Mx,My,Mz\n2024-02-25 10:38:23.929,1,2,3,4,5,6\n2024-02-25 10:38:23.939,1,2,3,4,5,6\n"
+    )
+    trial = one(write_csv(tmp_path / "iso.csv", text))
+    assert trial["stamp_ns"][0] == 1708857503929000000
+    assert trial["t"][1] == pytest.approx(0.01)
+    assert "(date-time text)" in trial.meta.source.notes[0]
+    text = "t,Fx,Fy,Fz,Mx,My,Mz\n1700000000000000,1,1,1,1,1,1\n,2,2,2,2,2,2\n1700000000010000,3,3,3,3,3,3\n"
+    trial = one(write_csv(tmp_path / "gap.csv", text))
+    assert trial["Fx"].tolist() == [1.0, 3.0]
+    assert trial["stamp_ns"].tolist() == [1700000000000000000, 1700000000010000000]
+    assert trial.meta.counts.dropped == {"no time value": 1}
+
+
+def test_latin1_header_with_units(tmp_path):
+    header = "Zeit (s);Fx (N);Fy (N);Fz (N);Mx (N m);My (N m);Mz (N m);Px (µm)\n"
+    body = "".join(f"{i / 10};1;2;3;4;5;6;1500\n" for i in range(3))
+    path = tmp_path / "alt.csv"
+    path.write_bytes((header + body).encode("latin-1"))
+    trial = one(path)
+    assert trial["Px"][0] == pytest.approx(0.0015)
+    assert trial.meta.source.units["length"] == "µm (header)"
