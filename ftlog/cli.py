@@ -11,6 +11,7 @@ from typing import Any, TypeVar
 
 import click
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
@@ -19,6 +20,7 @@ from ftlog.convert import ConvertReport, InputResult, convert
 from ftlog.errors import FtlogError
 from ftlog.info import describe
 from ftlog.meta import MetaSpec, parse_pairs
+from ftlog.schema import UNITS
 from ftlog.units import parse_unit_map
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -268,27 +270,29 @@ def info_command(path: Path, as_json: bool, **kwargs: Any) -> int:  # noqa: ANN4
                 Path(t["source"]).name,
             )
         out.print(table)
+        out.print(_ranges_table(info["ranges"], "channel ranges over all trials"))
         return 0
     for trial in info["list"]:
         _print_trial(trial)
     return 0
 
 
+def _ranges_table(ranges: dict[str, list[float] | None], title: str | None = None) -> Table:
+    table = Table("channel", "unit", "min", "max", title=title, title_justify="left")
+    for name, span in ranges.items():
+        low, high = ("-", "-") if span is None else (f"{span[0] + 0.0:.6g}", f"{span[1] + 0.0:.6g}")
+        table.add_row(name, UNITS[name], low, high)
+    return table
+
+
 def _print_trial(trial: dict[str, Any]) -> None:
     meta = trial["meta"]
     out.print(
-        f"\n[bold]{trial['id']}[/bold]: {trial['samples']} samples, "
+        f"\n[bold]{escape(trial['id'])}[/bold]: {trial['samples']} samples, "
         f"{trial['duration']:.3f} s at {trial['sample_rate'] or 0:g} Hz; "
         f"pose: {'yes' if trial['has_pose'] else 'no'}"
     )
-    table = Table("channel", "unit", "min", "max")
-    units = {"F": "N", "M": "N·m", "P": "m", "A": "rad"}
-    for name, span in trial["ranges"].items():
-        if span is None:
-            table.add_row(name, units[name[0]], "-", "-")
-        else:
-            table.add_row(name, units[name[0]], f"{span[0]:.6g}", f"{span[1]:.6g}")
-    out.print(table)
+    out.print(_ranges_table(trial["ranges"]))
     source = meta["source"]
     out.print(f"source: {source['file']} ({source['format']}); streams: {source['topics']}")
     out.print(f"units read: {source['units']}", markup=False)

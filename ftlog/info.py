@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pyarrow.parquet as pq
 
 from ftlog.convert import read_trials
 from ftlog.dataset import Dataset
@@ -39,8 +40,29 @@ def describe_trial(trial: Trial) -> dict[str, Any]:
     return out
 
 
+def footer_ranges(paths: list[Path]) -> dict[str, list[float] | None]:
+    """Return min and max of every F/T and pose channel over trial files, from their footers."""
+    spans: dict[str, list[float]] = {}
+    for path in paths:
+        metadata = pq.ParquetFile(path).metadata
+        names = metadata.schema.names
+        for group in range(metadata.num_row_groups):
+            for name in (*WRENCH, *POSE):
+                if name not in names:
+                    continue
+                stats = metadata.row_group(group).column(names.index(name)).statistics
+                if stats is None or not stats.has_min_max:
+                    continue
+                low, high = float(stats.min), float(stats.max)
+                if name in spans:
+                    spans[name] = [min(spans[name][0], low), max(spans[name][1], high)]
+                else:
+                    spans[name] = [low, high]
+    return {name: spans.get(name) for name in (*WRENCH, *POSE)}
+
+
 def describe_dataset(dataset: Dataset) -> dict[str, Any]:
-    """Return a JSON-ready description of a dataset, from its index (no samples read)."""
+    """Return a JSON-ready description of a dataset, from its index and footers (no samples read)."""
     rows = dataset.index().to_pylist()
     trials = []
     for row in rows:
@@ -73,6 +95,7 @@ def describe_dataset(dataset: Dataset) -> dict[str, Any]:
             for k, v in sorted(Counter(r["shape_sides"] for r in rows).items(), key=lambda kv: kv[0] or 1e9)
         },
         "formats": dict(Counter(str(r["source_format"]) for r in rows)),
+        "ranges": footer_ranges([dataset.root / str(r["file"]) for r in rows]),
         "list": trials,
     }
 

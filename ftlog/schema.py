@@ -155,7 +155,7 @@ class TrialMeta:
 
 
 class Trial:
-    """One trial: columns of samples (numpy arrays, SI units) and its metadata, validated."""
+    """One trial: columns of samples (read-only numpy arrays, SI units) and its metadata, validated."""
 
     __slots__ = ("_columns", "meta")
 
@@ -260,7 +260,13 @@ def _validated(columns: Mapping[str, Array]) -> dict[str, Array]:
         if name not in arrays:
             arrays[name] = np.full(n, np.nan)
     _check_values(arrays)
-    return {k: arrays[k] for k in COLUMNS if k in arrays}
+    frozen = {}
+    for name in COLUMNS:
+        if name in arrays:
+            view = arrays[name].view()
+            view.flags.writeable = False  # a Trial is a value: change it with with_columns
+            frozen[name] = view
+    return frozen
 
 
 def _first(mask: Array) -> int:

@@ -32,6 +32,9 @@ def test_convert_samples_and_info(cli, tmp_path):
     data = json.loads(info.out)
     assert data["trials"] == 7
     assert data["shapes"] == {"3": 1, "4": 2, "6": 1, "200": 1, "unknown": 2}
+    lowest_fz = min(float(t["Fz"].min()) for t in ds)
+    assert data["ranges"]["Fz"][0] == lowest_fz  # from the Parquet footers
+    assert data["ranges"]["Px"] == pytest.approx([-0.0045, 0.0075])
     text = cli("info", tmp_path / "ds")
     assert "7 trials, 5200 samples" in text.out
 

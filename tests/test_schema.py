@@ -39,6 +39,16 @@ def test_validation_names_column_and_row(change, message):
         Trial({**columns(), **change}, TrialMeta(id="a"))
 
 
+def test_columns_are_read_only_and_the_input_is_untouched():
+    cols = columns()
+    trial = Trial(cols, TrialMeta(id="a"))
+    with pytest.raises(ValueError, match="read-only"):
+        trial["Fx"][0] = 1.0
+    cols["Fx"][0] = 2.0  # the caller's array stays writable (the trial holds a read-only view)
+    changed = trial.with_columns(Fx=np.ones(5))
+    assert changed["Fx"][0] == 1.0
+
+
 def test_required_column_missing():
     cols = columns()
     del cols["Mz"]
