@@ -173,6 +173,8 @@ def convert(
     if format is not None:
         registry.get(format)  # an unknown format is a usage error, before any work
     inputs, skipped = walk(paths)
+    target = Path(out).resolve()
+    inputs = [p for p in inputs if not p.resolve().is_relative_to(target)]  # never re-read the output
     dataset = Dataset.create(out)
     report = ConvertReport(out=dataset.root, skipped=skipped)
     if not inputs:

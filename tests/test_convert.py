@@ -125,3 +125,10 @@ def test_public_api_load_and_save(tmp_path, trial):
     assert ftlog.load(tmp_path / "ds" / file_name(trial.meta.id)) == [trial]
     (loaded,) = ftlog.load(ft_csv(tmp_path / "t.csv"), rate=None)
     assert len(loaded) == 10
+
+
+def test_output_inside_the_input_folder_is_not_read_back(tmp_path):
+    ft_csv(tmp_path / "a.csv")
+    assert convert([tmp_path], tmp_path / "ds").ok
+    again = convert([tmp_path], tmp_path / "ds")
+    assert [r.path for r in again.results] == [str(tmp_path / "a.csv")]
