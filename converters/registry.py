@@ -26,14 +26,21 @@ FLAGS = {
     "pose_file": "--pose-file",
     "trial_col": "--trial-col",
     "columns": "--columns",
+    "wrench_topic": "--wrench-topic",
+    "pose_topic": "--pose-topic",
+    "pose_frame": "--pose-frame",
+    "time_source": "--time-source",
+    "split_gap": "--split-gap",
+    "split_topic": "--split-topic",
 }
 
 
 def _builtin() -> list[Converter]:
     from .csv import converter as csv_converter  # noqa: PLC0415 - import cycles stay out
     from .parquet import converter as parquet_converter  # noqa: PLC0415
+    from .rosbag import mcap_converter, rosbag1_converter, rosbag2_converter  # noqa: PLC0415
 
-    return [csv_converter, parquet_converter]
+    return [csv_converter, parquet_converter, rosbag1_converter, rosbag2_converter, mcap_converter]
 
 
 @cache

@@ -20,13 +20,14 @@ from ftlog.convert import ConvertReport, InputResult, convert
 from ftlog.errors import FtlogError
 from ftlog.info import describe
 from ftlog.meta import MetaSpec, parse_pairs
+from ftlog.pose import parse_hole_pose
 from ftlog.schema import UNITS
 from ftlog.units import parse_unit_map
 
 F = TypeVar("F", bound=Callable[..., Any])
 _state = {"debug": False}
 # Notes printed without --verbose: choices among candidates and guesses the user may correct.
-NOTEWORTHY = ("chosen", "guessed", "from ", "sorted")
+NOTEWORTHY = ("chosen", "guessed", "from ", "sorted", "WARNING")
 # Off a terminal (pipes, CI logs) tables get a fixed, wide width instead of rich's 80 columns.
 _WIDTH = None if sys.stdout.isatty() else 140
 out = Console(highlight=False, soft_wrap=True, width=_WIDTH)
@@ -78,6 +79,28 @@ def _input_options(command: F) -> F:
             "--trial-col", metavar="COL", help="Split one file into trials by this column's values."
         ),
         click.option("--columns", metavar="NAME,…", help="Column names for a file without a header row."),
+        click.option("--wrench-topic", metavar="TOPIC", help="The topic that holds the F/T (bags, MCAP)."),
+        click.option("--pose-topic", metavar="TOPIC", help="The topic that holds the pose (bags, MCAP)."),
+        click.option("--pose-frame", metavar="FRAME", help="Take the pose from /tf: this child frame."),
+        click.option(
+            "--time-source",
+            type=click.Choice(["auto", "header", "log"]),
+            help="Sample times: header stamps (auto: where set) or the recording's log times.",
+        ),
+        click.option(
+            "--split-gap",
+            type=click.FloatRange(min=0, min_open=True),
+            metavar="SECONDS",
+            help="Split a recording into trials where the F/T stream pauses longer than this.",
+        ),
+        click.option(
+            "--split-topic", metavar="TOPIC", help="Split a recording at each message of this topic."
+        ),
+        click.option(
+            "--hole-pose",
+            metavar="X,Y,Z,YAW",
+            help="Express the pose relative to the hole (m and rad unless units are given: 0.4,0.1,0,90deg).",
+        ),
         click.option(
             "--meta",
             "meta_items",
@@ -120,6 +143,13 @@ def _reader_args(kwargs: dict[str, Any]) -> tuple[str | None, dict[str, Any], Me
         "pose_file": kwargs.pop("pose_file"),
         "trial_col": kwargs.pop("trial_col"),
         "columns": [c.strip() for c in columns.split(",")] if columns else None,
+        "wrench_topic": kwargs.pop("wrench_topic"),
+        "pose_topic": kwargs.pop("pose_topic"),
+        "pose_frame": kwargs.pop("pose_frame"),
+        "time_source": kwargs.pop("time_source"),
+        "split_gap": kwargs.pop("split_gap"),
+        "split_topic": kwargs.pop("split_topic"),
+        "hole_pose": parse_hole_pose(hole) if (hole := kwargs.pop("hole_pose")) else None,
     }
     spec = MetaSpec(
         values=parse_pairs(kwargs.pop("meta_items"), "--meta"),

@@ -14,6 +14,7 @@ from ftlog import meta as metadata
 from ftlog.converters import registry
 from ftlog.dataset import INDEX, Dataset
 from ftlog.errors import FtlogError, OptionsError
+from ftlog.pose import relative_to_hole
 from ftlog.schema import Trial
 
 # Files beside recordings that are no recordings: sidecars, docs, scripts; passed over quietly.
@@ -87,20 +88,29 @@ def walk(paths: Iterable[Path | str]) -> tuple[list[Path], list[str]]:
         if path.is_file() or _is_folder_format(path):
             inputs.append(path)
             continue
-        for child in sorted(path.rglob("*")):
-            if any(part.startswith(".") for part in child.relative_to(path).parts):
-                continue
-            if child.is_dir():
-                continue
-            if child.name == INDEX and Dataset.is_dataset(child.parent):
-                continue
-            if registry.claims(child) and (
-                child.suffix.lower() not in WEAK_SUFFIXES or registry.recognized(child)
-            ):
-                inputs.append(child)
-            elif child.suffix.lower() not in QUIET:
-                skipped.append(str(child))
+        _walk_folder(path, inputs, skipped)
     return list(dict.fromkeys(inputs)), skipped
+
+
+def _walk_folder(folder: Path, inputs: list[Path], skipped: list[str]) -> None:
+    """Add the recordings below `folder`; a folder that is a recording (a ROS 2 bag) is one input."""
+    for child in sorted(folder.iterdir()):
+        if child.name.startswith("."):
+            continue
+        if child.is_dir():
+            if _is_folder_format(child):
+                inputs.append(child)
+            else:
+                _walk_folder(child, inputs, skipped)
+            continue
+        if child.name == INDEX and Dataset.is_dataset(child.parent):
+            continue
+        if registry.claims(child) and (
+            child.suffix.lower() not in WEAK_SUFFIXES or registry.recognized(child)
+        ):
+            inputs.append(child)
+        elif child.suffix.lower() not in QUIET:
+            skipped.append(str(child))
 
 
 def _is_folder_format(path: Path) -> bool:
@@ -265,6 +275,7 @@ def read_trials(
     """Read all trials of one input, with ids and user metadata applied."""
     fields = (meta or metadata.MetaSpec()).fields_for(path)
     given = dict(options or {})
+    hole = given.pop("hole_pose", None)
     source_units = fields.pop("units", None)
     if isinstance(source_units, dict) and not given.get("units"):
         given["units"] = metadata.unit_map(source_units)
@@ -277,7 +288,12 @@ def read_trials(
         changed = metadata.apply(trial.meta, fields).replaced(id=base + suffix)
         if changed.source.file == str(path):
             changed.source.file = str(path.resolve())
-        trials.append(trial.with_meta(changed))
+        if hole is not None:
+            changed.user["hole_pose"] = list(hole)
+            changed.source.notes.append(f"pose made relative to the hole at x,y,z,yaw = {hole}")
+            trials.append(trial.with_columns(**relative_to_hole(trial.to_dict(), hole)).with_meta(changed))
+        else:
+            trials.append(trial.with_meta(changed))
     return trials
 
 

@@ -7,6 +7,9 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from ftlog.errors import OptionsError, SchemaError
+from ftlog.units import parse_quantity
+
 Array = npt.NDArray[Any]
 
 
@@ -41,3 +44,29 @@ def resample(times: Array, values: Array, at: Array, *, angle: bool = False) -> 
     if angle:
         out[inside] = np.angle(np.exp(1j * out[inside]))
     return out
+
+
+def parse_hole_pose(text: str) -> tuple[float, float, float, float]:
+    """Parse 'x,y,z,yaw' (lengths in m unless a unit is given, yaw in rad unless e.g. '90deg')."""
+    parts = [p.strip() for p in text.split(",")]
+    if len(parts) != 4:
+        raise OptionsError(f"--hole-pose {text!r}: give x,y,z,yaw (e.g. 0.4,0.1,0.02,90deg)")
+    try:
+        x, y, z = (parse_quantity(p, "length") for p in parts[:3])
+        yaw = parse_quantity(parts[3], "angle")
+    except SchemaError as exc:
+        raise OptionsError(f"--hole-pose {text!r}: {exc}") from exc
+    return x, y, z, yaw
+
+
+def relative_to_hole(columns: dict[str, Array], hole: tuple[float, float, float, float]) -> dict[str, Array]:
+    """Return Px Py Pz Az expressed in the hole's frame (translated, then turned by -yaw about z)."""
+    x, y, z, yaw = hole
+    dx, dy = columns["Px"] - x, columns["Py"] - y
+    cos, sin = np.cos(yaw), np.sin(yaw)
+    return {
+        "Px": cos * dx + sin * dy,
+        "Py": -sin * dx + cos * dy,
+        "Pz": columns["Pz"] - z,
+        "Az": np.angle(np.exp(1j * (columns["Az"] - yaw))),
+    }

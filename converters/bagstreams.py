@@ -1,0 +1,384 @@
+"""F/T and pose streams inside bags and MCAP files: found by their fields, ranked, decoded into trials."""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ftlog.errors import FormatError, OptionsError
+from ftlog.pose import resample, yaw_from_quaternion
+from ftlog.schema import COUNTER, POSITION, STAMP, TIME, WRENCH, Counts, Source, Trial, TrialMeta
+
+from .csvlayout import QUATERNION, parse_column
+from .msglayout import Decoded, Leaf
+
+Array = np.ndarray[Any, Any]
+STANDARD_POSE_TYPES = ("PoseStamped", "Pose", "TransformStamped", "Transform", "PoseWithCovarianceStamped")
+TF_TYPES = ("tf2_msgs/msg/TFMessage", "tf/msg/tfMessage")
+TIME_SOURCES = ("auto", "header", "log")
+
+
+@dataclass
+class Connection:
+    """One topic of a recording as its index tells it."""
+
+    topic: str
+    msgtype: str
+    count: int  # messages the index says exist
+    encoding: str  # 'ros1', 'cdr', 'json', …
+
+
+@dataclass
+class Stream:
+    """A candidate F/T or pose source: a topic (and a group of fields inside its message)."""
+
+    topic: str
+    msgtype: str
+    group: str
+    channels: dict[str, str]  # channel (Fx, Px, qw, …) -> leaf path
+    count: int
+    stamp: tuple[str, str] | None = None  # header.stamp.sec / .nanosec paths
+    seq: str | None = None
+
+    @property
+    def name(self) -> str:
+        """Return how the stream is named in notes and options: the topic, or topic[group]."""
+        return self.topic if not self.group else f"{self.topic}[{self.group}]"
+
+    def has_wrench(self) -> bool:
+        """Return True when all six F/T channels are present."""
+        return all(c in self.channels for c in WRENCH)
+
+    def pose_score(self) -> int:
+        """Return 2 for position and orientation, 1 for one of them, 0 for none."""
+        position = all(c in self.channels for c in POSITION)
+        orientation = (
+            all(c in self.channels for c in QUATERNION) or "Az" in self.channels or "yaw" in self.channels
+        )
+        return int(position) + int(orientation)
+
+    def paths(self) -> list[str]:
+        """Return every leaf path to decode for this stream."""
+        extra = [p for p in (*(self.stamp or ()), self.seq) if p]
+        return list(dict.fromkeys([*self.channels.values(), *extra]))
+
+
+def streams_of(connection: Connection, leaves: Sequence[Leaf]) -> list[Stream]:
+    """Return the F/T and pose streams that the fields of one message type make up."""
+    groups: dict[str, dict[str, str]] = {}
+    stamp = _stamp_paths([leaf.path for leaf in leaves])
+    seq = None
+    for leaf in leaves:
+        if leaf.base == "string":
+            continue
+        column = parse_column(leaf.path)
+        if column.channel is None:
+            continue
+        if column.channel == "cont" and leaf.path.endswith("seq"):
+            seq = leaf.path
+            continue
+        groups.setdefault(column.group, {}).setdefault(column.channel, leaf.path)
+    found = []
+    for group, channels in groups.items():
+        stream = Stream(connection.topic, connection.msgtype, group, channels, connection.count, stamp, seq)
+        if stream.has_wrench() or stream.pose_score():
+            found.append(stream)
+    return found
+
+
+def _stamp_paths(paths: Sequence[str]) -> tuple[str, str] | None:
+    for path in paths:
+        if path.endswith("stamp.sec") and path.count(".") <= 2:
+            nano = path[: -len("sec")] + "nanosec"
+            if nano in paths:
+                return path, nano
+    return None
+
+
+def pick(
+    streams: Sequence[Stream], wanted: str | None, kind: str, path: Path, notes: list[str]
+) -> Stream | None:
+    """Pick the F/T (`kind` 'wrench') or pose stream: by name when wanted, else by the documented rule."""
+    candidates = [s for s in streams if (s.has_wrench() if kind == "wrench" else s.pose_score())]
+    if wanted is not None:
+        chosen = [s for s in streams if wanted in (s.name, s.topic)]
+        if not chosen:
+            names = ", ".join(sorted({s.name for s in candidates})) or "none"
+            flag = "--wrench-topic" if kind == "wrench" else "--pose-topic"
+            raise OptionsError(f"{path}: {flag} {wanted!r}: no such {kind} stream; candidates: {names}")
+        return chosen[0]
+    if not candidates:
+        return None
+    if kind == "wrench":
+        ranked = sorted(candidates, key=lambda s: (-s.count, s.name))
+        rule = "most messages (the highest rate over the recording), then topic name"
+    else:
+        ranked = sorted(
+            candidates,
+            key=lambda s: (
+                -s.pose_score(),
+                s.msgtype.rsplit("/", 1)[-1] not in STANDARD_POSE_TYPES,
+                -s.count,
+                s.name,
+            ),
+        )
+        rule = "position and orientation, then a standard pose type, then most messages"
+    best = ranked[0]
+    if len(ranked) > 1:
+        others = ", ".join(f"{s.name} ({s.msgtype}, {s.count} msgs)" for s in ranked[1:4])
+        more = f" and {len(ranked) - 4} more" if len(ranked) > 4 else ""
+        flag = "--wrench-topic" if kind == "wrench" else "--pose-topic"
+        notes.append(
+            f"{'F/T' if kind == 'wrench' else 'pose'} stream {best.name} ({best.msgtype}, {best.count} msgs) "
+            f"chosen over {others}{more}: {rule}; {flag} NAME picks another"
+        )
+    return best
+
+
+def no_wrench_error(path: Path, connections: Iterable[Connection]) -> FormatError:
+    """Return the one-line error for a recording without F/T: what it does have."""
+    totals: dict[tuple[str, str], int] = {}
+    for c in connections:
+        totals[(c.topic, c.msgtype)] = totals.get((c.topic, c.msgtype), 0) + c.count
+    listed = (
+        ", ".join(f"{topic} ({msgtype}, {count})" for (topic, msgtype), count in totals.items())
+        or "no topics"
+    )
+    return FormatError(
+        f"{path}: no force/torque topic found (no message type with force/torque x/y/z or Fx..Mz "
+        f"fields); topics: {listed}"
+    )
+
+
+@dataclass
+class Read:
+    """The messages of one stream as read: log times and decoded columns."""
+
+    stream: Stream
+    log_ns: Array
+    decoded: Decoded
+
+    def stamps(self, source: str) -> tuple[Array, str]:
+        """Return the sample times in ns and which clock they come from."""
+        if source != "log" and self.stream.stamp is not None:
+            sec, nsec = (self.decoded.columns[p] for p in self.stream.stamp)
+            with np.errstate(invalid="ignore"):
+                stamp = sec.astype(np.int64) * 1_000_000_000 + nsec.astype(np.int64)
+            set_ = np.isfinite(sec) & (sec > 0)
+            if set_.all():
+                return stamp, "header stamps"
+            if source == "header":
+                raise FormatError(
+                    f"{self.stream.name}: {int((~set_).sum())} messages have no header stamp; "
+                    "use --time-source log"
+                )
+        if source == "header":
+            raise FormatError(f"{self.stream.name}: the message has no header stamp; use --time-source log")
+        return self.log_ns, "log times"
+
+
+@dataclass
+class TrialParts:
+    """What a bag converter hands to `build_trials`: the streams read and the file's facts."""
+
+    path: Path
+    format: str
+    wrench: Read
+    pose: Read | None
+    connections: list[Connection]
+    sensor_frame: str | None
+    notes: list[str] = field(default_factory=list)
+
+
+def build_trials(
+    parts: TrialParts,
+    *,
+    time_source: str = "auto",
+    split_gap: float | None = None,
+    splits: Array | None = None,
+    split_labels: Sequence[str] = (),
+) -> list[Trial]:
+    """Turn decoded streams into trials: times, duplicates, order, pose onto F/T times, splits, counts."""
+    wrench = parts.wrench
+    stamp, clock = wrench.stamps(time_source)
+    notes = [f"time from {clock} of {wrench.stream.name}", *parts.notes]
+    columns = wrench.decoded.columns
+    values = [columns[wrench.stream.channels[c]] for c in WRENCH]
+    failed = wrench.decoded.failed
+    finite = np.ones(len(stamp), dtype=bool)
+    for column in values:
+        finite &= np.isfinite(column)
+    dropped: dict[str, int] = {}
+    _add(dropped, "undecodable message", int(failed.sum()))
+    _add(dropped, "non-finite F/T value", int((~finite & ~failed).sum()))
+    if wrench.decoded.errors:
+        notes.append("undecodable: " + "; ".join(wrench.decoded.errors))
+    keep = np.flatnonzero(finite)
+    order = np.argsort(stamp[keep], kind="stable")
+    if np.any(np.diff(order) < 0):
+        notes.append(f"{int(np.sum(np.diff(stamp[keep]) < 0))} messages out of time order were sorted")
+        keep = keep[order]
+    if len(keep) > 1:
+        same = np.flatnonzero(np.diff(stamp[keep]) == 0)
+        if len(same):
+            equal = np.ones(len(same), dtype=bool)
+            for column in values:
+                equal &= column[keep[same + 1]] == column[keep[same]]
+            duplicate = np.zeros(len(keep), dtype=bool)
+            duplicate[same[equal] + 1] = True
+            _add(dropped, "duplicate message (same stamp and values)", int(duplicate.sum()))
+            keep = keep[~duplicate]
+    if len(keep) == 0:
+        raise FormatError(f"{parts.path}: no complete F/T message on {wrench.stream.name} ({dropped})")
+    wrench_dropped = sum(dropped.values())
+    pose: dict[str, Array] = {}
+    pose_read, merged = 0, 0
+    if parts.pose is not None and parts.pose.stream.topic == wrench.stream.topic:
+        pose = _pose_columns(parts.pose.stream, columns, keep)  # the same messages carry the pose
+        notes.append(f"pose from the same messages ({parts.pose.stream.name})")
+    elif parts.pose is not None:
+        pose, merged, pose_dropped = _pose_onto(parts.pose, stamp[keep], time_source, notes)
+        pose_read = len(parts.pose.log_ns)
+        for reason, count in pose_dropped.items():
+            _add(dropped, reason, count)
+    read_per_topic = {wrench.stream.topic: len(stamp)}
+    if parts.pose is not None and pose_read:
+        read_per_topic[parts.pose.stream.topic] = pose_read
+    _warn_short(parts, read_per_topic, notes)
+    segments = _segments(stamp[keep], split_gap, splits)
+    stem = parts.path.stem if parts.path.is_file() else parts.path.name
+    topics = {c.topic: c.msgtype for c in parts.connections}
+    trials = []
+    for index, (start, stop) in enumerate(segments):
+        rows = keep[start:stop]
+        t_ns = stamp[rows]
+        cols: dict[str, Array] = {TIME: (t_ns - t_ns[0]).astype(np.float64) / 1e9, STAMP: t_ns}
+        if wrench.stream.seq is not None and np.all(np.isfinite(columns[wrench.stream.seq][rows])):
+            cols[COUNTER] = columns[wrench.stream.seq][rows].astype(np.int64)
+        for channel, column in zip(WRENCH, values, strict=True):
+            cols[channel] = np.ascontiguousarray(column[rows])
+        for channel, column in pose.items():
+            cols[channel] = np.ascontiguousarray(column[start:stop])
+        # The file's dropped and pose messages are counted once, on the first trial.
+        first = index == 0
+        read = {wrench.stream.topic: len(rows) + (wrench_dropped if first else 0)}
+        if first and pose_read:
+            read[parts.pose.stream.topic if parts.pose else ""] = pose_read
+        counts = Counts(read=read, written=len(rows), merged=merged if first else 0,
+                        dropped=dict(dropped) if first else {})  # fmt: skip
+        meta = TrialMeta(
+            id=stem if len(segments) == 1 else f"{stem}-{index:03d}",
+            sensor_frame=parts.sensor_frame,
+            sample_rate=_rate(cols[TIME]),
+            source=Source(
+                file=str(parts.path), format=parts.format, topics=topics, units={}, notes=list(notes)
+            ),
+            counts=counts,
+        )
+        meta.user["wrench_topic"] = wrench.stream.name
+        if parts.pose is not None:
+            meta.user["pose_topic"] = parts.pose.stream.name
+        if index < len(split_labels):
+            meta.user["marker"] = split_labels[index]
+        trials.append(Trial(cols, meta))
+    return trials
+
+
+def _pose_columns(stream: Stream, columns: dict[str, Array], rows: Array) -> dict[str, Array]:
+    """Return Px Py Pz Az of the given rows of a stream's own columns."""
+    channels = stream.channels
+    out = {c: columns[channels[c]][rows] for c in POSITION if c in channels}
+    if all(c in channels for c in QUATERNION):
+        x, y, z, w = (columns[channels[c]][rows] for c in QUATERNION)
+        out["Az"] = yaw_from_quaternion(x, y, z, w)
+    elif "Az" in channels or "yaw" in channels:
+        out["Az"] = columns[channels.get("Az") or channels["yaw"]][rows]
+    return out
+
+
+def _pose_onto(
+    pose: Read, at_ns: Array, time_source: str, notes: list[str]
+) -> tuple[dict[str, Array], int, dict[str, int]]:
+    """Interpolate a pose stream onto F/T times (linear position, shortest-arc yaw), never past its ends."""
+    stamp, clock = pose.stamps("log" if time_source == "log" else "auto")
+    columns = pose.decoded.columns
+    known = ~pose.decoded.failed
+    out: dict[str, Array] = {}
+    origin = at_ns[0]
+    times = (stamp - origin).astype(np.float64) / 1e9
+    at = (at_ns - origin).astype(np.float64) / 1e9
+    own = _pose_columns(pose.stream, columns, np.flatnonzero(known))
+    for channel, values in own.items():
+        out[channel] = resample(times[known], values, at, angle=channel == "Az")
+    notes.append(
+        f"pose from {pose.stream.name} ({pose.stream.msgtype}, {clock}), interpolated onto F/T times"
+    )
+    dropped: dict[str, int] = {}
+    _add(dropped, f"undecodable pose message ({pose.stream.topic})", int(pose.decoded.failed.sum()))
+    return out, int(known.sum()), dropped
+
+
+def _warn_short(parts: TrialParts, read: dict[str, int], notes: list[str]) -> None:
+    index: dict[str, int] = {}
+    for connection in parts.connections:
+        index[connection.topic] = index.get(connection.topic, 0) + connection.count
+    for topic, count in read.items():
+        if count < index.get(topic, 0):
+            notes.append(
+                f"WARNING: the index lists {index[topic]} messages on {topic} but {count} were read "
+                "(a damaged file, or metadata that does not match its storage)"
+            )
+
+
+def _segments(stamp: Array, gap: float | None, splits: Array | None) -> list[tuple[int, int]]:
+    """Return [start, stop) index ranges of the trials in one recording."""
+    cuts: list[int] = []
+    if gap is not None:
+        cuts += list(np.flatnonzero(np.diff(stamp) > gap * 1e9) + 1)
+    if splits is not None and len(splits):
+        cuts += [int(i) for i in np.searchsorted(stamp, splits) if 0 < i < len(stamp)]
+    bounds = [0, *sorted(set(cuts)), len(stamp)]
+    return [(a, b) for a, b in itertools.pairwise(bounds) if b > a]
+
+
+def _rate(t: Array) -> float | None:
+    if len(t) < 2:
+        return None
+    step = float(np.median(np.diff(t)))
+    return float(f"{1.0 / step:.4g}") if step > 0 else None
+
+
+def _add(dropped: dict[str, int], reason: str, count: int) -> None:
+    if count:
+        dropped[reason] = dropped.get(reason, 0) + count
+
+
+def read_streams(
+    connections: Sequence[Connection],
+    leaves_of: Callable[[str], tuple[list[Leaf], bool]],
+) -> list[Stream]:
+    """Return every candidate stream of a recording (one entry per topic and message type)."""
+    seen: dict[tuple[str, str], Connection] = {}
+    for connection in connections:
+        key = (connection.topic, connection.msgtype)
+        if key in seen:
+            seen[key].count += connection.count
+        else:
+            seen[key] = Connection(
+                connection.topic, connection.msgtype, connection.count, connection.encoding
+            )
+    streams: list[Stream] = []
+    for connection in seen.values():
+        if connection.msgtype in TF_TYPES:
+            continue
+        try:
+            found, _ = leaves_of(connection.msgtype)
+        except KeyError:
+            continue
+        streams += streams_of(connection, found)
+    return streams
