@@ -101,9 +101,19 @@ def _stamp_paths(paths: Sequence[str]) -> tuple[str, str] | None:
 
 
 def pick(
-    streams: Sequence[Stream], wanted: str | None, kind: str, path: Path, notes: list[str]
+    streams: Sequence[Stream],
+    wanted: str | None,
+    kind: str,
+    path: Path,
+    notes: list[str],
+    first_time: Callable[[Stream], int] | None = None,
 ) -> Stream | None:
-    """Pick the F/T (`kind` 'wrench') or pose stream: by name when wanted, else by the documented rule."""
+    """Pick the F/T (`kind` 'wrench') or pose stream: by name when wanted, else by the documented rule.
+
+    F/T: most messages (over one recording, the highest rate), then the one whose first message
+    came first (a republished copy comes later), then the topic name. Pose: position and
+    orientation, then a standard pose type, then most messages, then the topic name.
+    """
     candidates = [s for s in streams if (s.has_wrench() if kind == "wrench" else s.pose_score())]
     if wanted is not None:
         chosen = [s for s in streams if wanted in (s.name, s.topic)]
@@ -115,8 +125,15 @@ def pick(
     if not candidates:
         return None
     if kind == "wrench":
-        ranked = sorted(candidates, key=lambda s: (-s.count, s.name))
-        rule = "most messages (the highest rate over the recording), then topic name"
+        most = max(s.count for s in candidates)
+        tied = [s for s in candidates if s.count == most]
+        starts = {
+            id(s): first_time(s) if first_time and s in tied and len(tied) > 1 else 0 for s in candidates
+        }
+        ranked = sorted(candidates, key=lambda s: (-s.count, starts[id(s)], s.name))
+        rule = (
+            "most messages (the highest rate over the recording), then the earliest first message, then name"
+        )
     else:
         ranked = sorted(
             candidates,
@@ -140,15 +157,19 @@ def pick(
     return best
 
 
-def no_wrench_error(path: Path, connections: Iterable[Connection]) -> FormatError:
-    """Return the one-line error for a recording without F/T: what it does have."""
+def describe_topics(connections: Iterable[Connection], leave_out: Iterable[str] = ()) -> str:
+    """Return 'topic (type, count), …' with the connections of one topic and type added up."""
+    skip = set(leave_out)
     totals: dict[tuple[str, str], int] = {}
     for c in connections:
-        totals[(c.topic, c.msgtype)] = totals.get((c.topic, c.msgtype), 0) + c.count
-    listed = (
-        ", ".join(f"{topic} ({msgtype}, {count})" for (topic, msgtype), count in totals.items())
-        or "no topics"
-    )
+        if c.topic not in skip:
+            totals[(c.topic, c.msgtype)] = totals.get((c.topic, c.msgtype), 0) + c.count
+    return ", ".join(f"{topic} ({msgtype}, {count})" for (topic, msgtype), count in totals.items())
+
+
+def no_wrench_error(path: Path, connections: Iterable[Connection]) -> FormatError:
+    """Return the one-line error for a recording without F/T: what it does have."""
+    listed = describe_topics(connections) or "no topics"
     return FormatError(
         f"{path}: no force/torque topic found (no message type with force/torque x/y/z or Fx..Mz "
         f"fields); topics: {listed}"
@@ -207,6 +228,12 @@ def build_trials(
     wrench = parts.wrench
     stamp, clock = wrench.stamps(time_source)
     notes = [f"time from {clock} of {wrench.stream.name}", *parts.notes]
+    notes += [
+        f"{r.stream.name}: {r.decoded.one_by_one} of {len(r.log_ns)} messages decoded one by one "
+        "(variable layout), the rest in bulk"
+        for r in (wrench, parts.pose)
+        if r is not None and r.decoded.one_by_one
+    ]
     columns = wrench.decoded.columns
     values = [columns[wrench.stream.channels[c]] for c in WRENCH]
     failed = wrench.decoded.failed

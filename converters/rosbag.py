@@ -21,6 +21,7 @@ from .bagstreams import (
     Stream,
     TrialParts,
     build_trials,
+    describe_topics,
     no_wrench_error,
     pick,
     read_streams,
@@ -103,7 +104,7 @@ class _Session:
     ) -> list[Trial]:
         notes: list[str] = []
         streams = read_streams(self.connections, lambda t: leaves(self.fielddefs, t))
-        wrench = pick(streams, wrench_topic, "wrench", self.path, notes)
+        wrench = pick(streams, wrench_topic, "wrench", self.path, notes, self._first_time)
         if wrench is None or not wrench.has_wrench():
             if wrench is not None:
                 raise OptionsError(f"{self.path}: --wrench-topic {wrench.name} has no force/torque fields")
@@ -118,15 +119,23 @@ class _Session:
         wrench_read = self._stream(wrench)
         splits, labels = self._markers(split_topic) if split_topic else (None, [])
         used = {wrench.topic, pose_read.stream.topic if pose_read else "", split_topic or ""}
-        unused = [f"{c.topic} ({c.msgtype}, {c.count})" for c in self.connections if c.topic not in used]
+        unused = describe_topics(sorted(self.connections, key=lambda c: c.topic), used)
         if unused:
-            notes.append(f"topics not read: {', '.join(sorted(set(unused)))}")
+            notes.append(f"topics not read: {unused}")
         parts = TrialParts(
             self.path, self.format, wrench_read, pose_read, self.connections, self._frame(wrench), notes
         )
         return build_trials(
             parts, time_source=time_source, split_gap=split_gap, splits=splits, split_labels=labels
         )
+
+    def _first_time(self, stream: Stream) -> int:
+        """Return the log time of a stream's first message (to tell an original from a copy)."""
+        firsts = [
+            next((t for _, t, _ in self.reader.messages(connections=[c])), 2**63)
+            for c in self._rosbags_connections(stream.topic, stream.msgtype)
+        ]
+        return min(firsts, default=2**63)
 
     def _rosbags_connections(self, topic: str, msgtype: str | None = None) -> list[Any]:
         return [c for c in self.reader.connections if c.topic == topic and msgtype in (None, c.msgtype)]

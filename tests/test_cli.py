@@ -78,7 +78,9 @@ def test_usage_errors_exit_2(cli, tmp_path):
     assert run.err.strip() == "ftlog: error: --meta item 'shape_sides' is not KEY=VALUE"
     run = cli("convert", good, "-o", tmp_path / "o", "--format", "xls")
     assert run.code == 2
-    assert run.err.strip() == "ftlog: error: unknown format 'xls'; known: csv, parquet"
+    assert (
+        run.err.strip() == "ftlog: error: unknown format 'xls'; known: csv, mcap, parquet, rosbag1, rosbag2"
+    )
 
 
 def test_errors_are_one_line_and_debug_shows_the_traceback(cli, tmp_path):

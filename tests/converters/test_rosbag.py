@@ -1,0 +1,235 @@
+"""Bags and MCAP files: real recordings of others, and files written here with rosbags' writers."""
+
+import random
+
+import numpy as np
+import pytest
+from ftlog.converters import detect, read
+from rosbags.highlevel import AnyReader
+
+from ftlog.errors import FormatError, FtlogError, OptionsError
+
+from ..bags import FT_SENSOR_TYPE, START, ft_sensor, push, signal, typestore, wrench, write_ros1, write_ros2
+
+
+def one(path, **options):
+    (trial,) = read(path, **options)
+    assert trial.meta.counts.balanced(), trial.meta.counts
+    return trial
+
+
+def rosbags_values(path, topic):
+    """What a hand-written rosbags loop reads from a topic: header stamps and the wrench."""
+    stamps, rows = [], []
+    with AnyReader([path]) as reader:
+        connections = [c for c in reader.connections if c.topic == topic]
+        for connection, _, raw in reader.messages(connections=connections):
+            message = reader.deserialize(raw, connection.msgtype)
+            stamps.append(message.header.stamp.sec * 10**9 + message.header.stamp.nanosec)
+            w = message.wrench
+            rows.append([w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z])
+    return np.array(stamps), np.array(rows)
+
+
+@pytest.mark.parametrize(
+    ("name", "samples", "chosen", "other"),
+    [
+        ("Test_metal_1.bag", 803, "/netft_data", "/forcetorque"),  # more messages
+        ("Test_st_1.bag", 602, "/forcetorque", "/netft_data"),  # as many: the one that starts first
+    ],
+)
+def test_real_ros1_bags_equal_rosbags(realdata, name, samples, chosen, other):
+    path = realdata / "ros1" / name
+    trial = one(path)
+    assert trial.meta.user["wrench_topic"] == chosen
+    stamps, values = rosbags_values(path, chosen)
+    assert len(trial) == samples == len(stamps)
+    order = np.argsort(stamps, kind="stable")
+    assert np.array_equal(trial["stamp_ns"], stamps[order])
+    assert np.array_equal(trial.wrench, values[order])
+    assert trial.meta.sensor_frame == "link_ft"
+    assert trial.meta.counts.read[chosen] == samples
+    notes = " | ".join(trial.meta.source.notes)
+    assert (
+        f"F/T stream {chosen} (geometry_msgs/msg/WrenchStamped, {samples} msgs) chosen over {other}" in notes
+    )
+    assert trial.meta.user["pose_topic"].startswith("/vicon/")
+    assert trial.has_pose
+    assert 99 < trial.meta.sample_rate < 101
+
+
+def test_real_bag_overrides(realdata):
+    path = realdata / "ros1" / "Test_metal_1.bag"
+    other = one(path, wrench_topic="/forcetorque", pose_topic="/tip_pose")
+    assert len(other) == 442
+    assert other.meta.user == {"wrench_topic": "/forcetorque", "pose_topic": "/tip_pose"}
+    with pytest.raises(
+        OptionsError,
+        match="--wrench-topic '/nope': no such wrench stream; candidates: /forcetorque, /netft_data",
+    ):
+        one(path, wrench_topic="/nope")
+    log = one(path, time_source="log")
+    assert "time from log times" in log.meta.source.notes[0]
+
+
+def test_real_bag_pose_from_tf(realdata):
+    path = realdata / "ros1" / "Test_metal_1.bag"
+    with AnyReader([path]) as reader:
+        connection = next(c for c in reader.connections if c.topic == "/tf")
+        _, _, raw = next(reader.messages(connections=[connection]))
+        frame = reader.deserialize(raw, connection.msgtype).transforms[0].child_frame_id
+    trial = one(path, pose_frame=frame)
+    assert trial.meta.user["pose_topic"] == f"/tf[{frame}]"
+    assert np.isfinite(trial["Px"]).sum() > 0
+    with pytest.raises(OptionsError, match="is not a /tf child frame; frames: "):
+        one(path, pose_frame="no_such_frame")
+
+
+@pytest.mark.parametrize(
+    "rel",
+    ["ros1/test_bag.bag", "ros1/test_bag_multiple_connections.bag", "ros2/cdr_test_sqlite3",
+     "ros2/cdr_test_mcap", "ros2/wbag_mcap", "ros2/compressed_bag", "ros2/cdr_test_mcap/cdr_test_0.mcap"],
+)  # fmt: skip
+def test_real_files_without_ft_say_what_they_have(realdata, rel):
+    with pytest.raises(FormatError, match=r"no force/torque topic found .*; topics: ") as error:
+        list(read(realdata / rel))
+    with AnyReader([realdata / rel], default_typestore=typestore(ros1=False)) as reader:
+        for connection in reader.connections:
+            assert f"{connection.topic} ({connection.msgtype}" in str(error.value)
+    assert str(error.value).count("/test_topic (std_msgs/msg/String") <= 1
+
+
+def test_detects_each_format(realdata, tmp_path):
+    assert detect(realdata / "ros1" / "test_bag.bag").name == "rosbag1"
+    assert detect(realdata / "ros2" / "wbag_mcap").name == "rosbag2"
+    assert detect(realdata / "ros2" / "cdr_test_mcap" / "cdr_test_0.mcap").name == "mcap"
+
+
+@pytest.mark.parametrize("compression", [None, "bz2", "lz4"])
+def test_ros1_round_trip(tmp_path, compression):
+    messages, stamps, values = push()
+    path = write_ros1(tmp_path / "push.bag", messages, compression=compression)
+    trial = one(path)
+    assert np.array_equal(trial["stamp_ns"], stamps)
+    assert np.array_equal(trial.wrench, values)
+    assert trial["cont"].tolist() == list(range(len(stamps)))
+    assert trial.meta.sensor_frame == "ft_link"
+    assert trial.meta.counts.read == {"/ft": 300, "/peg": 150}
+    assert trial.meta.counts.merged == 150
+    # pose 2 ms after every other F/T sample: linear in between, NaN before the first one
+    assert np.isnan(trial["Px"][0])
+    assert trial["Px"][3] == pytest.approx(0.001 * 2 + 0.001 * 2 * (10 - 2) / 20, abs=1e-9)
+    assert trial["Az"][101] == pytest.approx(0.01 * 100 + 0.01 * 2 * (10 - 2) / 20, abs=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("storage", "compression"), [("sqlite3", None), ("mcap", None), ("sqlite3", "message"), ("mcap", "file")]
+)
+def test_ros2_round_trip(tmp_path, storage, compression):
+    messages, stamps, values = push(ros1=False)
+    path = write_ros2(tmp_path / "bag", messages, storage=storage, compression=compression)
+    assert detect(path).name == "rosbag2"
+    trial = one(path)
+    assert np.array_equal(trial["stamp_ns"], stamps)
+    assert np.array_equal(trial.wrench, values)
+    assert trial.meta.counts.read == {"/ft": 300, "/peg": 150}
+    assert trial.meta.sensor_frame == "ft_link"
+    assert "decoded one by one" not in " | ".join(trial.meta.source.notes)  # all in bulk
+
+
+def test_odd_frame_id_lengths_take_the_one_by_one_path(tmp_path):
+    """CDR aligns the wrench after frame_id: each string length gives another layout."""
+    store = typestore(ros1=False)
+    stamps, values = signal(40)
+    frames = ["a", "ab", "abc", "abcd", "abcde"]
+    topic, msgtype = "/ft", "geometry_msgs/msg/WrenchStamped"
+    messages = [(topic, msgtype, s, wrench(store, s, v, frame=frames[i % 5], ros1=False))
+                for i, (s, v) in enumerate(zip(stamps, values, strict=True))]  # fmt: skip
+    trial = one(write_ros2(tmp_path / "bag", messages))
+    assert np.array_equal(trial.wrench, values)
+    assert "/ft: 32 of 40 messages decoded one by one" in " | ".join(trial.meta.source.notes)
+
+
+def test_custom_message_type_from_the_bag(tmp_path):
+    store = typestore(ros1=True)
+    stamps, values = signal(50)
+    values = values.astype(np.float32).astype(np.float64)
+    messages = [
+        ("/robotiq_ft_sensor", FT_SENSOR_TYPE, s, ft_sensor(store, v))
+        for s, v in zip(stamps, values, strict=True)
+    ]
+    trial = one(write_ros1(tmp_path / "ft.bag", messages))
+    assert np.array_equal(trial.wrench, values)
+    assert "time from log times" in trial.meta.source.notes[0]  # no header: log times
+    assert trial.meta.source.topics == {"/robotiq_ft_sensor": FT_SENSOR_TYPE}
+
+
+def test_duplicates_out_of_order_and_gaps(tmp_path):
+    store = typestore(ros1=True)
+    stamps, values = signal(200)
+    stamps[100:] += 5 * 10**9  # a 5 s pause: two pushes
+    order = list(range(200))
+    order[50], order[60] = 60, 50  # two messages stamped out of order
+    order.append(10)  # and a duplicate of message 10, logged last
+    topic, msgtype = "/ft", "geometry_msgs/msg/WrenchStamped"
+    messages = [(topic, msgtype, START + k * 10**7, wrench(store, stamps[i], values[i], seq=i))
+                for k, i in enumerate(order)]  # fmt: skip
+    path = write_ros1(tmp_path / "messy.bag", messages)
+    trial = one(path)
+    assert trial.meta.counts.dropped == {"duplicate message (same stamp and values)": 1}
+    assert np.array_equal(trial["stamp_ns"], stamps)
+    assert np.array_equal(trial.wrench, values)
+    assert any("out of time order were sorted" in n for n in trial.meta.source.notes)
+    first, second = read(path, split_gap=1.0)
+    assert (len(first), len(second)) == (100, 100)
+    assert second["t"][0] == 0.0
+    assert second["stamp_ns"][0] == stamps[100]
+    assert sum(sum(t.meta.counts.read.values()) for t in (first, second)) == 201
+    assert all(t.meta.counts.balanced() for t in (first, second))
+
+
+def test_split_on_a_marker_topic(tmp_path):
+    messages, stamps, _ = push(300)
+    store = typestore(ros1=True)
+    string = store.types["std_msgs/msg/String"]
+    markers = [
+        ("/trial", "std_msgs/msg/String", stamps[i] - 1, string(data=f"trial {k}"))
+        for k, i in enumerate((100, 200))
+    ]
+    path = write_ros1(tmp_path / "three.bag", sorted(messages + markers, key=lambda m: m[2]))
+    trials = list(read(path, split_topic="/trial"))
+    assert [len(t) for t in trials] == [100, 100, 100]
+    assert [t.meta.id for t in trials] == ["three-000", "three-001", "three-002"]
+    assert [t.meta.user.get("marker") for t in trials] == ["", "trial 0", "trial 1"]
+
+
+def test_fuzzed_files_raise_ftlog_errors_only(tmp_path):
+    messages, _, _ = push(100)
+    good = write_ros1(tmp_path / "good.bag", messages, compression="lz4").read_bytes()
+    rng = random.Random(7)  # noqa: S311 - seeded cases, not cryptography
+    for case in range(24):
+        data = bytearray(good)
+        if case % 2:
+            data = data[: rng.randrange(13, len(data))]
+        else:
+            for _ in range(rng.randrange(1, 8)):
+                data[rng.randrange(13, len(data))] = rng.randrange(256)
+        path = tmp_path / f"fuzz{case}.bag"
+        path.write_bytes(bytes(data))
+        try:
+            trials = list(read(path, format="rosbag1"))
+        except FtlogError as exc:
+            message = str(exc)
+            trials = []
+        else:
+            message = str(path)
+        assert str(path) in message
+        assert all(t.meta.counts.balanced() for t in trials)
+
+
+def test_options_for_bags_only(tmp_path):
+    messages, _, _ = push(20)
+    path = write_ros1(tmp_path / "p.bag", messages)
+    with pytest.raises(OptionsError, match="--map does not apply to rosbag1 input"):
+        list(read(path, column_map={"Fx": "a"}))
+    assert START > 0
