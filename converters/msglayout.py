@@ -129,14 +129,92 @@ class _Walker:
         return True
 
 
-def decode_bulk(
-    layout: Layout, raws: Sequence[bytes], paths: Sequence[str]
-) -> tuple[dict[str, Array], Array]:
+@dataclass(frozen=True)
+class Messages:
+    """Raw messages of one stream, back to back in one byte array (as Arrow keeps binary columns)."""
+
+    data: Array  # uint8
+    starts: Array  # int64, where each message begins in `data`
+    lengths: Array  # int64
+    log_ns: Array  # int64 log times
+
+    def __len__(self) -> int:
+        return len(self.starts)
+
+    def raw(self, i: int) -> bytes:
+        """Return message `i` as bytes."""
+        start = int(self.starts[i])
+        return self.data[start : start + int(self.lengths[i])].tobytes()
+
+    @classmethod
+    def from_list(cls, raws: Sequence[bytes], log_ns: Array) -> Messages:
+        """Pack a list of raw messages."""
+        lengths = np.fromiter((len(r) for r in raws), dtype=np.int64, count=len(raws))
+        starts = np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64) if len(raws) else lengths
+        data = np.frombuffer(b"".join(raws), dtype=np.uint8)
+        return cls(data, starts, lengths, np.asarray(log_ns, dtype=np.int64))
+
+    @classmethod
+    def concat(cls, parts: Sequence[Messages]) -> Messages:
+        """Join the messages of several chunks, in order."""
+        if not parts:
+            empty = np.zeros(0, np.int64)
+            return cls(np.zeros(0, np.uint8), empty, empty, empty)
+        shifts = np.cumsum([0] + [len(p.data) for p in parts[:-1]])
+        return cls(
+            np.concatenate([p.data for p in parts]),
+            np.concatenate([p.starts + shift for p, shift in zip(parts, shifts, strict=True)]),
+            np.concatenate([p.lengths for p in parts]),
+            np.concatenate([p.log_ns for p in parts]),
+        )
+
+    def sorted_by_time(self) -> Messages:
+        """Return the messages in log-time order (stable)."""
+        order = np.argsort(self.log_ns, kind="stable")
+        if not np.any(np.diff(order) < 0):
+            return self
+        return Messages(self.data, self.starts[order], self.lengths[order], self.log_ns[order])
+
+
+def gather(buffer: Array, starts: Array, lengths: Array) -> Array:
+    """Return the bytes of the slices [start, start + length) of `buffer`, back to back."""
+    if not len(starts):
+        return np.zeros(0, np.uint8)
+    if np.all(lengths == lengths[0]):
+        size = int(lengths[0])
+        steps = np.diff(starts)
+        if len(steps) and np.all(steps == steps[0]) and steps[0] >= size:  # evenly spaced: a strided view
+            view = np.lib.stride_tricks.as_strided(
+                buffer[starts[0] :], shape=(len(starts), size), strides=(int(steps[0]), 1)
+            )
+            return view.ravel()
+        return buffer[starts[:, None] + np.arange(size)].ravel()
+    begins = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+    return buffer[np.repeat(starts - begins, lengths) + np.arange(int(lengths.sum()))]
+
+
+def _rows(data: Array, starts: Array, size: int) -> Array:
+    """Return the (n, size) byte matrix of the messages at `starts`, with bounded temporaries."""
+    if not len(starts):
+        return np.zeros((0, size), np.uint8)
+    if len(data) % size == 0 and not np.any(starts % size):  # all messages of one size: whole rows
+        rows = data.reshape(-1, size)
+        if len(starts) == len(rows) and np.all(np.diff(starts) == size):
+            return rows
+        return rows[starts // size]
+    out = np.empty((len(starts), size), np.uint8)
+    step = max(1, (1 << 20) // size)  # 1 M index entries at a time
+    columns = np.arange(size)
+    for first in range(0, len(starts), step):
+        block = starts[first : first + step]
+        out[first : first + len(block)] = data[block[:, None] + columns]
+    return out
+
+
+def decode_bulk(layout: Layout, messages: Messages, paths: Sequence[str]) -> tuple[dict[str, Array], Array]:
     """Decode `paths` of every message that fits `layout`; return values and the mask of those decoded."""
-    sizes = np.fromiter((len(r) for r in raws), dtype=np.int64, count=len(raws))
-    fits = sizes == layout.size
-    chosen = raws if fits.all() else [r for r, f in zip(raws, fits, strict=True) if f]
-    buffer = np.frombuffer(b"".join(chosen), dtype=np.uint8).reshape(-1, layout.size)
+    fits = messages.lengths == layout.size
+    buffer = _rows(messages.data, messages.starts[fits], layout.size)
     for offset, length in layout.checks:  # the same string lengths: the same layout
         seen = buffer[:, offset : offset + 4].copy().view("<u4")[:, 0]
         fits[np.flatnonzero(fits)[seen != length]] = False
@@ -174,26 +252,29 @@ class Decoded:
 def decode(
     fielddefs: dict[str, Any],
     msgtype: str,
-    raws: Sequence[bytes],
+    messages: Messages,
     paths: Sequence[str],
     encoding: str,
     deserialize: Callable[[bytes], object],
 ) -> Decoded:
     """Decode numeric `paths` of all messages: in bulk where the layout is fixed, else one by one."""
-    n = len(raws)
+    n = len(messages)
     out = {p: np.full(n, np.nan) for p in paths}
     todo = np.ones(n, dtype=bool)
-    layout = plan(fielddefs, msgtype, raws[0], encoding) if n else None
+    layout = plan(fielddefs, msgtype, messages.raw(0), encoding) if n else None
     if layout is not None:
-        values, fits = decode_bulk(layout, raws, paths)
+        values, fits = decode_bulk(layout, messages, paths)
         for path in paths:
-            out[path][fits] = values[path]
+            if fits.all():
+                out[path] = values[path].astype(np.float64)
+            else:
+                out[path][fits] = values[path]
         todo = ~fits
     failed = np.zeros(n, dtype=bool)
     errors: list[str] = []
     for i in map(int, np.flatnonzero(todo)):
         try:
-            row = extract(deserialize(raws[i]), paths)
+            row = extract(deserialize(messages.raw(i)), paths)
         except Exception as exc:  # noqa: BLE001 - a message no decoder reads is counted, not fatal
             failed[i] = True
             if len(errors) < 3:

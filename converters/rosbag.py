@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from rosbags.highlevel import AnyReader
-from rosbags.typesys import Stores, get_typestore
+import yaml
 
 from ftlog.errors import FormatError, FtlogError, OptionsError
 from ftlog.schema import Trial
@@ -16,7 +16,6 @@ from ftlog.schema import Trial
 from .bagstreams import (
     TF_TYPES,
     TIME_SOURCES,
-    Connection,
     Read,
     Stream,
     TrialParts,
@@ -26,7 +25,10 @@ from .bagstreams import (
     pick,
     read_streams,
 )
+from .mcapbulk import McapBulkRecording
 from .msglayout import Decoded, decode, extract, leaves
+from .recordings import Recording, Ros1BulkRecording, RosbagsRecording
+from .ros1bulk import BulkUnavailable
 
 ROSBAG1_MAGIC = b"#ROSBAG V2.0"
 MCAP_MAGIC = b"\x89MCAP0\r\n"
@@ -37,6 +39,9 @@ class _RosbagsConverter:
 
     name: str = ""
     suffixes: tuple[str, ...] = ()
+
+    def _open(self, path: Path) -> Recording:
+        return RosbagsRecording(path)
 
     def read(
         self,
@@ -52,46 +57,31 @@ class _RosbagsConverter:
         """Yield the trials of a recording: F/T and pose streams found by their fields."""
         if time_source not in TIME_SOURCES:
             raise OptionsError(f"--time-source {time_source!r}: choose one of {', '.join(TIME_SOURCES)}")
-        read = 0
+        recording: Recording | None = None
         try:
-            with _open(path) as reader:
-                session = _Session(path, reader, self.name)
-                trials = session.trials(
-                    wrench_topic, pose_topic, pose_frame, time_source, split_gap, split_topic
-                )
-                read = session.read
+            recording = self._open(path)
+            session = _Session(path, recording, self.name)
+            trials = session.trials(wrench_topic, pose_topic, pose_frame, time_source, split_gap, split_topic)
         except FtlogError:
             raise
         except Exception as exc:
+            read = recording.read if recording is not None else 0
             raise FormatError(
                 f"{path}: damaged or unreadable {self.name} ({type(exc).__name__}: {exc}); "
                 f"{read} messages were read before it, nothing was written"
             ) from exc
+        finally:
+            if recording is not None:
+                recording.close()
         yield from trials
-
-
-def _open(path: Path) -> AnyReader:
-    try:
-        return AnyReader([path], default_typestore=get_typestore(Stores.LATEST))
-    except Exception as exc:
-        raise FormatError(f"{path}: cannot open as a bag ({type(exc).__name__}: {exc})") from exc
 
 
 class _Session:
     """One open recording: its connections, the streams found, and what has been read."""
 
-    def __init__(self, path: Path, reader: AnyReader, format_name: str) -> None:
-        self.path, self.reader, self.format = path, reader, format_name
-        self.fielddefs: dict[str, Any] = reader.typestore.fielddefs
-        self.read = 0
-        self.connections = [
-            Connection(c.topic, c.msgtype, c.msgcount, "ros1" if self._is_ros1(c) else "cdr")
-            for c in reader.connections
-        ]
-
-    @staticmethod
-    def _is_ros1(connection: Any) -> bool:  # noqa: ANN401 - a rosbags connection
-        return type(connection.ext).__name__ == "ConnectionExtRosbag1"
+    def __init__(self, path: Path, recording: Recording, format_name: str) -> None:
+        self.path, self.recording, self.format = path, recording, format_name
+        self.connections = recording.connections
 
     def trials(
         self,
@@ -103,8 +93,10 @@ class _Session:
         split_topic: str | None,
     ) -> list[Trial]:
         notes: list[str] = []
-        streams = read_streams(self.connections, lambda t: leaves(self.fielddefs, t))
-        wrench = pick(streams, wrench_topic, "wrench", self.path, notes, self._first_time)
+        fielddefs = self.recording.fielddefs
+        streams = read_streams(self.connections, lambda t: leaves(fielddefs, t))
+        wrench = pick(streams, wrench_topic, "wrench", self.path, notes,
+                      lambda s: self.recording.first_time(s.topic, s.msgtype))  # fmt: skip
         if wrench is None or not wrench.has_wrench():
             if wrench is not None:
                 raise OptionsError(f"{self.path}: --wrench-topic {wrench.name} has no force/torque fields")
@@ -115,72 +107,41 @@ class _Session:
         else:
             pose = pick(streams, pose_topic, "pose", self.path, notes)
             if pose is not None:
-                pose_read = self._stream(pose)
-        wrench_read = self._stream(wrench)
+                pose_read = self._stream(pose).read
+        wrench_read, frame = self._stream(wrench), None
+        if wrench_read.raws_first is not None:
+            frame = self._frame(wrench, wrench_read.raws_first)
         splits, labels = self._markers(split_topic) if split_topic else (None, [])
         used = {wrench.topic, pose_read.stream.topic if pose_read else "", split_topic or ""}
         unused = describe_topics(sorted(self.connections, key=lambda c: c.topic), used)
         if unused:
             notes.append(f"topics not read: {unused}")
         parts = TrialParts(
-            self.path, self.format, wrench_read, pose_read, self.connections, self._frame(wrench), notes
+            self.path, self.format, wrench_read.read, pose_read, self.connections, frame, notes
         )
         return build_trials(
             parts, time_source=time_source, split_gap=split_gap, splits=splits, split_labels=labels
         )
 
-    def _first_time(self, stream: Stream) -> int:
-        """Return the log time of a stream's first message (to tell an original from a copy)."""
-        firsts = [
-            next((t for _, t, _ in self.reader.messages(connections=[c])), 2**63)
-            for c in self._rosbags_connections(stream.topic, stream.msgtype)
-        ]
-        return min(firsts, default=2**63)
+    def _types_of(self, topic: str) -> list[str]:
+        return list(dict.fromkeys(c.msgtype for c in self.connections if c.topic == topic))
 
-    def _rosbags_connections(self, topic: str, msgtype: str | None = None) -> list[Any]:
-        return [c for c in self.reader.connections if c.topic == topic and msgtype in (None, c.msgtype)]
-
-    def _messages(self, topic: str, msgtype: str | None = None) -> tuple[list[bytes], list[int], list[Any]]:
-        raws: list[bytes] = []
-        stamps: list[int] = []
-        owners: list[Any] = []
-        for connection, timestamp, raw in self.reader.messages(
-            connections=self._rosbags_connections(topic, msgtype)
-        ):
-            raws.append(raw)
-            stamps.append(timestamp)
-            owners.append(connection)
-            self.read += 1
-        return raws, stamps, owners
-
-    def _deserializer(self, msgtype: str, ros1: bool) -> Any:  # noqa: ANN401
-        store = self.reader.typestore
-        if ros1:
-            return lambda raw: store.deserialize_ros1(raw, msgtype)
-        return lambda raw: store.deserialize_cdr(raw, msgtype)
-
-    def _stream(self, stream: Stream) -> Read:
-        raws, stamps, owners = self._messages(stream.topic, stream.msgtype)
-        ros1 = bool(owners) and self._is_ros1(owners[0])
+    def _stream(self, stream: Stream) -> _StreamRead:
+        messages = self.recording.messages(stream.topic, stream.msgtype)
         decoded = decode(
-            self.fielddefs, stream.msgtype, raws, stream.paths(), "ros1" if ros1 else "cdr",
-            self._deserializer(stream.msgtype, ros1),
+            self.recording.fielddefs, stream.msgtype, messages, stream.paths(), self.recording.encoding,
+            self.recording.deserializer(stream.msgtype),
         )  # fmt: skip
-        return Read(stream, np.array(stamps, dtype=np.int64), decoded)
+        return _StreamRead(Read(stream, messages.log_ns, decoded), messages.raw(0) if len(messages) else None)
 
-    def _frame(self, stream: Stream) -> str | None:
+    def _frame(self, stream: Stream, raw: bytes) -> str | None:
         """Return the header.frame_id of the first F/T message, when it has one."""
-        connections = self._rosbags_connections(stream.topic, stream.msgtype)
-        if not connections:
+        message = self.recording.deserializer(stream.msgtype)(raw)
+        try:
+            (frame,) = extract(message, ["header.frame_id"])
+        except AttributeError:
             return None
-        for connection, _, raw in self.reader.messages(connections=connections[:1]):
-            message = self._deserializer(stream.msgtype, self._is_ros1(connection))(raw)
-            try:
-                (frame,) = extract(message, ["header.frame_id"])
-            except AttributeError:
-                return None
-            return str(frame) or None
-        return None
+        return str(frame) or None
 
     def _tf(self, frame: str) -> Read:
         """Return the pose of one child frame of /tf, decoded message by message."""
@@ -192,17 +153,18 @@ class _Session:
         logs: list[int] = []
         frames: set[str] = set()
         for topic in topics:
-            raws, stamps, owners = self._messages(topic)
-            for raw, log, owner in zip(raws, stamps, owners, strict=True):
-                message: Any = self._deserializer(owner.msgtype, self._is_ros1(owner))(raw)
-                for tf in message.transforms:
-                    frames.add(tf.child_frame_id)
-                    if tf.child_frame_id.strip("/") == frame.strip("/"):
-                        t, r = tf.transform.translation, tf.transform.rotation
-                        rows.append(
-                            [tf.header.stamp.sec, tf.header.stamp.nanosec, t.x, t.y, t.z, r.x, r.y, r.z, r.w]
-                        )
-                        logs.append(log)
+            for msgtype in self._types_of(topic):
+                messages = self.recording.messages(topic, msgtype)
+                deserialize = self.recording.deserializer(msgtype)
+                for i, log in enumerate(messages.log_ns.tolist()):
+                    message: Any = deserialize(messages.raw(i))
+                    for tf in message.transforms:
+                        frames.add(tf.child_frame_id)
+                        if tf.child_frame_id.strip("/") == frame.strip("/"):
+                            t, r = tf.transform.translation, tf.transform.rotation
+                            rows.append([tf.header.stamp.sec, tf.header.stamp.nanosec, t.x, t.y, t.z,
+                                         r.x, r.y, r.z, r.w])  # fmt: skip
+                            logs.append(log)
         if not rows:
             raise OptionsError(
                 f"{self.path}: --pose-frame {frame!r} is not a /tf child frame; "
@@ -217,15 +179,25 @@ class _Session:
 
     def _markers(self, topic: str) -> tuple[np.ndarray[Any, Any], list[str]]:
         """Return the log times of a marker topic's messages and their text (std_msgs/String data)."""
-        raws, stamps, owners = self._messages(topic)
-        if not raws:
+        labels: list[tuple[int, str]] = []
+        for msgtype in self._types_of(topic):
+            messages = self.recording.messages(topic, msgtype)
+            deserialize = self.recording.deserializer(msgtype)
+            labels += [
+                (int(t), str(getattr(deserialize(messages.raw(i)), "data", "")))
+                for i, t in enumerate(messages.log_ns.tolist())
+            ]
+        if not labels:
             known = ", ".join(sorted({c.topic for c in self.connections}))
             raise OptionsError(f"{self.path}: --split-topic {topic!r} has no messages; topics: {known}")
-        labels = []
-        for raw, owner in zip(raws, owners, strict=True):
-            message = self._deserializer(owner.msgtype, self._is_ros1(owner))(raw)
-            labels.append(str(getattr(message, "data", "")))
-        return np.array(stamps, dtype=np.int64), ["", *labels]
+        labels.sort()
+        return np.array([t for t, _ in labels], dtype=np.int64), ["", *(text for _, text in labels)]
+
+
+@dataclass
+class _StreamRead:
+    read: Read
+    raws_first: bytes | None
 
 
 class Rosbag1Converter(_RosbagsConverter):
@@ -233,6 +205,12 @@ class Rosbag1Converter(_RosbagsConverter):
 
     name: str = "rosbag1"
     suffixes: tuple[str, ...] = (".bag",)
+
+    def _open(self, path: Path) -> Recording:
+        try:
+            return Ros1BulkRecording(path)
+        except BulkUnavailable:  # unindexed or unusual: rosbags reads (or reindexes) it
+            return RosbagsRecording(path)
 
     def probe(self, path: Path) -> bool:
         """Return True for a file that starts with the ROS bag v2.0 magic."""
@@ -244,6 +222,21 @@ class Rosbag2Converter(_RosbagsConverter):
 
     name: str = "rosbag2"
     suffixes: tuple[str, ...] = ()
+
+    def _open(self, path: Path) -> Recording:
+        info = _bag2_info(path)
+        files = [path / str(f) for f in info.get("relative_file_paths", [])]
+        plain = not info.get("compression_mode") and info.get("storage_identifier") == "mcap"
+        if plain and files and all(f.suffix == ".mcap" and f.is_file() for f in files):
+            counts: dict[str, int] = {}
+            for entry in info.get("topics_with_message_count", []):
+                topic = entry["topic_metadata"]["name"]
+                counts[topic] = counts.get(topic, 0) + int(entry.get("message_count", 0))
+            try:
+                return McapBulkRecording(files, counts)
+            except BulkUnavailable:
+                pass
+        return RosbagsRecording(path)
 
     def probe(self, path: Path) -> bool:
         """Return True for a folder with a rosbag2 metadata.yaml."""
@@ -262,9 +255,27 @@ class McapConverter(_RosbagsConverter):
     name: str = "mcap"
     suffixes: tuple[str, ...] = (".mcap",)
 
+    def _open(self, path: Path) -> Recording:
+        try:
+            return McapBulkRecording([path])
+        except BulkUnavailable:  # no summary, or other encodings: rosbags reads what it can
+            return RosbagsRecording(path)
+
     def probe(self, path: Path) -> bool:
         """Return True for a file that starts with the MCAP magic."""
         return path.is_file() and _starts_with(path, MCAP_MAGIC)
+
+
+def _bag2_info(path: Path) -> dict[str, Any]:
+    """Return the rosbag2_bagfile_information mapping of a ROS 2 bag's metadata.yaml."""
+    try:
+        data = yaml.safe_load((path / "metadata.yaml").read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise FormatError(f"{path}: unreadable metadata.yaml ({exc})") from exc
+    info = data.get("rosbag2_bagfile_information") if isinstance(data, dict) else None
+    if not isinstance(info, dict):
+        raise FormatError(f"{path}: metadata.yaml has no rosbag2_bagfile_information")
+    return info
 
 
 def _starts_with(path: Path, magic: bytes) -> bool:

@@ -123,7 +123,8 @@ def test_ros1_round_trip(tmp_path, compression):
 
 
 @pytest.mark.parametrize(
-    ("storage", "compression"), [("sqlite3", None), ("mcap", None), ("sqlite3", "message"), ("mcap", "file")]
+    ("storage", "compression"),
+    [("sqlite3", None), ("mcap", None), ("sqlite3", "message"), ("mcap", "file"), ("mcap", "message")],
 )
 def test_ros2_round_trip(tmp_path, storage, compression):
     messages, stamps, values = push(ros1=False)
@@ -233,3 +234,41 @@ def test_options_for_bags_only(tmp_path):
     with pytest.raises(OptionsError, match="--map does not apply to rosbag1 input"):
         list(read(path, column_map={"Fx": "a"}))
     assert START > 0
+
+
+def test_standalone_mcap_equals_its_bag(tmp_path):
+    messages, stamps, values = push(ros1=False)
+    folder = write_ros2(tmp_path / "bag", messages, storage="mcap")
+    (mcap_file,) = folder.glob("*.mcap")
+    assert detect(mcap_file).name == "mcap"
+    alone, in_bag = one(mcap_file), one(folder)
+    assert np.array_equal(alone.wrench, in_bag.wrench)
+    assert np.array_equal(alone["Px"], in_bag["Px"], equal_nan=True)
+    assert np.array_equal(alone["stamp_ns"], stamps)
+    assert alone.meta.counts.read == {"/ft": 300, "/peg": 150}
+
+
+@pytest.mark.parametrize("storage", ["mcap", "ros1"])
+def test_fuzzed_mcap_and_bags_raise_ftlog_errors_only(tmp_path, storage):
+    messages, _, _ = push(60, ros1=storage == "ros1")
+    if storage == "mcap":
+        (path,) = write_ros2(tmp_path / "bag", messages, storage="mcap").glob("*.mcap")
+    else:
+        path = write_ros1(tmp_path / "good.bag", messages)
+    good = path.read_bytes()
+    rng = random.Random(11)  # noqa: S311 - seeded cases, not cryptography
+    for case in range(30):
+        data = bytearray(good)
+        if case % 3 == 0:
+            data = data[: rng.randrange(9, len(data))]
+        else:
+            for _ in range(rng.randrange(1, 6)):
+                data[rng.randrange(9, len(data))] = rng.randrange(256)
+        broken = tmp_path / f"fuzz{case}{path.suffix}"
+        broken.write_bytes(bytes(data))
+        try:
+            trials = list(read(broken, format="mcap" if storage == "mcap" else "rosbag1"))
+        except FtlogError as exc:
+            assert str(broken) in str(exc)  # noqa: PT017 - every case either raises or converts
+        else:
+            assert all(t.meta.counts.balanced() for t in trials)

@@ -1,0 +1,194 @@
+"""Bag and MCAP -> dataset throughput, beside the loops people write by hand, in one run.
+
+Run: python benchmarks/bench_bags.py [--messages N] [--repeat K]. Writes N WrenchStamped messages
+(100 Hz, constant frame_id) as a ROS 1 bag, a ROS 2 bag (MCAP storage), a ROS 2 bag (sqlite3)
+and a standalone MCAP, then times, each as the median of K runs:
+  ftlog convert (file -> Parquet dataset, end to end, in a subprocess for its peak RSS),
+  the rosbags AnyReader + deserialize loop (decode only, no output),
+  the mcap-ros2 decoded-message loop on the MCAP (decode only),
+  `rerun mcap convert` on the MCAP (Rust, to .rrd).
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from rosbags.highlevel import AnyReader
+from rosbags.rosbag1 import Writer as Writer1
+from rosbags.rosbag2 import StoragePlugin
+from rosbags.rosbag2 import Writer as Writer2
+from rosbags.typesys import Stores, get_typestore
+
+MSGTYPE = "geometry_msgs/msg/WrenchStamped"
+FRAME = b"ft_sensor_link"
+
+
+def ros1_records(n: int) -> list[bytes]:
+    """Serialized ROS 1 WrenchStamped messages, built with numpy (the layout rosbags writes)."""
+    dtype = np.dtype([("seq", "<u4"), ("sec", "<u4"), ("nsec", "<u4"), ("len", "<u4"),
+                      ("frame", f"S{len(FRAME)}"), ("w", "<f8", 6)])  # fmt: skip
+    return _records(n, dtype)
+
+
+def cdr_records(n: int) -> list[bytes]:
+    """Serialized CDR WrenchStamped messages (encapsulation, stamp, frame_id + NUL, padding, wrench)."""
+    frame = len(FRAME) + 1
+    pad = -(8 + 4 + frame) % 8
+    dtype = np.dtype([("enc", "<u4"), ("sec", "<i4"), ("nsec", "<u4"), ("len", "<u4"),
+                      ("frame", f"S{frame}"), ("pad", f"S{pad}" if pad else "V0"), ("w", "<f8", 6)])  # fmt: skip
+    return _records(n, dtype)
+
+
+def _records(n: int, dtype: np.dtype) -> list[bytes]:
+    stamps = 1_700_000_000_000_000_000 + np.arange(n, dtype=np.int64) * 10_000_000
+    rows = np.zeros(n, dtype)
+    if "seq" in dtype.names:
+        rows["seq"] = np.arange(n)
+        rows["len"] = len(FRAME)
+        rows["frame"] = FRAME
+    else:
+        rows["enc"] = 0x00000100  # bytes 00 01 00 00: CDR little-endian
+        rows["len"] = len(FRAME) + 1
+        rows["frame"] = FRAME + b"\0"
+    rows["sec"] = stamps // 10**9
+    rows["nsec"] = stamps % 10**9
+    rng = np.random.default_rng(0)
+    rows["w"] = rng.normal(0, 10, (n, 6))
+    raw = rows.tobytes()
+    size = dtype.itemsize
+    return [raw[i * size : (i + 1) * size] for i in range(n)]
+
+
+def write_files(folder: Path, n: int) -> dict[str, Path]:
+    store1 = get_typestore(Stores.ROS1_NOETIC)
+    store2 = get_typestore(Stores.ROS2_HUMBLE)
+    stamps = 1_700_000_000_000_000_000 + np.arange(n, dtype=np.int64) * 10_000_000 + 500_000
+    files = {
+        "ros1 bag": folder / "push.bag",
+        "ros2 mcap": folder / "push_mcap",
+        "ros2 db3": folder / "push_db3",
+    }
+    with Writer1(files["ros1 bag"]) as writer:
+        connection = writer.add_connection("/ft", MSGTYPE, typestore=store1)
+        for stamp, raw in zip(stamps.tolist(), ros1_records(n), strict=True):
+            writer.write(connection, stamp, raw)
+    cdr = cdr_records(n)
+    for key, plugin in (("ros2 mcap", StoragePlugin.MCAP), ("ros2 db3", StoragePlugin.SQLITE3)):
+        with Writer2(files[key], version=8, storage_plugin=plugin) as writer2:
+            connection2 = writer2.add_connection("/ft", MSGTYPE, typestore=store2)
+            for stamp, raw in zip(stamps.tolist(), cdr, strict=True):
+                writer2.write(connection2, stamp, raw)
+    files["mcap"] = next(files["ros2 mcap"].glob("*.mcap"))
+    return files
+
+
+def rosbags_loop(path: Path) -> int:
+    count = 0
+    values = []
+    with AnyReader([path]) as reader:
+        for connection, _, raw in reader.messages():
+            message = reader.deserialize(raw, connection.msgtype)
+            w = message.wrench
+            values.append((message.header.stamp.sec, w.force.x, w.force.y, w.force.z,
+                           w.torque.x, w.torque.y, w.torque.z))  # fmt: skip
+            count += 1
+    return count
+
+
+def mcap_loop(path: Path) -> int:
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    count = 0
+    values = []
+    with path.open("rb") as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        for _, _, _, message in reader.iter_decoded_messages():
+            w = message.wrench
+            values.append((w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z))
+            count += 1
+    return count
+
+
+def ftlog_convert(path: Path, out: Path) -> tuple[float, float]:
+    """Run `ftlog convert` in a subprocess; return (seconds, peak RSS in MB)."""
+    script = (
+        "import sys, time, resource; from ftlog.convert import convert; t = time.perf_counter(); "
+        "r = convert([sys.argv[1]], sys.argv[2], jobs=1); assert r.ok, r.failed[0].error; "
+        "print(time.perf_counter() - t, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)"
+    )
+    result = subprocess.run([sys.executable, "-c", script, str(path), str(out)],
+                            capture_output=True, text=True, check=True)  # fmt: skip
+    seconds, rss = result.stdout.split()
+    return float(seconds), float(rss)
+
+
+def timed(run, *args, **kwargs) -> float:
+    start = time.perf_counter()
+    run(*args, **kwargs)
+    return time.perf_counter() - start
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--messages", type=int, default=200_000)
+    parser.add_argument("--repeat", type=int, default=3)
+    args = parser.parse_args()
+    n = args.messages
+    work = Path(tempfile.mkdtemp(prefix="ftlog-bench-bags-"))
+    rerun = shutil.which("rerun") or str(Path(sys.executable).with_name("rerun"))
+    try:
+        start = time.perf_counter()
+        files = write_files(work, n)
+        print(f"{n} WrenchStamped messages per file, written in {time.perf_counter() - start:.1f} s")
+        rows = []
+        for name, path in files.items():
+            runs, rss = [], 0.0
+            for i in range(args.repeat):
+                seconds, peak = ftlog_convert(path, work / f"out-{name.replace(' ', '_')}-{i}")
+                runs.append(seconds)
+                rss = max(rss, peak)
+            ours = statistics.median(runs)
+            anchors = {
+                "rosbags loop": statistics.median(timed(rosbags_loop, path) for _ in range(args.repeat))
+            }
+            if name == "mcap":
+                anchors["mcap-ros2 loop"] = statistics.median(
+                    timed(mcap_loop, path) for _ in range(args.repeat)
+                )
+                rrd = work / "out.rrd"
+                anchors["rerun mcap convert"] = statistics.median(
+                    timed(
+                        subprocess.run,
+                        [rerun, "mcap", "convert", str(path), "-o", str(rrd)],
+                        capture_output=True,
+                        check=True,
+                    )  # fmt: skip
+                    for _ in range(args.repeat)
+                )
+            rows.append((name, ours, rss, anchors))
+        for name, ours, rss, anchors in rows:
+            print(
+                f"{name:10s} ftlog convert {ours:6.3f} s = {n / ours / 1e6:5.2f} M msg/s, peak RSS {rss:6.0f} MB"
+            )
+            for anchor, seconds in anchors.items():
+                print(f"{'':10s}   {anchor:20s} {seconds:6.3f} s = {n / seconds / 1e6:5.2f} M msg/s;"
+                      f" ftlog is {seconds / ours:5.1f}x")  # fmt: skip
+        print(f"(this process: peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB)")
+    finally:
+        shutil.rmtree(work)
+
+
+if __name__ == "__main__":
+    main()

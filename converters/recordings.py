@@ -1,0 +1,137 @@
+"""Open recordings behind one small interface: rosbags' AnyReader, or the bulk ROS 1 reader."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
+
+from .bagstreams import Connection
+from .msglayout import Messages
+from .ros1bulk import Bag1
+
+Array = np.ndarray[Any, Any]
+NO_TIME = 2**63 - 1
+
+
+class Recording(Protocol):
+    """What the bag converters need of an open file."""
+
+    encoding: str  # how messages are serialized: 'ros1' or 'cdr'
+    connections: list[Connection]
+    fielddefs: dict[str, Any]
+    read: int  # messages read so far, for error reports
+
+    def messages(self, topic: str, msgtype: str) -> Messages:
+        """Return the raw messages of one topic and type in log-time order."""
+        ...
+
+    def deserializer(self, msgtype: str) -> Callable[[bytes], Any]:
+        """Return a function that decodes one raw message of `msgtype`."""
+        ...
+
+    def first_time(self, topic: str, msgtype: str) -> int:
+        """Return the log time of the first message of a topic."""
+        ...
+
+    def close(self) -> None:
+        """Release the file."""
+        ...
+
+
+class RosbagsRecording:
+    """Any file rosbags' AnyReader opens: ROS 1 bags, ROS 2 bags, ROS MCAP files."""
+
+    def __init__(self, path: Path) -> None:
+        self.reader = AnyReader([path], default_typestore=get_typestore(Stores.LATEST))
+        self.reader.open()
+        self.read = 0
+        first = self.reader.connections[0] if self.reader.connections else None
+        self.encoding = (
+            "ros1" if first is not None and type(first.ext).__name__ == "ConnectionExtRosbag1" else "cdr"
+        )
+        self.fielddefs: dict[str, Any] = self.reader.typestore.fielddefs
+        self.connections = [
+            Connection(c.topic, c.msgtype, c.msgcount, self.encoding) for c in self.reader.connections
+        ]
+
+    def _of(self, topic: str, msgtype: str) -> list[Any]:
+        return [c for c in self.reader.connections if c.topic == topic and c.msgtype == msgtype]
+
+    def messages(self, topic: str, msgtype: str) -> Messages:
+        """Return the raw messages of one topic and type in log-time order."""
+        raws: list[bytes] = []
+        times: list[int] = []
+        for _, timestamp, raw in self.reader.messages(connections=self._of(topic, msgtype)):
+            raws.append(raw)
+            times.append(timestamp)
+            self.read += 1
+        return Messages.from_list(raws, np.array(times, dtype=np.int64))
+
+    def deserializer(self, msgtype: str) -> Callable[[bytes], Any]:
+        """Return a function that decodes one raw message of `msgtype`."""
+        store = self.reader.typestore
+        if self.encoding == "ros1":
+            return lambda raw: store.deserialize_ros1(raw, msgtype)
+        return lambda raw: store.deserialize_cdr(raw, msgtype)
+
+    def first_time(self, topic: str, msgtype: str) -> int:
+        """Return the log time of the first message of a topic."""
+        firsts = [
+            next((t for _, t, _ in self.reader.messages(connections=[c])), NO_TIME)
+            for c in self._of(topic, msgtype)
+        ]
+        return min(firsts, default=NO_TIME)
+
+    def close(self) -> None:
+        """Release the file."""
+        self.reader.close()
+
+
+class Ros1BulkRecording:
+    """An indexed ROS 1 bag read chunk by chunk with numpy (see ros1bulk)."""
+
+    encoding = "ros1"
+
+    def __init__(self, path: Path) -> None:
+        self.bag = Bag1(path)
+        self.read = 0
+        self.fielddefs: dict[str, Any] = self.bag.typestore.fielddefs
+        counts: dict[int, int] = {}
+        for _, chunk_counts in self.bag.chunks:
+            for conn, count in chunk_counts.items():
+                counts[conn] = counts.get(conn, 0) + count
+        self.connections = [
+            Connection(c.topic, c.msgtype, counts.get(c.id, 0), "ros1") for c in self.bag.connections.values()
+        ]
+
+    def _ids(self, topic: str, msgtype: str) -> set[int]:
+        return {c.id for c in self.bag.connections.values() if c.topic == topic and c.msgtype == msgtype}
+
+    def messages(self, topic: str, msgtype: str) -> Messages:
+        """Return the raw messages of one topic and type in log-time order."""
+        messages = self.bag.messages(self._ids(topic, msgtype))
+        self.read += len(messages)
+        return messages
+
+    def deserializer(self, msgtype: str) -> Callable[[bytes], Any]:
+        """Return a function that decodes one raw message of `msgtype`."""
+        store = self.bag.typestore
+        return lambda raw: store.deserialize_ros1(raw, msgtype)
+
+    def first_time(self, topic: str, msgtype: str) -> int:
+        """Return the log time of the first message of a topic (from the first chunk that has it)."""
+        ids = self._ids(topic, msgtype)
+        for chunk_pos, counts in self.bag.chunks:
+            if ids & set(counts):
+                log = self.bag.messages_of_chunk(chunk_pos, counts, ids).log_ns
+                return int(log.min()) if len(log) else NO_TIME
+        return NO_TIME
+
+    def close(self) -> None:
+        """Release the file."""
+        self.bag.close()

@@ -1,0 +1,186 @@
+"""ROS 1 bag v2.0 read in bulk: the chunk indexes give every message's offset, numpy gathers them."""
+
+from __future__ import annotations
+
+import bz2
+import mmap
+import struct
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Self
+
+import numpy as np
+from lz4.frame import decompress as lz4_decompress  # type: ignore[import-untyped]
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.typesys.msg import normalize_msgtype
+
+from .msglayout import Messages, gather
+
+MAGIC = b"#ROSBAG V2.0\n"
+OP_BAG_HEADER, OP_INDEX_DATA, OP_CHUNK, OP_CHUNK_INFO, OP_CONNECTION = 3, 4, 5, 6, 7
+INDEX_ENTRY = np.dtype([("sec", "<u4"), ("nsec", "<u4"), ("offset", "<u4")])
+Array = np.ndarray[Any, Any]
+
+
+class BulkUnavailable(Exception):  # noqa: N818 - a signal to take the general path, not an error
+    """The file is valid but not in a shape the bulk reader handles (unindexed, unknown op)."""
+
+
+@dataclass
+class BagConnection:
+    """A connection record: its id, topic, message type and definition."""
+
+    id: int
+    topic: str
+    msgtype: str
+    msgdef: str
+
+
+def _fields(raw: bytes) -> dict[str, bytes]:
+    """Parse a record header: a sequence of length-prefixed 'name=value' fields."""
+    fields: dict[str, bytes] = {}
+    pos = 0
+    while pos < len(raw):
+        (size,) = struct.unpack_from("<I", raw, pos)
+        name, _, value = raw[pos + 4 : pos + 4 + size].partition(b"=")
+        fields[name.decode()] = value
+        pos += 4 + size
+    return fields
+
+
+class Bag1:
+    """An indexed ROS 1 bag opened for bulk reading; `messages` returns one topic at a time."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        with path.open("rb") as stream:
+            self._map = mmap.mmap(stream.fileno(), 0, access=mmap.ACCESS_READ)
+        if self._map[: len(MAGIC)] != MAGIC:
+            self.close()
+            raise BulkUnavailable("not a ROS bag v2.0")
+        header, _, _ = self._record(len(MAGIC))
+        if header.get("op") != bytes([OP_BAG_HEADER]):
+            raise BulkUnavailable("no bag header record")
+        index_pos = struct.unpack("<Q", header["index_pos"])[0]
+        conn_count = struct.unpack("<I", header["conn_count"])[0]
+        chunk_count = struct.unpack("<I", header["chunk_count"])[0]
+        if index_pos == 0:
+            raise BulkUnavailable("the bag has no index (not closed cleanly)")
+        pos = index_pos
+        self.connections: dict[int, BagConnection] = {}
+        for _ in range(conn_count):
+            fields, data, pos = self._record(pos)
+            if fields.get("op") != bytes([OP_CONNECTION]):
+                raise BulkUnavailable("unexpected record among the connections")
+            conn = struct.unpack("<I", fields["conn"])[0]
+            info = _fields(data)
+            msgtype = normalize_msgtype(info["type"].decode())
+            self.connections[conn] = BagConnection(
+                conn, fields["topic"].decode(), msgtype, info.get("message_definition", b"").decode()
+            )
+        self.chunks: list[tuple[int, dict[int, int]]] = []
+        for _ in range(chunk_count):
+            fields, data, pos = self._record(pos)
+            if fields.get("op") != bytes([OP_CHUNK_INFO]):
+                raise BulkUnavailable("unexpected record among the chunk infos")
+            counts = dict(struct.iter_unpack("<II", data))
+            self.chunks.append((struct.unpack("<Q", fields["chunk_pos"])[0], counts))
+        self.typestore = get_typestore(Stores.EMPTY)
+        types: dict[str, Any] = {}
+        for connection in self.connections.values():
+            types.update(get_types_from_msg(connection.msgdef, connection.msgtype))
+        self.typestore.register(types)
+
+    def close(self) -> None:
+        """Release the file mapping."""
+        self._map.close()
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        self.close()
+
+    def _record(self, pos: int) -> tuple[dict[str, bytes], bytes, int]:
+        """Return (header fields, data, next position) of the record at `pos`."""
+        (header_len,) = struct.unpack_from("<I", self._map, pos)
+        header = _fields(self._map[pos + 4 : pos + 4 + header_len])
+        (data_len,) = struct.unpack_from("<I", self._map, pos + 4 + header_len)
+        start = pos + 8 + header_len
+        if start + data_len > len(self._map):
+            msg = f"record at offset {pos} runs past the end of the file"
+            raise ValueError(msg)
+        return (
+            header,
+            self._map[start : start + data_len],
+            start + data_len,
+        )  # a copy: no view outlives the map
+
+    def messages(self, ids: set[int]) -> Messages:
+        """Return the raw messages of connections `ids` in log-time order."""
+        parts = [self.messages_of_chunk(pos, counts, ids) for pos, counts in self.chunks if ids & set(counts)]
+        return Messages.concat(parts).sorted_by_time()
+
+    def messages_of_chunk(self, chunk_pos: int, counts: dict[int, int], ids: set[int]) -> Messages:
+        """Return the raw messages of connections `ids` in one chunk, in index order."""
+        fields, data, pos = self._record(chunk_pos)
+        if fields.get("op") != bytes([OP_CHUNK]):
+            msg = f"no chunk record at offset {chunk_pos}"
+            raise ValueError(msg)
+        chunk = self._decompress(fields.get("compression", b"none").decode(), data, chunk_pos)
+        buffer = np.frombuffer(chunk, dtype=np.uint8)
+        starts: list[Array] = []
+        lengths: list[Array] = []
+        times: list[Array] = []
+        for _ in counts:  # one index data record per connection in the chunk
+            index_fields, index, pos = self._record(pos)
+            if index_fields.get("op") != bytes([OP_INDEX_DATA]):
+                msg = f"no index data record after the chunk at offset {chunk_pos}"
+                raise ValueError(msg)
+            conn = struct.unpack("<I", index_fields["conn"])[0]
+            if conn not in ids:
+                continue
+            entries = np.frombuffer(index, dtype=INDEX_ENTRY)
+            begin, length = _locate(buffer, entries["offset"].astype(np.int64), chunk_pos)
+            starts.append(begin)
+            lengths.append(length)
+            times.append(entries["sec"].astype(np.int64) * 1_000_000_000 + entries["nsec"])
+        if not starts:
+            return Messages.concat([])
+        start, length = np.concatenate(starts), np.concatenate(lengths)
+        offsets = np.concatenate([[0], np.cumsum(length)[:-1]]).astype(np.int64)
+        return Messages(gather(buffer, start, length), offsets, length, np.concatenate(times))
+
+    @staticmethod
+    def _decompress(compression: str, data: bytes, pos: int) -> bytes:
+        if compression == "none":
+            return data
+        if compression == "bz2":
+            return bz2.decompress(data)
+        if compression == "lz4":
+            return bytes(lz4_decompress(data))
+        msg = f"chunk at offset {pos} has unknown compression {compression!r}"
+        raise ValueError(msg)
+
+
+def _u32(buffer: Array, at: Array) -> Array:
+    """Return the little-endian uint32 values at byte offsets `at`."""
+    return buffer[at[:, None] + np.arange(4)].copy().view("<u4")[:, 0].astype(np.int64)
+
+
+def _locate(buffer: Array, offsets: Array, chunk_pos: int) -> tuple[Array, Array]:
+    """Return (data start, data length) of the message data records at `offsets` in a chunk."""
+    if len(offsets) and (offsets.max() + 8 > len(buffer) or offsets.min() < 0):
+        msg = f"an index entry of the chunk at offset {chunk_pos} points outside the chunk"
+        raise ValueError(msg)
+    header_len = _u32(buffer, offsets)
+    length_at = offsets + 4 + header_len
+    if len(offsets) and length_at.max() + 4 > len(buffer):
+        msg = f"a message record in the chunk at offset {chunk_pos} is cut short"
+        raise ValueError(msg)
+    data_len = _u32(buffer, length_at)
+    starts = length_at + 4
+    if len(offsets) and (starts + data_len).max() > len(buffer):
+        msg = f"a message in the chunk at offset {chunk_pos} runs past the chunk"
+        raise ValueError(msg)
+    return starts, data_len
