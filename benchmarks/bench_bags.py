@@ -43,8 +43,9 @@ def cdr_records(n: int) -> list[bytes]:
     """Serialized CDR WrenchStamped messages (encapsulation, stamp, frame_id + NUL, padding, wrench)."""
     frame = len(FRAME) + 1
     pad = -(8 + 4 + frame) % 8
-    dtype = np.dtype([("enc", "<u4"), ("sec", "<i4"), ("nsec", "<u4"), ("len", "<u4"),
-                      ("frame", f"S{frame}"), ("pad", f"S{pad}" if pad else "V0"), ("w", "<f8", 6)])  # fmt: skip
+    fields = [("enc", "<u4"), ("sec", "<i4"), ("nsec", "<u4"), ("len", "<u4"), ("frame", f"S{frame}")]
+    fields += [("pad", f"S{pad}" if pad else "V0"), ("w", "<f8", 6)]
+    dtype = np.dtype(fields)
     return _records(n, dtype)
 
 
@@ -119,17 +120,25 @@ def mcap_loop(path: Path) -> int:
     return count
 
 
-def ftlog_convert(path: Path, out: Path) -> tuple[float, float]:
-    """Run `ftlog convert` in a subprocess; return (seconds, peak RSS in MB)."""
+def ftlog_convert(path: Path, out: Path) -> tuple[float, float, float]:
+    """Run a conversion in a fresh process; return (convert seconds, process wall seconds, peak RSS MB).
+
+    The convert time starts after the imports (what a long batch pays per file); the wall time is
+    what one `ftlog convert FILE` costs from a shell, Python start and imports included.
+    """
     script = (
-        "import sys, time, resource; from ftlog.convert import convert; t = time.perf_counter(); "
-        "r = convert([sys.argv[1]], sys.argv[2], jobs=1); assert r.ok, r.failed[0].error; "
+        "import sys, time, resource; import ftlog.batch, ftlog.converters.rosbag, pyarrow.parquet; "
+        "t = time.perf_counter(); r = ftlog.batch.convert([sys.argv[1]], sys.argv[2], jobs=1); "
+        "assert r.ok, r.failed[0].error; "
         "print(time.perf_counter() - t, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)"
     )
-    result = subprocess.run([sys.executable, "-c", script, str(path), str(out)],
-                            capture_output=True, text=True, check=True)  # fmt: skip
+    start = time.perf_counter()
+    result = subprocess.run(
+        [sys.executable, "-c", script, str(path), str(out)], capture_output=True, text=True, check=True
+    )
+    wall = time.perf_counter() - start
     seconds, rss = result.stdout.split()
-    return float(seconds), float(rss)
+    return float(seconds), wall, float(rss)
 
 
 def timed(run, *args, **kwargs) -> float:
@@ -154,12 +163,14 @@ def main() -> None:
         print(f"{n} WrenchStamped messages per file, written in {time.perf_counter() - start:.1f} s")
         rows = []
         for name, path in files.items():
-            runs, rss = [], 0.0
+            runs, walls, rss = [], [], 0.0
             for i in range(args.repeat):
-                seconds, peak = ftlog_convert(path, work / f"out-{name.replace(' ', '_')}-{i}")
+                seconds, wall, peak = ftlog_convert(path, work / f"out-{name.replace(' ', '_')}-{i}")
                 runs.append(seconds)
+                walls.append(wall)
                 rss = max(rss, peak)
             ours = statistics.median(runs)
+            anchors_wall = statistics.median(walls)
             anchors = {
                 "rosbags loop": statistics.median(timed(rosbags_loop, path) for _ in range(args.repeat))
             }
@@ -174,14 +185,14 @@ def main() -> None:
                         [rerun, "mcap", "convert", str(path), "-o", str(rrd)],
                         capture_output=True,
                         check=True,
-                    )  # fmt: skip
+                    )
                     for _ in range(args.repeat)
                 )
-            rows.append((name, ours, rss, anchors))
-        for name, ours, rss, anchors in rows:
-            print(
-                f"{name:10s} ftlog convert {ours:6.3f} s = {n / ours / 1e6:5.2f} M msg/s, peak RSS {rss:6.0f} MB"
-            )
+            rows.append((name, ours, anchors_wall, rss, anchors))
+        for name, ours, wall, rss, anchors in rows:
+            rate = n / ours / 1e6
+            print(f"{name:10s} ftlog convert {ours:6.3f} s = {rate:5.2f} M msg/s (process wall {wall:.3f} s), "
+                  f"peak RSS {rss:4.0f} MB")  # fmt: skip
             for anchor, seconds in anchors.items():
                 print(f"{'':10s}   {anchor:20s} {seconds:6.3f} s = {n / seconds / 1e6:5.2f} M msg/s;"
                       f" ftlog is {seconds / ours:5.1f}x")  # fmt: skip

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ftlog.convert import convert
+from ftlog.batch import convert
 from ftlog.dataset import Dataset
 
 COLUMNS = ["Fx", "Fy", "Fz", "Mx", "My", "Mz", "Px", "Py", "Pz", "Az", "t", "cont"]

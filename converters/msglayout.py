@@ -198,10 +198,11 @@ def _rows(data: Array, starts: Array, size: int) -> Array:
     if not len(starts):
         return np.zeros((0, size), np.uint8)
     if len(data) % size == 0 and not np.any(starts % size):  # all messages of one size: whole rows
-        rows = data.reshape(-1, size)
+        rows: Array = data.reshape(-1, size)
         if len(starts) == len(rows) and np.all(np.diff(starts) == size):
             return rows
-        return rows[starts // size]
+        picked: Array = rows[starts // size]
+        return picked
     out = np.empty((len(starts), size), np.uint8)
     step = max(1, (1 << 20) // size)  # 1 M index entries at a time
     columns = np.arange(size)

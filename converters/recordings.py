@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import sqlite3
 from collections.abc import Callable
+from contextlib import closing
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -135,3 +137,30 @@ class Ros1BulkRecording:
     def close(self) -> None:
         """Release the file."""
         self.bag.close()
+
+
+class Sqlite3BulkRecording(RosbagsRecording):
+    """A ROS 2 bag with sqlite3 storage: rosbags for the types, one SQL query per topic for the messages."""
+
+    def __init__(self, path: Path, files: list[Path]) -> None:
+        super().__init__(path)
+        self.files = files
+
+    def messages(self, topic: str, msgtype: str) -> Messages:
+        """Return the raw messages of one topic and type in log-time order."""
+        rows: list[tuple[int, bytes]] = []
+        for file in self.files:
+            with closing(sqlite3.connect(f"file:{file}?mode=ro&immutable=1", uri=True)) as db:
+                ids = [
+                    i
+                    for (i,) in db.execute(
+                        "SELECT id FROM topics WHERE name = ? AND type = ?", (topic, msgtype)
+                    )
+                ]
+                for topic_id in ids:
+                    rows += db.execute(
+                        "SELECT timestamp, data FROM messages WHERE topic_id = ?", (topic_id,)
+                    ).fetchall()
+        rows.sort(key=lambda row: row[0])
+        self.read += len(rows)
+        return Messages.from_list([data for _, data in rows], np.array([t for t, _ in rows], dtype=np.int64))

@@ -27,7 +27,7 @@ from .bagstreams import (
 )
 from .mcapbulk import McapBulkRecording
 from .msglayout import Decoded, decode, extract, leaves
-from .recordings import Recording, Ros1BulkRecording, RosbagsRecording
+from .recordings import Recording, Ros1BulkRecording, RosbagsRecording, Sqlite3BulkRecording
 from .ros1bulk import BulkUnavailable
 
 ROSBAG1_MAGIC = b"#ROSBAG V2.0"
@@ -236,6 +236,9 @@ class Rosbag2Converter(_RosbagsConverter):
                 return McapBulkRecording(files, counts)
             except BulkUnavailable:
                 pass
+        sqlite = not info.get("compression_mode") and info.get("storage_identifier") == "sqlite3"
+        if sqlite and files and all(f.suffix == ".db3" and f.is_file() for f in files):
+            return Sqlite3BulkRecording(path, files)
         return RosbagsRecording(path)
 
     def probe(self, path: Path) -> bool:

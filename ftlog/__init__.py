@@ -8,7 +8,7 @@ from typing import Any
 
 __version__ = "0.1.0"
 
-from ftlog.convert import ConvertReport, convert, read_trials
+from ftlog.batch import ConvertReport, convert, read_trials
 from ftlog.dataset import Dataset
 from ftlog.errors import DatasetError, FormatError, FtlogError, OptionsError, SchemaError
 from ftlog.meta import MetaSpec

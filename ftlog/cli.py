@@ -16,7 +16,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from ftlog import __version__
-from ftlog.convert import ConvertReport, InputResult, convert
+from ftlog.batch import ConvertReport, InputResult, convert
 from ftlog.errors import FtlogError
 from ftlog.info import describe
 from ftlog.meta import MetaSpec, parse_pairs

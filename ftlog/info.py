@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 import pyarrow.parquet as pq
 
-from ftlog.convert import read_trials
+from ftlog.batch import read_trials
 from ftlog.dataset import Dataset
 from ftlog.meta import MetaSpec
 from ftlog.schema import POSE, STAMP, WRENCH, Trial

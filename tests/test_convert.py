@@ -5,7 +5,7 @@ from concurrent.futures import ThreadPoolExecutor
 import pytest
 
 import ftlog
-from ftlog.convert import STAGE_PREFIX, convert, pair_pose_files, trial_ids
+from ftlog.batch import STAGE_PREFIX, convert, pair_pose_files, trial_ids
 from ftlog.dataset import INDEX, Dataset, file_name
 
 from .conftest import write_csv

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from ftlog.converters import read
 
-from ftlog.convert import convert
+from ftlog.batch import convert
 from ftlog.dataset import Dataset
 from ftlog.errors import FormatError
 

@@ -237,7 +237,7 @@ def test_options_for_bags_only(tmp_path):
 
 
 def test_standalone_mcap_equals_its_bag(tmp_path):
-    messages, stamps, values = push(ros1=False)
+    messages, stamps, _ = push(ros1=False)
     folder = write_ros2(tmp_path / "bag", messages, storage="mcap")
     (mcap_file,) = folder.glob("*.mcap")
     assert detect(mcap_file).name == "mcap"
