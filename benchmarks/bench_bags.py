@@ -191,8 +191,8 @@ def main() -> None:
             rows.append((name, ours, anchors_wall, rss, anchors))
         for name, ours, wall, rss, anchors in rows:
             rate = n / ours / 1e6
-            print(f"{name:10s} ftlog convert {ours:6.3f} s = {rate:5.2f} M msg/s (process wall {wall:.3f} s), "
-                  f"peak RSS {rss:4.0f} MB")  # fmt: skip
+            line = f"{name:10s} ftlog convert {ours:6.3f} s = {rate:5.2f} M msg/s"
+            print(f"{line} (process wall {wall:.3f} s), peak RSS {rss:4.0f} MB")
             for anchor, seconds in anchors.items():
                 print(f"{'':10s}   {anchor:20s} {seconds:6.3f} s = {n / seconds / 1e6:5.2f} M msg/s;"
                       f" ftlog is {seconds / ours:5.1f}x")  # fmt: skip
