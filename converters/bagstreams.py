@@ -183,6 +183,7 @@ class Read:
     stream: Stream
     log_ns: Array
     decoded: Decoded
+    encoding: str = "cdr"
 
     def stamps(self, source: str) -> tuple[Array, str]:
         """Return the sample times in ns and which clock they come from."""
@@ -228,12 +229,15 @@ def build_trials(
     wrench = parts.wrench
     stamp, clock = wrench.stamps(time_source)
     notes = [f"time from {clock} of {wrench.stream.name}", *parts.notes]
-    notes += [
-        f"{r.stream.name}: {r.decoded.one_by_one} of {len(r.log_ns)} messages decoded one by one "
-        "(variable layout), the rest in bulk"
-        for r in (wrench, parts.pose)
-        if r is not None and r.decoded.one_by_one
-    ]
+    for r in (wrench, parts.pose):
+        if r is not None and r.decoded.one_by_one:
+            how = (
+                f"({r.encoding})"
+                if r.encoding in ("json", "protobuf")
+                else "(variable layout), the rest in bulk"
+            )
+            count = f"{r.decoded.one_by_one} of {len(r.log_ns)}"
+            notes.append(f"{r.stream.name}: {count} messages decoded one by one {how}")
     columns = wrench.decoded.columns
     values = [columns[wrench.stream.channels[c]] for c in WRENCH]
     failed = wrench.decoded.failed
@@ -271,8 +275,8 @@ def build_trials(
     elif parts.pose is not None:
         pose, merged, pose_dropped = _pose_onto(parts.pose, stamp[keep], time_source, notes)
         pose_read = len(parts.pose.log_ns)
-        for reason, count in pose_dropped.items():
-            _add(dropped, reason, count)
+        for reason, pose_count in pose_dropped.items():
+            _add(dropped, reason, pose_count)
     read_per_topic = {wrench.stream.topic: len(stamp)}
     if parts.pose is not None and pose_read:
         read_per_topic[parts.pose.stream.topic] = pose_read

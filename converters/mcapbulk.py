@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import mmap
 import struct
 from collections.abc import Callable, Sequence
@@ -15,15 +16,48 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.msg import normalize_msgtype
 
 from .bagstreams import Connection
-from .msglayout import Messages, gather
+from .msglayout import Leaf, Messages, flat_leaves, gather, leaves
 from .ros1bulk import BulkUnavailable
 
 Array = np.ndarray[Any, Any]
 OP_CHUNK, OP_MESSAGE_INDEX = 0x06, 0x07
-ENCODINGS = {"cdr": "cdr", "ros1": "ros1"}
+ENCODINGS = {"cdr": "cdr", "ros1": "ros1"}  # MCAP message encodings of ROS messages
 INDEX_ENTRY = np.dtype([("log_time", "<u8"), ("offset", "<u8")])
 MESSAGE_HEADER = 1 + 8 + 2 + 4 + 8 + 8  # opcode, length, channel, sequence, log time, publish time
 NO_TIME = 2**63 - 1
+# protobuf field types that are numbers (FieldDescriptor.TYPE_*): double, float, int64, uint64,
+# int32, fixed64, fixed32, uint32, sfixed32, sfixed64, sint32, sint64.
+PROTOBUF_NUMBERS = {1, 2, 3, 4, 5, 6, 7, 13, 15, 16, 17, 18}
+PROTOBUF_MESSAGE = 11
+
+
+def _protobuf_class(data: bytes, name: str) -> Any:  # noqa: ANN401 - a generated message class
+    """Build the message class `name` from a serialized FileDescriptorSet (an MCAP protobuf schema)."""
+    from google.protobuf import (  # type: ignore[import-untyped]  # noqa: PLC0415
+        descriptor_pb2,
+        descriptor_pool,
+        message_factory,
+    )
+
+    files = descriptor_pb2.FileDescriptorSet.FromString(data)
+    pool = descriptor_pool.DescriptorPool()
+    for proto in files.file:
+        pool.Add(proto)
+    return message_factory.GetMessageClass(pool.FindMessageTypeByName(name))
+
+
+def _protobuf_leaves(descriptor: Any, prefix: str = "") -> list[Leaf]:  # noqa: ANN401 - a protobuf Descriptor
+    """Return the numeric, non-repeated fields of a protobuf message, nested ones as dotted paths."""
+    found: list[Leaf] = []
+    for field in descriptor.fields:
+        repeated = field.is_repeated if hasattr(field, "is_repeated") else field.label == 3  # LABEL_REPEATED
+        if repeated:
+            continue
+        if field.type == PROTOBUF_MESSAGE:
+            found += _protobuf_leaves(field.message_type, f"{prefix}{field.name}.")
+        elif field.type in PROTOBUF_NUMBERS:
+            found.append(Leaf(prefix + field.name, "float64"))
+    return found
 
 
 class _File:
@@ -79,7 +113,12 @@ class _File:
 
 
 class McapBulkRecording:
-    """MCAP files of ROS messages (a standalone file, or the files of a ROS 2 bag), read in bulk."""
+    """MCAP files (a standalone file, or the files of a ROS 2 bag), read in bulk.
+
+    Channels of ROS messages (`ros1msg`/`ros2msg` schemas, `ros1`/`cdr` encodings) are decoded in
+    bulk where their layout is fixed; `json` and `protobuf` channels one message at a time, their
+    fields found in the first message (JSON) or the schema's descriptors (protobuf).
+    """
 
     def __init__(self, paths: Sequence[Path], counts: dict[str, int] | None = None) -> None:
         self.files: list[_File] = []
@@ -90,39 +129,98 @@ class McapBulkRecording:
             self.close()
             raise
         self.read = 0
-        schemas = {}
+        self.encodings: dict[str, str] = {}  # msgtype -> 'ros1', 'cdr', 'json', 'protobuf'
+        self.unreadable: dict[str, str] = {}  # msgtype -> why its schema could not be used
+        self._decoders: dict[str, Callable[[bytes], Any]] = {}
+        self._leaves: dict[str, list[Leaf]] = {}
         channels: dict[tuple[str, str], list[tuple[_File, int]]] = {}
-        encodings: set[str] = set()
         stats: dict[tuple[str, str], int] = {}
         types: dict[str, Any] = {}
         for file in self.files:
             summary = file.summary
             for channel in summary.channels.values():
                 schema = summary.schemas.get(channel.schema_id)
-                if schema is None or channel.message_encoding not in ENCODINGS:
-                    raise BulkUnavailable(f"channel {channel.topic} is {channel.message_encoding!r}")
-                msgtype = normalize_msgtype(schema.name)
-                if schema.encoding in ("ros1msg", "ros2msg") and msgtype not in schemas:
-                    types.update(get_types_from_msg(schema.data.decode(), msgtype))
-                    schemas[msgtype] = schema.encoding
+                msgtype = self._type_of(schema, channel, types)
                 key = (channel.topic, msgtype)
                 channels.setdefault(key, []).append((file, channel.id))
-                encodings.add(ENCODINGS[channel.message_encoding])
                 count = (
                     summary.statistics.channel_message_counts.get(channel.id, 0) if summary.statistics else 0
                 )
                 stats[key] = stats.get(key, 0) + count
-        if len(encodings) > 1:
-            raise BulkUnavailable("mixed message encodings")
-        self.encoding = encodings.pop() if encodings else "cdr"
-        self.typestore = get_typestore(Stores.LATEST if self.encoding == "cdr" else Stores.ROS1_NOETIC)
+        ros1 = "ros1" in self.encodings.values()
+        self.encoding = "ros1" if ros1 else "cdr"
+        self.typestore = get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.LATEST)
         self.typestore.register(types)
         self.fielddefs: dict[str, Any] = self.typestore.fielddefs
         self._channels = channels
         self.connections = [
-            Connection(topic, msgtype, (counts or {}).get(topic, stats[(topic, msgtype)]), self.encoding)
+            Connection(
+                topic, msgtype, (counts or {}).get(topic, stats[(topic, msgtype)]), self.encodings[msgtype]
+            )
             for topic, msgtype in channels
         ]
+        for file, channel_id in (pair for pairs in channels.values() for pair in pairs):
+            self._json_leaves(file, channel_id)
+
+    def _type_of(self, schema: Any, channel: Any, types: dict[str, Any]) -> str:  # noqa: ANN401 - mcap records
+        """Register the schema of a channel; return the message type name the streams go by."""
+        encoding = str(channel.message_encoding)
+        name = str(schema.name if schema is not None and schema.name else channel.topic)
+        if encoding in ENCODINGS and schema is not None and schema.encoding in ("ros1msg", "ros2msg"):
+            msgtype = normalize_msgtype(name)
+            self.encodings[msgtype] = ENCODINGS[encoding]
+            if msgtype not in types:
+                try:
+                    types.update(get_types_from_msg(schema.data.decode(), msgtype))
+                except Exception as exc:  # noqa: BLE001 - one bad schema must not stop the other topics
+                    self.unreadable[msgtype] = f"{type(exc).__name__}: {exc}"
+            return msgtype
+        if encoding == "json":
+            self.encodings[name] = "json"
+            self._decoders[name] = json.loads
+            return name
+        if encoding == "protobuf" and schema is not None and schema.encoding == "protobuf":
+            self.encodings[name] = "protobuf"
+            try:
+                message_class = _protobuf_class(schema.data, name)
+            except Exception as exc:  # noqa: BLE001 - as above
+                self.unreadable[name] = f"{type(exc).__name__}: {exc}"
+                return name
+            self._decoders[name] = message_class.FromString
+            self._leaves[name] = _protobuf_leaves(message_class.DESCRIPTOR)
+            return name
+        self.encodings[name] = encoding or "unknown"
+        self.unreadable[name] = f"message encoding {encoding!r} with schema encoding " + repr(
+            schema.encoding if schema is not None else None
+        )
+        return name
+
+    def _json_leaves(self, file: _File, channel: int) -> None:
+        """Find the fields of a JSON channel from its first message."""
+        key = next((t for (_, t), pairs in self._channels.items() if (file, channel) in pairs), None)
+        if key is None or self.encodings.get(key) != "json" or key in self._leaves:
+            return
+        for index in file.summary.chunk_indexes:
+            if channel in index.message_index_offsets:
+                first = self._from_chunk(file, index, channel, index.message_index_offsets[channel])
+                if len(first):
+                    try:
+                        self._leaves[key] = flat_leaves(json.loads(first.raw(0)))
+                    except ValueError as exc:
+                        self.unreadable[key] = f"first message is not JSON ({exc})"
+                    return
+
+    def leaves(self, msgtype: str) -> tuple[list[Leaf], bool]:
+        """Return the leaves of a message type (KeyError when it cannot be read)."""
+        if msgtype in self.unreadable:
+            raise KeyError(msgtype)
+        if msgtype in self._leaves:
+            return self._leaves[msgtype], False
+        return leaves(self.fielddefs, msgtype)
+
+    def encoding_of(self, msgtype: str) -> str:
+        """Return how messages of `msgtype` are serialized."""
+        return self.encodings.get(msgtype, self.encoding)
 
     def messages(self, topic: str, msgtype: str) -> Messages:
         """Return the raw messages of one topic and type in log-time order."""
@@ -161,8 +259,10 @@ class McapBulkRecording:
 
     def deserializer(self, msgtype: str) -> Callable[[bytes], Any]:
         """Return a function that decodes one raw message of `msgtype`."""
+        if msgtype in self._decoders:
+            return self._decoders[msgtype]
         store = self.typestore
-        if self.encoding == "ros1":
+        if self.encoding_of(msgtype) == "ros1":
             return lambda raw: store.deserialize_ros1(raw, msgtype)
         return lambda raw: store.deserialize_cdr(raw, msgtype)
 

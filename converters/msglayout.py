@@ -63,6 +63,15 @@ def leaves(fielddefs: dict[str, Any], msgtype: str, prefix: str = "") -> tuple[l
     return found, fixed
 
 
+def flat_leaves(value: Any, prefix: str = "") -> list[Leaf]:  # noqa: ANN401 - decoded JSON
+    """Return the numeric leaves of a decoded JSON message (nested objects become dotted paths)."""
+    if isinstance(value, dict):
+        return [leaf for key, inner in value.items() for leaf in flat_leaves(inner, f"{prefix}{key}.")]
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return []
+    return [Leaf(prefix.rstrip("."), "float64")]
+
+
 def plan(fielddefs: dict[str, Any], msgtype: str, raw: bytes, encoding: str) -> Layout | None:
     """Lay out a fixed-shape message from one example; None when it cannot be done in bulk."""
     if encoding == "cdr":
@@ -230,12 +239,17 @@ def decode_bulk(layout: Layout, messages: Messages, paths: Sequence[str]) -> tup
 
 
 def extract(message: object, paths: Sequence[str]) -> list[Any]:
-    """Return the values at dotted paths of a deserialized message (rosbags dataclasses)."""
+    """Return the values at dotted paths of a decoded message (rosbags dataclass, protobuf, JSON dict)."""
     out = []
     for path in paths:
         value: Any = message
         for part in path.split("."):
-            value = value[int(part)] if part.isdigit() else getattr(value, part)
+            if isinstance(value, dict):
+                value = value[part]
+            elif part.isdigit():
+                value = value[int(part)]
+            else:
+                value = getattr(value, part)
         out.append(value)
     return out
 

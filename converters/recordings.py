@@ -13,7 +13,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
 from .bagstreams import Connection
-from .msglayout import Messages
+from .msglayout import Leaf, Messages, leaves
 from .ros1bulk import Bag1
 
 Array = np.ndarray[Any, Any]
@@ -34,6 +34,14 @@ class Recording(Protocol):
 
     def deserializer(self, msgtype: str) -> Callable[[bytes], Any]:
         """Return a function that decodes one raw message of `msgtype`."""
+        ...
+
+    def leaves(self, msgtype: str) -> tuple[list[Leaf], bool]:
+        """Return the fields of a message type and whether its shape is fixed (KeyError: unknown)."""
+        ...
+
+    def encoding_of(self, msgtype: str) -> str:
+        """Return how messages of `msgtype` are serialized: 'ros1', 'cdr', 'json' or 'protobuf'."""
         ...
 
     def first_time(self, topic: str, msgtype: str) -> int:
@@ -89,6 +97,14 @@ class RosbagsRecording:
         ]
         return min(firsts, default=NO_TIME)
 
+    def leaves(self, msgtype: str) -> tuple[list[Leaf], bool]:
+        """Return the fields of a message type and whether its shape is fixed (KeyError: unknown)."""
+        return leaves(self.fielddefs, msgtype)
+
+    def encoding_of(self, msgtype: str) -> str:  # noqa: ARG002 - one encoding for the whole file
+        """Return how messages of `msgtype` are serialized."""
+        return self.encoding
+
     def close(self) -> None:
         """Release the file."""
         self.reader.close()
@@ -133,6 +149,14 @@ class Ros1BulkRecording:
                 log = self.bag.messages_of_chunk(chunk_pos, counts, ids).log_ns
                 return int(log.min()) if len(log) else NO_TIME
         return NO_TIME
+
+    def leaves(self, msgtype: str) -> tuple[list[Leaf], bool]:
+        """Return the fields of a message type and whether its shape is fixed (KeyError: unknown)."""
+        return leaves(self.fielddefs, msgtype)
+
+    def encoding_of(self, msgtype: str) -> str:  # noqa: ARG002 - one encoding for the whole file
+        """Return how messages of `msgtype` are serialized."""
+        return self.encoding
 
     def close(self) -> None:
         """Release the file."""

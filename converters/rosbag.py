@@ -26,7 +26,7 @@ from .bagstreams import (
     read_streams,
 )
 from .mcapbulk import McapBulkRecording
-from .msglayout import Decoded, decode, extract, leaves
+from .msglayout import Decoded, decode, extract
 from .recordings import Recording, Ros1BulkRecording, RosbagsRecording, Sqlite3BulkRecording
 from .ros1bulk import BulkUnavailable
 
@@ -93,8 +93,11 @@ class _Session:
         split_topic: str | None,
     ) -> list[Trial]:
         notes: list[str] = []
-        fielddefs = self.recording.fielddefs
-        streams = read_streams(self.connections, lambda t: leaves(fielddefs, t))
+        streams = read_streams(self.connections, self.recording.leaves)
+        unreadable = getattr(self.recording, "unreadable", {})
+        if unreadable:
+            notes.append("types that cannot be read (their topics are left out): "
+                         + "; ".join(f"{t}: {why}" for t, why in unreadable.items()))  # fmt: skip
         wrench = pick(streams, wrench_topic, "wrench", self.path, notes,
                       lambda s: self.recording.first_time(s.topic, s.msgtype))  # fmt: skip
         if wrench is None or not wrench.has_wrench():
@@ -129,10 +132,11 @@ class _Session:
     def _stream(self, stream: Stream) -> _StreamRead:
         messages = self.recording.messages(stream.topic, stream.msgtype)
         decoded = decode(
-            self.recording.fielddefs, stream.msgtype, messages, stream.paths(), self.recording.encoding,
-            self.recording.deserializer(stream.msgtype),
+            self.recording.fielddefs, stream.msgtype, messages, stream.paths(),
+            self.recording.encoding_of(stream.msgtype), self.recording.deserializer(stream.msgtype),
         )  # fmt: skip
-        return _StreamRead(Read(stream, messages.log_ns, decoded), messages.raw(0) if len(messages) else None)
+        read = Read(stream, messages.log_ns, decoded, self.recording.encoding_of(stream.msgtype))
+        return _StreamRead(read, messages.raw(0) if len(messages) else None)
 
     def _frame(self, stream: Stream, raw: bytes) -> str | None:
         """Return the header.frame_id of the first F/T message, when it has one."""

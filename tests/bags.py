@@ -116,3 +116,51 @@ def push(n=300, *, ros1=True, pose_every=2, frame="ft_link"):
         )
     messages.sort(key=lambda m: m[2])
     return messages, stamps, values
+
+
+def write_mcap(path: Path, channels):
+    """Write a standalone MCAP with the mcap writer.
+
+    channels: list of (topic, message encoding, schema name, schema encoding, schema data,
+    [(log ns, payload bytes), ...]).
+    """
+    from mcap.writer import Writer
+
+    with path.open("wb") as stream:
+        writer = Writer(stream)
+        writer.start()
+        for topic, encoding, name, schema_encoding, data, messages in channels:
+            schema = writer.register_schema(name=name, encoding=schema_encoding, data=data)
+            channel = writer.register_channel(topic=topic, message_encoding=encoding, schema_id=schema)
+            for sequence, (log, payload) in enumerate(messages):
+                writer.add_message(channel_id=channel, log_time=int(log), data=payload, publish_time=int(log),
+                                   sequence=sequence)  # fmt: skip
+        writer.finish()
+    return path
+
+
+def ros2_schema(msgtype: str) -> bytes:
+    store = typestore(ros1=False)
+    text, _ = store.generate_msgdef(msgtype, ros_version=2)
+    return text.encode()
+
+
+def protobuf_wrench():
+    """A protobuf message class lab.Wrench {Vector3 force, torque; int64 stamp_ns} and its schema bytes."""
+    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+
+    proto = descriptor_pb2.FileDescriptorProto(name="lab_ft.proto", package="lab", syntax="proto3")
+    vector = proto.message_type.add(name="Vector3")
+    for number, axis in enumerate("xyz", start=1):
+        vector.field.add(name=axis, number=number, type=1, label=1)  # double, optional
+    wrench = proto.message_type.add(name="Wrench")
+    wrench.field.add(name="force", number=1, type=11, label=1, type_name=".lab.Vector3")
+    wrench.field.add(name="torque", number=2, type=11, label=1, type_name=".lab.Vector3")
+    wrench.field.add(name="stamp_ns", number=3, type=3, label=1)  # int64
+    wrench.field.add(name="frame", number=4, type=9, label=1)  # string
+    files = descriptor_pb2.FileDescriptorSet(file=[proto])
+    pool = descriptor_pool.DescriptorPool()
+    pool.Add(proto)
+    return message_factory.GetMessageClass(
+        pool.FindMessageTypeByName("lab.Wrench")
+    ), files.SerializeToString()

@@ -272,3 +272,67 @@ def test_fuzzed_mcap_and_bags_raise_ftlog_errors_only(tmp_path, storage):
             assert str(broken) in str(exc)  # noqa: PT017 - every case either raises or converts
         else:
             assert all(t.meta.counts.balanced() for t in trials)
+
+
+def test_mcap_json_protobuf_and_a_broken_schema(tmp_path):
+    import json
+
+    from ..bags import protobuf_wrench, write_mcap
+
+    stamps, values = signal(50)
+
+    def as_dict(s, v):
+        stamp = {"sec": int(s // 10**9), "nanosec": int(s % 10**9)}
+        force, torque = dict(zip("xyz", v[:3], strict=True)), dict(zip("xyz", v[3:], strict=True))
+        return {"header": {"stamp": stamp, "frame_id": "ft"}, "wrench": {"force": force, "torque": torque}}
+
+    as_json = [(s, json.dumps(as_dict(s, v)).encode()) for s, v in zip(stamps, values, strict=True)]
+    path = write_mcap(
+        tmp_path / "json.mcap", [("/ft_json", "json", "lab/Wrench", "jsonschema", b"{}", as_json)]
+    )
+    trial = one(path)
+    assert np.array_equal(trial.wrench, values)
+    assert np.array_equal(trial["stamp_ns"], stamps)
+    assert "time from header stamps" in trial.meta.source.notes[0]
+
+    wrench_class, schema = protobuf_wrench()
+    as_protobuf = []
+    for s, v in zip(stamps, values, strict=True):
+        message = wrench_class(stamp_ns=int(s), frame="ft")
+        message.force.x, message.force.y, message.force.z = v[:3]
+        message.torque.x, message.torque.y, message.torque.z = v[3:]
+        as_protobuf.append((s, message.SerializeToString()))
+    broken = [(s, b"\x00\x01\x00\x00garbage") for s in stamps[:5]]
+    path = write_mcap(
+        tmp_path / "mixed.mcap",
+        [
+            ("/ft_pb", "protobuf", "lab.Wrench", "protobuf", schema, as_protobuf),
+            ("/service", "cdr", "lab/srv/Weird_Event", "ros2msg", b"int32[ x", broken),
+        ],
+    )
+    trial = one(path)
+    assert np.array_equal(trial.wrench, values)
+    assert "time from log times" in trial.meta.source.notes[0]
+    notes = " | ".join(trial.meta.source.notes)
+    assert (
+        "types that cannot be read (their topics are left out): lab/srv/msg/Weird_Event: TypesysError"
+        in notes
+    )
+    assert "/ft_pb: 50 of 50 messages decoded one by one (protobuf)" in notes
+    assert trial.meta.source.topics == {"/ft_pb": "lab.Wrench", "/service": "lab/srv/msg/Weird_Event"}
+
+
+def test_mcap_with_ros_schemas_written_by_the_mcap_writer(tmp_path):
+    from ..bags import ros2_schema, write_mcap
+
+    store = typestore(ros1=False)
+    stamps, values = signal(30)
+    raw = [(s, store.serialize_cdr(wrench(store, s, v, ros1=False), "geometry_msgs/msg/WrenchStamped"))
+           for s, v in zip(stamps, values, strict=True)]  # fmt: skip
+    schema = ros2_schema("geometry_msgs/msg/WrenchStamped")
+    path = write_mcap(
+        tmp_path / "w.mcap", [("/wrench", "cdr", "geometry_msgs/msg/WrenchStamped", "ros2msg", schema, raw)]
+    )
+    trial = one(path)
+    assert np.array_equal(trial.wrench, values)
+    assert "decoded one by one" not in " | ".join(trial.meta.source.notes)
