@@ -16,6 +16,7 @@ from ftlog.schema import COUNTER, POSITION, STAMP, TIME, WRENCH, Counts, Source,
 
 from .csvlayout import QUATERNION, parse_column
 from .msglayout import Decoded, Leaf
+from .rowsel import add, kept, take
 
 Array = np.ndarray[Any, Any]
 STANDARD_POSE_TYPES = ("PoseStamped", "Pose", "TransformStamped", "Transform", "PoseWithCovarianceStamped")
@@ -245,48 +246,36 @@ def build_trials(
     for column in values:
         finite &= np.isfinite(column)
     dropped: dict[str, int] = {}
-    _add(dropped, "undecodable message", int(failed.sum()))
-    _add(dropped, "non-finite F/T value", int((~finite & ~failed).sum()))
+    add(dropped, "undecodable message", int(failed.sum()))
+    add(dropped, "non-finite F/T value", int((~finite & ~failed).sum()))
     if wrench.decoded.errors:
         notes.append("undecodable: " + "; ".join(wrench.decoded.errors))
-    keep = np.flatnonzero(finite)
-    order = np.argsort(stamp[keep], kind="stable")
-    if np.any(np.diff(order) < 0):
-        notes.append(f"{int(np.sum(np.diff(stamp[keep]) < 0))} messages out of time order were sorted")
-        keep = keep[order]
-    if len(keep) > 1:
-        same = np.flatnonzero(np.diff(stamp[keep]) == 0)
-        if len(same):
-            equal = np.ones(len(same), dtype=bool)
-            for column in values:
-                equal &= column[keep[same + 1]] == column[keep[same]]
-            duplicate = np.zeros(len(keep), dtype=bool)
-            duplicate[same[equal] + 1] = True
-            _add(dropped, "duplicate message (same stamp and values)", int(duplicate.sum()))
-            keep = keep[~duplicate]
-    if len(keep) == 0:
+    keep = kept(stamp, values, finite, dropped, notes, noun="messages")
+    kept_stamp = take(stamp, keep)
+    if len(kept_stamp) == 0:
         raise FormatError(f"{parts.path}: no complete F/T message on {wrench.stream.name} ({dropped})")
     wrench_dropped = sum(dropped.values())
     pose: dict[str, Array] = {}
     pose_read, merged = 0, 0
     if parts.pose is not None and parts.pose.stream.topic == wrench.stream.topic:
-        pose = _pose_columns(parts.pose.stream, columns, keep)  # the same messages carry the pose
+        everything = np.arange(len(stamp)) if keep is None else keep
+        pose = _pose_columns(parts.pose.stream, columns, everything)  # the same messages carry the pose
         notes.append(f"pose from the same messages ({parts.pose.stream.name})")
     elif parts.pose is not None:
-        pose, merged, pose_dropped = _pose_onto(parts.pose, stamp[keep], time_source, notes)
+        pose, merged, pose_dropped = _pose_onto(parts.pose, kept_stamp, time_source, notes)
         pose_read = len(parts.pose.log_ns)
         for reason, pose_count in pose_dropped.items():
-            _add(dropped, reason, pose_count)
+            add(dropped, reason, pose_count)
     read_per_topic = {wrench.stream.topic: len(stamp)}
     if parts.pose is not None and pose_read:
         read_per_topic[parts.pose.stream.topic] = pose_read
     _warn_short(parts, read_per_topic, notes)
-    segments = _segments(stamp[keep], split_gap, splits)
+    segments = _segments(kept_stamp, split_gap, splits)
     stem = parts.path.stem if parts.path.is_file() else parts.path.name
     topics = {c.topic: c.msgtype for c in parts.connections}
     trials = []
     for index, (start, stop) in enumerate(segments):
-        rows = keep[start:stop]
+        rows: Array | slice = slice(start, stop) if keep is None else keep[start:stop]
         t_ns = stamp[rows]
         cols: dict[str, Array] = {TIME: (t_ns - t_ns[0]).astype(np.float64) / 1e9, STAMP: t_ns}
         if wrench.stream.seq is not None and np.all(np.isfinite(columns[wrench.stream.seq][rows])):
@@ -297,10 +286,10 @@ def build_trials(
             cols[channel] = np.ascontiguousarray(column[start:stop])
         # The file's dropped and pose messages are counted once, on the first trial.
         first = index == 0
-        read = {wrench.stream.topic: len(rows) + (wrench_dropped if first else 0)}
+        read = {wrench.stream.topic: len(t_ns) + (wrench_dropped if first else 0)}
         if first and pose_read:
             read[parts.pose.stream.topic if parts.pose else ""] = pose_read
-        counts = Counts(read=read, written=len(rows), merged=merged if first else 0,
+        counts = Counts(read=read, written=len(t_ns), merged=merged if first else 0,
                         dropped=dict(dropped) if first else {})  # fmt: skip
         meta = TrialMeta(
             id=stem if len(segments) == 1 else f"{stem}-{index:03d}",
@@ -320,7 +309,7 @@ def build_trials(
     return trials
 
 
-def _pose_columns(stream: Stream, columns: dict[str, Array], rows: Array) -> dict[str, Array]:
+def _pose_columns(stream: Stream, columns: dict[str, Array], rows: Array | slice) -> dict[str, Array]:
     """Return Px Py Pz Az of the given rows of a stream's own columns."""
     channels = stream.channels
     out = {c: columns[channels[c]][rows] for c in POSITION if c in channels}
@@ -350,7 +339,7 @@ def _pose_onto(
         f"pose from {pose.stream.name} ({pose.stream.msgtype}, {clock}), interpolated onto F/T times"
     )
     dropped: dict[str, int] = {}
-    _add(dropped, f"undecodable pose message ({pose.stream.topic})", int(pose.decoded.failed.sum()))
+    add(dropped, f"undecodable pose message ({pose.stream.topic})", int(pose.decoded.failed.sum()))
     return out, int(known.sum()), dropped
 
 
@@ -382,11 +371,6 @@ def _rate(t: Array) -> float | None:
         return None
     step = float(np.median(np.diff(t)))
     return float(f"{1.0 / step:.4g}") if step > 0 else None
-
-
-def _add(dropped: dict[str, int], reason: str, count: int) -> None:
-    if count:
-        dropped[reason] = dropped.get(reason, 0) + count
 
 
 def read_streams(

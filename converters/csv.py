@@ -38,6 +38,7 @@ from .csvlayout import (
     split_unit,
 )
 from .csvsniff import Sniffed, is_number, sniff
+from .rowsel import add, count, kept, take
 
 Array = np.ndarray[Any, Any]
 BLOCK_COL = "__block"
@@ -601,8 +602,8 @@ class _Builder:
         extra_dropped: bool,
     ) -> Trial:
         dropped: dict[str, int] = {}
-        t = _take(timebase.t, rows)
-        w = [_take(values, rows) for values in wrench]
+        t = take(timebase.t, rows)
+        w = [take(values, rows) for values in wrench]
         has_time = np.isfinite(t)
         full = has_time.copy()
         some = np.zeros(len(t), dtype=bool)
@@ -611,21 +612,21 @@ class _Builder:
             full &= finite
             some |= finite
         none = ~some
-        pose_rows = {k: _take(v, rows) for k, v in pose.items()}
+        pose_rows = {k: take(v, rows) for k, v in pose.items()}
         pose_ok = np.zeros(len(t), dtype=bool)
         for values in pose_rows.values():
             pose_ok |= np.isfinite(values)
         merged = none & pose_ok & has_time
         if self.plan.pose_group == self.plan.wrench_group:
             merged[:] = False
-        _count(dropped, "no time value", ~has_time)
-        _count(dropped, "no F/T values in the row", none & has_time & ~merged)
-        _count(dropped, "incomplete or unparseable F/T values", ~full & some & has_time)
+        count(dropped, "no time value", ~has_time)
+        count(dropped, "no F/T values in the row", none & has_time & ~merged)
+        count(dropped, "incomplete or unparseable F/T values", ~full & some & has_time)
         if extra_dropped:
-            _add(dropped, "malformed row (wrong number of cells)", self.malformed)
-            _add(dropped, "no trial id value", self.no_trial)
+            add(dropped, "malformed row (wrong number of cells)", self.malformed)
+            add(dropped, "no trial id value", self.no_trial)
         notes = list(self.plan.notes)
-        keep = _kept(t, w, full, dropped, notes)
+        keep = kept(t, w, full, dropped, notes)
         n_rows = len(t)
         if (len(t) if keep is None else len(keep)) == 0:
             raise FormatError(
@@ -633,16 +634,16 @@ class _Builder:
                 + (f" for trial {value!r}" if value else "")
                 + f" ({', '.join(f'{k}: {v}' for k, v in dropped.items())})"
             )
-        kept_t = _take(t, keep)
+        kept_t = take(t, keep)
         columns: dict[str, Array] = {TIME: kept_t - kept_t[0]}
         if self.plan.cont:
-            cont = _take(_take(_floats(self.table.column(self.plan.cont)), rows), keep)
+            cont = take(take(_floats(self.table.column(self.plan.cont)), rows), keep)
             if np.all(np.isfinite(cont)):
                 columns[COUNTER] = cont.astype(np.int64)
         if timebase.stamp_ns is not None:
-            columns[STAMP] = _take(_take(timebase.stamp_ns, rows), keep)
+            columns[STAMP] = take(take(timebase.stamp_ns, rows), keep)
         for channel, values in zip(WRENCH, w, strict=True):
-            columns[channel] = _take(values, keep)
+            columns[channel] = take(values, keep)
         columns.update(self._pose_at(pose_rows, t, keep, pose_ok, timebase, rows, notes))
         written = len(kept_t)
         read = {self.path.name: n_rows + (self.malformed + self.no_trial if extra_dropped else 0)}
@@ -650,7 +651,7 @@ class _Builder:
         if self.pose_source is not None:
             read[self.pose_source.name] = self.pose_source.rows
             merged_count += self.pose_source.complete
-            _add(
+            add(
                 dropped,
                 f"incomplete pose row ({self.pose_source.name})",
                 self.pose_source.rows - self.pose_source.complete,
@@ -668,7 +669,7 @@ class _Builder:
         frame = None
         if self.plan.frame:
             frames = self.table.column(self.plan.frame).cast(pa.string()).to_numpy(zero_copy_only=False)
-            frame = next((str(f) for f in _take(frames, rows) if f), None)
+            frame = next((str(f) for f in take(frames, rows) if f), None)
         meta = TrialMeta(
             id=trial_id,
             sensor_frame=frame,
@@ -702,10 +703,10 @@ class _Builder:
                     "other relative; they cannot be aligned"
                 )
             if timebase.stamp_ns is not None and source.timebase.stamp_ns is not None:
-                at = (_take(_take(timebase.stamp_ns, rows), keep) - source.timebase.stamp_ns.min()) / 1e9
+                at = (take(take(timebase.stamp_ns, rows), keep) - source.timebase.stamp_ns.min()) / 1e9
                 times = (source.timebase.stamp_ns - source.timebase.stamp_ns.min()) / 1e9
             else:
-                at, times = _take(t, keep), source.timebase.t
+                at, times = take(t, keep), source.timebase.t
                 notes.append("F/T and pose file aligned on their relative times")
             for channel, values in source.values.items():
                 out[channel] = resample(times, values, at, angle=channel == "Az")
@@ -716,51 +717,12 @@ class _Builder:
         same_rows = self.plan.pose_group == self.plan.wrench_group
         for channel, values in pose_rows.items():
             if same_rows:
-                out[channel] = _take(values, keep)
+                out[channel] = take(values, keep)
             else:
-                out[channel] = resample(t[pose_ok], values[pose_ok], _take(t, keep), angle=channel == "Az")
+                out[channel] = resample(t[pose_ok], values[pose_ok], take(t, keep), angle=channel == "Az")
         if not same_rows:
             notes.append(f"pose group {self.plan.pose_group!r} interpolated onto F/T times")
         return out
-
-
-def _take(values: Array, index: Array | None) -> Array:
-    """Return values[index]; None stands for every row (no copy)."""
-    return values if index is None else values[index]
-
-
-def _kept(
-    t: Array, wrench: list[Array], full: Array, dropped: dict[str, int], notes: list[str]
-) -> Array | None:
-    """Return the rows to keep, in time order, without exact duplicates; None for all rows as they are."""
-    keep = None if full.all() else np.flatnonzero(full)
-    kept_t = _take(t, keep)
-    if not np.all(kept_t[1:] >= kept_t[:-1]):
-        order = np.argsort(kept_t, kind="stable")
-        notes.append(f"{int(np.sum(np.diff(kept_t) < 0))} rows out of time order were sorted")
-        keep = order if keep is None else keep[order]
-        kept_t = t[keep]
-    same_t = np.flatnonzero(kept_t[1:] == kept_t[:-1])
-    if len(same_t):
-        index = np.arange(len(t)) if keep is None else keep
-        same = np.ones(len(same_t), dtype=bool)
-        for values in wrench:
-            same &= values[index[same_t + 1]] == values[index[same_t]]
-        duplicate = np.zeros(len(index), dtype=bool)
-        duplicate[same_t[same] + 1] = True
-        _count(dropped, "duplicate row (same time and values)", duplicate)
-        if duplicate.any():
-            keep = index[~duplicate]
-    return keep
-
-
-def _count(dropped: dict[str, int], reason: str, mask: Array) -> None:
-    _add(dropped, reason, int(np.sum(mask)))
-
-
-def _add(dropped: dict[str, int], reason: str, count: int) -> None:
-    if count:
-        dropped[reason] = dropped.get(reason, 0) + count
 
 
 def _estimate_rate(t: Array) -> float | None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import mmap
 import struct
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -224,16 +224,17 @@ class McapBulkRecording:
 
     def messages(self, topic: str, msgtype: str) -> Messages:
         """Return the raw messages of one topic and type in log-time order."""
-        parts = []
+        return Messages.concat(list(self.blocks(topic, msgtype))).sorted_by_time()
+
+    def blocks(self, topic: str, msgtype: str) -> Iterator[Messages]:
+        """Yield the raw messages of one topic and type, chunk by chunk."""
         for file, channel in self._channels.get((topic, msgtype), []):
             for index in file.summary.chunk_indexes:
                 offset = index.message_index_offsets.get(channel)
-                if offset is None:
-                    continue
-                parts.append(self._from_chunk(file, index, channel, offset))
-        messages = Messages.concat(parts).sorted_by_time()
-        self.read += len(messages)
-        return messages
+                if offset is not None:
+                    block = self._from_chunk(file, index, channel, offset)
+                    self.read += len(block)
+                    yield block
 
     @staticmethod
     def _from_chunk(file: _File, index: Any, channel: int, offset: int) -> Messages:  # noqa: ANN401

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import struct
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -273,10 +273,68 @@ def decode(
     deserialize: Callable[[bytes], object],
 ) -> Decoded:
     """Decode numeric `paths` of all messages: in bulk where the layout is fixed, else one by one."""
+    decoded, _, _ = decode_blocks(fielddefs, msgtype, [messages], paths, encoding, deserialize)
+    return decoded
+
+
+def decode_blocks(
+    fielddefs: dict[str, Any],
+    msgtype: str,
+    blocks: Iterable[Messages],
+    paths: Sequence[str],
+    encoding: str,
+    deserialize: Callable[[bytes], object],
+) -> tuple[Decoded, Array, bytes | None]:
+    """Decode blocks of messages (one chunk at a time, so memory follows the chunk size).
+
+    The layout is planned once from the first message. Return the decoded columns in log-time
+    order, the sorted log times and the first raw message (for its frame id).
+    """
+    layout: Layout | None = None
+    first: bytes | None = None
+    columns: dict[str, list[Array]] = {p: [] for p in paths}
+    failed: list[Array] = []
+    logs: list[Array] = []
+    errors: list[str] = []
+    one_by_one = 0
+    seen = 0
+    for block in blocks:
+        if not len(block):
+            continue
+        if first is None:
+            first = block.raw(0)
+            layout = plan(fielddefs, msgtype, first, encoding)
+        part = _decode_block(layout, block, paths, deserialize, seen, errors)
+        for path in paths:
+            columns[path].append(part.columns[path])
+        failed.append(part.failed)
+        logs.append(block.log_ns)
+        one_by_one += part.one_by_one
+        seen += len(block)
+    if not logs:
+        empty = np.zeros(0)
+        return Decoded(dict.fromkeys(paths, empty), 0, np.zeros(0, bool), []), np.zeros(0, np.int64), None
+    log = np.concatenate(logs)
+    out = {p: np.concatenate(columns[p]) for p in paths}
+    bad = np.concatenate(failed)
+    order = np.argsort(log, kind="stable")
+    if np.any(np.diff(order) < 0):  # chunks that overlap in time
+        log, bad = log[order], bad[order]
+        out = {p: v[order] for p, v in out.items()}
+    return Decoded(out, one_by_one, bad, errors), log, first
+
+
+def _decode_block(
+    layout: Layout | None,
+    messages: Messages,
+    paths: Sequence[str],
+    deserialize: Callable[[bytes], object],
+    seen: int,
+    errors: list[str],
+) -> Decoded:
     n = len(messages)
     out = {p: np.full(n, np.nan) for p in paths}
     todo = np.ones(n, dtype=bool)
-    layout = plan(fielddefs, msgtype, messages.raw(0), encoding) if n else None
     if layout is not None:
         values, fits = decode_bulk(layout, messages, paths)
         for path in paths:
@@ -286,14 +344,13 @@ def decode(
                 out[path][fits] = values[path]
         todo = ~fits
     failed = np.zeros(n, dtype=bool)
-    errors: list[str] = []
     for i in map(int, np.flatnonzero(todo)):
         try:
             row = extract(deserialize(messages.raw(i)), paths)
         except Exception as exc:  # noqa: BLE001 - a message no decoder reads is counted, not fatal
             failed[i] = True
             if len(errors) < 3:
-                errors.append(f"message {i}: {type(exc).__name__}: {exc}")
+                errors.append(f"message {seen + i}: {type(exc).__name__}: {exc}")
             continue
         for path, value in zip(paths, row, strict=True):
             out[path][i] = value

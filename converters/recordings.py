@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import sqlite3
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from contextlib import closing
 from pathlib import Path
 from typing import Any, Protocol
@@ -30,6 +30,10 @@ class Recording(Protocol):
 
     def messages(self, topic: str, msgtype: str) -> Messages:
         """Return the raw messages of one topic and type in log-time order."""
+        ...
+
+    def blocks(self, topic: str, msgtype: str) -> Iterator[Messages]:
+        """Yield the raw messages of one topic and type a chunk at a time."""
         ...
 
     def deserializer(self, msgtype: str) -> Callable[[bytes], Any]:
@@ -82,6 +86,10 @@ class RosbagsRecording:
             self.read += 1
         return Messages.from_list(raws, np.array(times, dtype=np.int64))
 
+    def blocks(self, topic: str, msgtype: str) -> Iterator[Messages]:
+        """Yield the raw messages of one topic and type (one block: rosbags reads message by message)."""
+        yield self.messages(topic, msgtype)
+
     def deserializer(self, msgtype: str) -> Callable[[bytes], Any]:
         """Return a function that decodes one raw message of `msgtype`."""
         store = self.reader.typestore
@@ -132,9 +140,16 @@ class Ros1BulkRecording:
 
     def messages(self, topic: str, msgtype: str) -> Messages:
         """Return the raw messages of one topic and type in log-time order."""
-        messages = self.bag.messages(self._ids(topic, msgtype))
-        self.read += len(messages)
-        return messages
+        return Messages.concat(list(self.blocks(topic, msgtype))).sorted_by_time()
+
+    def blocks(self, topic: str, msgtype: str) -> Iterator[Messages]:
+        """Yield the raw messages of one topic and type, chunk by chunk."""
+        ids = self._ids(topic, msgtype)
+        for chunk_pos, counts in self.bag.chunks:
+            if ids & set(counts):
+                block = self.bag.messages_of_chunk(chunk_pos, counts, ids)
+                self.read += len(block)
+                yield block
 
     def deserializer(self, msgtype: str) -> Callable[[bytes], Any]:
         """Return a function that decodes one raw message of `msgtype`."""
@@ -188,3 +203,7 @@ class Sqlite3BulkRecording(RosbagsRecording):
         rows.sort(key=lambda row: row[0])
         self.read += len(rows)
         return Messages.from_list([data for _, data in rows], np.array([t for t, _ in rows], dtype=np.int64))
+
+    def blocks(self, topic: str, msgtype: str) -> Iterator[Messages]:
+        """Yield the raw messages of one topic and type (one query)."""
+        yield self.messages(topic, msgtype)

@@ -26,7 +26,7 @@ from .bagstreams import (
     read_streams,
 )
 from .mcapbulk import McapBulkRecording
-from .msglayout import Decoded, decode, extract
+from .msglayout import Decoded, decode_blocks, extract
 from .recordings import Recording, Ros1BulkRecording, RosbagsRecording, Sqlite3BulkRecording
 from .ros1bulk import BulkUnavailable
 
@@ -130,13 +130,12 @@ class _Session:
         return list(dict.fromkeys(c.msgtype for c in self.connections if c.topic == topic))
 
     def _stream(self, stream: Stream) -> _StreamRead:
-        messages = self.recording.messages(stream.topic, stream.msgtype)
-        decoded = decode(
-            self.recording.fielddefs, stream.msgtype, messages, stream.paths(),
-            self.recording.encoding_of(stream.msgtype), self.recording.deserializer(stream.msgtype),
+        encoding = self.recording.encoding_of(stream.msgtype)
+        decoded, log, first = decode_blocks(
+            self.recording.fielddefs, stream.msgtype, self.recording.blocks(stream.topic, stream.msgtype),
+            stream.paths(), encoding, self.recording.deserializer(stream.msgtype),
         )  # fmt: skip
-        read = Read(stream, messages.log_ns, decoded, self.recording.encoding_of(stream.msgtype))
-        return _StreamRead(read, messages.raw(0) if len(messages) else None)
+        return _StreamRead(Read(stream, log, decoded, encoding), first)
 
     def _frame(self, stream: Stream, raw: bytes) -> str | None:
         """Return the header.frame_id of the first F/T message, when it has one."""

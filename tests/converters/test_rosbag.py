@@ -177,7 +177,7 @@ def test_duplicates_out_of_order_and_gaps(tmp_path):
                 for k, i in enumerate(order)]  # fmt: skip
     path = write_ros1(tmp_path / "messy.bag", messages)
     trial = one(path)
-    assert trial.meta.counts.dropped == {"duplicate message (same stamp and values)": 1}
+    assert trial.meta.counts.dropped == {"duplicate message (same time and values)": 1}
     assert np.array_equal(trial["stamp_ns"], stamps)
     assert np.array_equal(trial.wrench, values)
     assert any("out of time order were sorted" in n for n in trial.meta.source.notes)
