@@ -12,7 +12,6 @@ and a standalone MCAP, then times, each as the median of K runs:
 from __future__ import annotations
 
 import argparse
-import resource
 import shutil
 import statistics
 import subprocess
@@ -124,13 +123,15 @@ def ftlog_convert(path: Path, out: Path) -> tuple[float, float, float]:
     """Run a conversion in a fresh process; return (convert seconds, process wall seconds, peak RSS MB).
 
     The convert time starts after the imports (what a long batch pays per file); the wall time is
-    what one `ftlog convert FILE` costs from a shell, Python start and imports included.
+    what one `ftlog convert FILE` costs from a shell, Python start and imports included. Peak
+    memory is the process's VmHWM (ru_maxrss would count the parent's pages from before exec).
     """
     script = (
-        "import sys, time, resource; import ftlog.batch, ftlog.converters.rosbag, pyarrow.parquet; "
+        "import sys, time; import ftlog.batch, ftlog.converters.rosbag, pyarrow.parquet; "
         "t = time.perf_counter(); r = ftlog.batch.convert([sys.argv[1]], sys.argv[2], jobs=1); "
         "assert r.ok, r.failed[0].error; "
-        "print(time.perf_counter() - t, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)"
+        "hwm = [l for l in open('/proc/self/status') if l.startswith('VmHWM')][0].split()[1]; "
+        "print(time.perf_counter() - t, int(hwm) / 1024)"
     )
     start = time.perf_counter()
     result = subprocess.run(
@@ -196,7 +197,6 @@ def main() -> None:
             for anchor, seconds in anchors.items():
                 print(f"{'':10s}   {anchor:20s} {seconds:6.3f} s = {n / seconds / 1e6:5.2f} M msg/s;"
                       f" ftlog is {seconds / ours:5.1f}x")  # fmt: skip
-        print(f"(this process: peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB)")
     finally:
         shutil.rmtree(work)
 
