@@ -32,6 +32,7 @@ FLAGS = {
     "time_source": "--time-source",
     "split_gap": "--split-gap",
     "split_topic": "--split-topic",
+    "hole_frame": "--hole-frame",
 }
 
 

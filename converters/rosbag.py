@@ -11,6 +11,7 @@ import numpy as np
 import yaml
 
 from ftlog.errors import FormatError, FtlogError, OptionsError
+from ftlog.pose import relative_to_hole, yaw_from_quaternion
 from ftlog.schema import Trial
 
 from .bagstreams import (
@@ -53,6 +54,7 @@ class _RosbagsConverter:
         time_source: str = "auto",
         split_gap: float | None = None,
         split_topic: str | None = None,
+        hole_frame: str | None = None,
     ) -> Iterator[Trial]:
         """Yield the trials of a recording: F/T and pose streams found by their fields."""
         if time_source not in TIME_SOURCES:
@@ -62,6 +64,8 @@ class _RosbagsConverter:
             recording = self._open(path)
             session = _Session(path, recording, self.name)
             trials = session.trials(wrench_topic, pose_topic, pose_frame, time_source, split_gap, split_topic)
+            if hole_frame is not None:
+                trials = session.relative_to_hole_frame(trials, hole_frame)
         except FtlogError:
             raise
         except Exception as exc:
@@ -126,6 +130,23 @@ class _Session:
             parts, time_source=time_source, split_gap=split_gap, splits=splits, split_labels=labels
         )
 
+    def relative_to_hole_frame(self, trials: list[Trial], frame: str) -> list[Trial]:
+        """Express the pose of every trial in the frame of the hole, a /tf child frame (its median pose)."""
+        hole = self._tf(frame, option="--hole-frame")
+        columns = hole.decoded.columns
+        x, y, z = (float(np.median(columns[c])) for c in ("Px", "Py", "Pz"))
+        yaw = float(np.median(yaw_from_quaternion(*(columns[c] for c in ("qx", "qy", "qz", "qw")))))
+        out = []
+        for trial in trials:
+            meta = trial.meta.replaced()
+            meta.user["hole_pose"] = [x, y, z, yaw]
+            where = f"{x:.6g}, {y:.6g}, {z:.6g}, {yaw:.6g} (median of {len(hole.log_ns)} transforms)"
+            meta.source.notes.append(f"pose made relative to the hole frame {frame!r} at x,y,z,yaw = {where}")
+            out.append(
+                trial.with_columns(**relative_to_hole(trial.to_dict(), (x, y, z, yaw))).with_meta(meta)
+            )
+        return out
+
     def _types_of(self, topic: str) -> list[str]:
         return list(dict.fromkeys(c.msgtype for c in self.connections if c.topic == topic))
 
@@ -146,11 +167,11 @@ class _Session:
             return None
         return str(frame) or None
 
-    def _tf(self, frame: str) -> Read:
+    def _tf(self, frame: str, option: str = "--pose-frame") -> Read:
         """Return the pose of one child frame of /tf, decoded message by message."""
         topics = sorted({c.topic for c in self.connections if c.msgtype in TF_TYPES})
         if not topics:
-            raise OptionsError(f"{self.path}: --pose-frame {frame!r}: the recording has no /tf topic")
+            raise OptionsError(f"{self.path}: {option} {frame!r}: the recording has no /tf topic")
         names = ("sec", "nsec", "Px", "Py", "Pz", "qx", "qy", "qz", "qw")
         rows: list[list[float]] = []
         logs: list[int] = []
@@ -170,7 +191,7 @@ class _Session:
                             logs.append(log)
         if not rows:
             raise OptionsError(
-                f"{self.path}: --pose-frame {frame!r} is not a /tf child frame; "
+                f"{self.path}: {option} {frame!r} is not a /tf child frame; "
                 f"frames: {', '.join(sorted(frames))}"
             )
         matrix = np.array(rows, dtype=np.float64)

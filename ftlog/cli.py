@@ -97,6 +97,11 @@ def _input_options(command: F) -> F:
             "--split-topic", metavar="TOPIC", help="Split a recording at each message of this topic."
         ),
         click.option(
+            "--hole-frame",
+            metavar="FRAME",
+            help="Bags and MCAP: express the pose relative to this /tf child frame (the hole).",
+        ),
+        click.option(
             "--hole-pose",
             metavar="X,Y,Z,YAW",
             help="Express the pose relative to the hole (m and rad unless units are given: 0.4,0.1,0,90deg).",
@@ -149,6 +154,7 @@ def _reader_args(kwargs: dict[str, Any]) -> tuple[str | None, dict[str, Any], Me
         "time_source": kwargs.pop("time_source"),
         "split_gap": kwargs.pop("split_gap"),
         "split_topic": kwargs.pop("split_topic"),
+        "hole_frame": kwargs.pop("hole_frame"),
         "hole_pose": parse_hole_pose(hole) if (hole := kwargs.pop("hole_pose")) else None,
     }
     spec = MetaSpec(

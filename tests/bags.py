@@ -18,6 +18,10 @@ START = 1_700_000_000_000_000_000
 def typestore(ros1: bool):
     store = get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.ROS2_HUMBLE)
     store.register(get_types_from_msg(FT_SENSOR, FT_SENSOR_TYPE))
+    if "tf2_msgs/msg/TFMessage" not in store.types:
+        store.register(
+            get_types_from_msg("geometry_msgs/TransformStamped[] transforms", "tf2_msgs/msg/TFMessage")
+        )
     return store
 
 

@@ -336,3 +336,43 @@ def test_mcap_with_ros_schemas_written_by_the_mcap_writer(tmp_path):
     trial = one(path)
     assert np.array_equal(trial.wrench, values)
     assert "decoded one by one" not in " | ".join(trial.meta.source.notes)
+
+
+def test_pose_relative_to_a_hole_frame_and_a_hole_pose(tmp_path):
+    store = typestore(ros1=True)
+    t = store.types
+    messages, _, _ = push(100)
+    transform = t["geometry_msgs/msg/Transform"](
+        translation=t["geometry_msgs/msg/Vector3"](0.5, 0.2, 0.01),
+        rotation=t["geometry_msgs/msg/Quaternion"](
+            0.0, 0.0, float(np.sin(np.pi / 4)), float(np.cos(np.pi / 4))
+        ),
+    )
+    header = t["std_msgs/msg/Header"](
+        seq=0, stamp=t["builtin_interfaces/msg/Time"](sec=1, nanosec=0), frame_id="world"
+    )
+    tf = t["tf2_msgs/msg/TFMessage"](
+        transforms=[
+            t["geometry_msgs/msg/TransformStamped"](header=header, child_frame_id="hole", transform=transform)
+        ]
+    )
+    messages.append(("/tf", "tf2_msgs/msg/TFMessage", messages[0][2], tf))
+    path = write_ros1(tmp_path / "hole.bag", sorted(messages, key=lambda m: m[2]))
+    plain = one(path)
+    relative = one(path, hole_frame="hole")
+    i = 50
+    dx, dy = plain["Px"][i] - 0.5, plain["Py"][i] - 0.2
+    # the hole is turned 90 degrees: the world's +y is the hole's +x
+    assert relative["Px"][i] == pytest.approx(dy)
+    assert relative["Py"][i] == pytest.approx(-dx)
+    assert relative["Pz"][i] == pytest.approx(plain["Pz"][i] - 0.01)
+    assert relative["Az"][i] == pytest.approx(plain["Az"][i] - np.pi / 2)
+    assert relative.meta.user["hole_pose"] == pytest.approx([0.5, 0.2, 0.01, np.pi / 2])
+    with pytest.raises(OptionsError, match="--hole-frame 'cup' is not a /tf child frame; frames: hole"):
+        one(path, hole_frame="cup")
+
+    from ftlog.batch import read_trials
+
+    (same,) = read_trials(path, options={"hole_pose": (0.5, 0.2, 0.01, np.pi / 2)})
+    assert np.allclose(same["Px"], relative["Px"], equal_nan=True)
+    assert same.meta.user["hole_pose"] == pytest.approx([0.5, 0.2, 0.01, np.pi / 2])
