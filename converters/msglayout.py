@@ -158,7 +158,7 @@ class Messages:
     @classmethod
     def from_list(cls, raws: Sequence[bytes], log_ns: Array) -> Messages:
         """Pack a list of raw messages."""
-        lengths = np.fromiter((len(r) for r in raws), dtype=np.int64, count=len(raws))
+        lengths = np.fromiter(map(len, raws), dtype=np.int64, count=len(raws))
         starts = np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64) if len(raws) else lengths
         data = np.frombuffer(b"".join(raws), dtype=np.uint8)
         return cls(data, starts, lengths, np.asarray(log_ns, dtype=np.int64))

@@ -187,22 +187,18 @@ class Sqlite3BulkRecording(RosbagsRecording):
 
     def messages(self, topic: str, msgtype: str) -> Messages:
         """Return the raw messages of one topic and type in log-time order."""
-        rows: list[tuple[int, bytes]] = []
+        parts = []
         for file in self.files:
             with closing(sqlite3.connect(f"file:{file}?mode=ro&immutable=1", uri=True)) as db:
-                ids = [
-                    i
-                    for (i,) in db.execute(
-                        "SELECT id FROM topics WHERE name = ? AND type = ?", (topic, msgtype)
-                    )
-                ]
-                for topic_id in ids:
-                    rows += db.execute(
-                        "SELECT timestamp, data FROM messages WHERE topic_id = ?", (topic_id,)
-                    ).fetchall()
-        rows.sort(key=lambda row: row[0])
-        self.read += len(rows)
-        return Messages.from_list([data for _, data in rows], np.array([t for t, _ in rows], dtype=np.int64))
+                query = "SELECT id FROM topics WHERE name = ? AND type = ?"
+                for (topic_id,) in db.execute(query, (topic, msgtype)).fetchall():
+                    query = "SELECT timestamp, data FROM messages WHERE topic_id = ? ORDER BY timestamp"
+                    rows = db.execute(query, (topic_id,)).fetchall()
+                    times = np.fromiter((row[0] for row in rows), dtype=np.int64, count=len(rows))
+                    parts.append(Messages.from_list([row[1] for row in rows], times))
+        messages = Messages.concat(parts).sorted_by_time()
+        self.read += len(messages)
+        return messages
 
     def blocks(self, topic: str, msgtype: str) -> Iterator[Messages]:
         """Yield the raw messages of one topic and type (one query)."""

@@ -70,14 +70,18 @@ def write_ros1(path: Path, messages, *, compression: str | None = None, extra_to
     if compression:
         writer.set_compression(Writer1.CompressionFormat[compression.upper()])
     with writer:
-        connections = {}
-        for topic, msgtype, log, message in messages:
-            if topic not in connections:
-                connections[topic] = writer.add_connection(topic, msgtype, typestore=store)
-            writer.write(connections[topic], int(log), store.serialize_ros1(message, msgtype))
+        _write_all(writer, store, messages, store.serialize_ros1)
         for topic, msgtype in extra_topics:
             writer.add_connection(topic, msgtype, typestore=store)
     return path
+
+
+def _write_all(writer, store, messages, serialize):
+    connections = {}
+    for topic, msgtype, log, message in messages:
+        if topic not in connections:
+            connections[topic] = writer.add_connection(topic, msgtype, typestore=store)
+        writer.write(connections[topic], int(log), serialize(message, msgtype))
 
 
 def write_ros2(path: Path, messages, *, storage: str = "sqlite3", compression: str | None = None):
@@ -87,11 +91,7 @@ def write_ros2(path: Path, messages, *, storage: str = "sqlite3", compression: s
     if compression:
         writer.set_compression(CompressionMode[compression.upper()], CompressionFormat.ZSTD)
     with writer:
-        connections = {}
-        for topic, msgtype, log, message in messages:
-            if topic not in connections:
-                connections[topic] = writer.add_connection(topic, msgtype, typestore=store)
-            writer.write(connections[topic], int(log), store.serialize_cdr(message, msgtype))
+        _write_all(writer, store, messages, store.serialize_cdr)
     return path
 
 

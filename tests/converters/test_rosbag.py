@@ -204,36 +204,11 @@ def test_split_on_a_marker_topic(tmp_path):
     assert [t.meta.user.get("marker") for t in trials] == ["", "trial 0", "trial 1"]
 
 
-def test_fuzzed_files_raise_ftlog_errors_only(tmp_path):
-    messages, _, _ = push(100)
-    good = write_ros1(tmp_path / "good.bag", messages, compression="lz4").read_bytes()
-    rng = random.Random(7)  # noqa: S311 - seeded cases, not cryptography
-    for case in range(24):
-        data = bytearray(good)
-        if case % 2:
-            data = data[: rng.randrange(13, len(data))]
-        else:
-            for _ in range(rng.randrange(1, 8)):
-                data[rng.randrange(13, len(data))] = rng.randrange(256)
-        path = tmp_path / f"fuzz{case}.bag"
-        path.write_bytes(bytes(data))
-        try:
-            trials = list(read(path, format="rosbag1"))
-        except FtlogError as exc:
-            message = str(exc)
-            trials = []
-        else:
-            message = str(path)
-        assert str(path) in message
-        assert all(t.meta.counts.balanced() for t in trials)
-
-
 def test_options_for_bags_only(tmp_path):
     messages, _, _ = push(20)
     path = write_ros1(tmp_path / "p.bag", messages)
     with pytest.raises(OptionsError, match="--map does not apply to rosbag1 input"):
         list(read(path, column_map={"Fx": "a"}))
-    assert START > 0
 
 
 def test_standalone_mcap_equals_its_bag(tmp_path):
@@ -248,13 +223,16 @@ def test_standalone_mcap_equals_its_bag(tmp_path):
     assert alone.meta.counts.read == {"/ft": 300, "/peg": 150}
 
 
-@pytest.mark.parametrize("storage", ["mcap", "ros1"])
-def test_fuzzed_mcap_and_bags_raise_ftlog_errors_only(tmp_path, storage):
-    messages, _, _ = push(60, ros1=storage == "ros1")
+@pytest.mark.parametrize("storage", ["mcap", "ros1", "ros1-lz4"])
+def test_fuzzed_files_raise_ftlog_errors_only(tmp_path, storage):
+    """Truncations and byte flips: each case converts (counts balanced) or fails with the file named."""
+    messages, _, _ = push(60, ros1=storage != "mcap")
     if storage == "mcap":
         (path,) = write_ros2(tmp_path / "bag", messages, storage="mcap").glob("*.mcap")
     else:
-        path = write_ros1(tmp_path / "good.bag", messages)
+        path = write_ros1(
+            tmp_path / "good.bag", messages, compression="lz4" if storage == "ros1-lz4" else None
+        )
     good = path.read_bytes()
     rng = random.Random(11)  # noqa: S311 - seeded cases, not cryptography
     for case in range(30):
@@ -376,3 +354,68 @@ def test_pose_relative_to_a_hole_frame_and_a_hole_pose(tmp_path):
     (same,) = read_trials(path, options={"hole_pose": (0.5, 0.2, 0.01, np.pi / 2)})
     assert np.allclose(same["Px"], relative["Px"], equal_nan=True)
     assert same.meta.user["hole_pose"] == pytest.approx([0.5, 0.2, 0.01, np.pi / 2])
+
+
+def test_split_mcap_bag_reads_every_file(realdata):
+    """wbag_mcap is split over 5 files: every message the metadata counts is read, equal to rosbags."""
+    import yaml
+    from ftlog.converters.mcapbulk import McapBulkRecording
+
+    folder = realdata / "ros2" / "wbag_mcap"
+    info = yaml.safe_load((folder / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    files = [folder / name for name in info["relative_file_paths"]]
+    recording = McapBulkRecording(files)
+    try:
+        for entry in info["topics_with_message_count"]:
+            topic = entry["topic_metadata"]["name"]
+            messages = recording.messages(topic, "std_msgs/msg/String")
+            assert len(messages) == entry["message_count"]
+            decode = recording.deserializer("std_msgs/msg/String")
+            ours = [decode(messages.raw(i)).data for i in range(len(messages))]
+            with AnyReader([folder]) as reader:
+                connections = [c for c in reader.connections if c.topic == topic]
+                theirs = [
+                    reader.deserialize(raw, c.msgtype).data
+                    for c, _, raw in reader.messages(connections=connections)
+                ]
+            assert ours == theirs
+    finally:
+        recording.close()
+
+
+def test_mcap_with_ros1_messages(tmp_path):
+    from ..bags import write_mcap
+
+    store = typestore(ros1=True)
+    stamps, values = signal(40)
+    text, _ = store.generate_msgdef("geometry_msgs/msg/WrenchStamped", ros_version=1)
+    raw = [(s, store.serialize_ros1(wrench(store, s, v, seq=i), "geometry_msgs/msg/WrenchStamped"))
+           for i, (s, v) in enumerate(zip(stamps, values, strict=True))]  # fmt: skip
+    path = write_mcap(
+        tmp_path / "r1.mcap", [("/ft", "ros1", "geometry_msgs/WrenchStamped", "ros1msg", text.encode(), raw)]
+    )
+    trial = one(path)
+    assert np.array_equal(trial.wrench, values)
+    assert trial["cont"].tolist() == list(range(40))
+    assert "decoded one by one" not in " | ".join(trial.meta.source.notes)
+
+
+def test_fewer_messages_than_the_index_says_is_a_warning(tmp_path):
+    import yaml
+
+    messages, _, _ = push(50, ros1=False)
+    folder = write_ros2(tmp_path / "bag", messages)
+    metadata = yaml.safe_load((folder / "metadata.yaml").read_text())
+    for entry in metadata["rosbag2_bagfile_information"]["topics_with_message_count"]:
+        if entry["topic_metadata"]["name"] == "/ft":
+            entry["message_count"] += 7
+    (folder / "metadata.yaml").write_text(yaml.safe_dump(metadata))
+    trial = one(folder)
+    assert len(trial) == 50
+    warning = [n for n in trial.meta.source.notes if n.startswith("WARNING")]
+    assert warning == [
+        (
+            "WARNING: the index lists 57 messages on /ft but 50 were read "
+            "(a damaged file, or metadata that does not match its storage)"
+        )
+    ]
