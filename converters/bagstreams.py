@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import itertools
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -13,6 +13,7 @@ import numpy as np
 from ftlog.errors import FormatError, OptionsError
 from ftlog.pose import resample, yaw_from_quaternion
 from ftlog.schema import COUNTER, POSITION, STAMP, TIME, WRENCH, Counts, Source, Trial, TrialMeta
+from ftlog.units import factor
 
 from .csvlayout import QUATERNION, parse_column
 from .msglayout import Decoded, Leaf
@@ -225,8 +226,13 @@ def build_trials(
     split_gap: float | None = None,
     splits: Array | None = None,
     split_labels: Sequence[str] = (),
+    units: Mapping[str, str] | None = None,
 ) -> list[Trial]:
-    """Turn decoded streams into trials: times, duplicates, order, pose onto F/T times, splits, counts."""
+    """Turn decoded streams into trials: times, duplicates, order, pose onto F/T times, splits, counts.
+
+    ROS messages are in SI units (REP 103); `units` ({'force': 'kN', …}) says otherwise for a
+    custom message, and the F/T and position columns are scaled once here.
+    """
     wrench = parts.wrench
     stamp, clock = wrench.stamps(time_source)
     notes = [f"time from {clock} of {wrench.stream.name}", *parts.notes]
@@ -270,6 +276,7 @@ def build_trials(
     if parts.pose is not None and pose_read:
         read_per_topic[parts.pose.stream.topic] = pose_read
     _warn_short(parts, read_per_topic, notes)
+    applied = _scale(values, pose, dict(units or {}))
     segments = _segments(kept_stamp, split_gap, splits)
     stem = parts.path.stem if parts.path.is_file() else parts.path.name
     topics = {c.topic: c.msgtype for c in parts.connections}
@@ -296,7 +303,7 @@ def build_trials(
             sensor_frame=parts.sensor_frame,
             sample_rate=_rate(cols[TIME]),
             source=Source(
-                file=str(parts.path), format=parts.format, topics=topics, units={}, notes=list(notes)
+                file=str(parts.path), format=parts.format, topics=topics, units=applied, notes=list(notes)
             ),
             counts=counts,
         )
@@ -307,6 +314,21 @@ def build_trials(
             meta.user["marker"] = split_labels[index]
         trials.append(Trial(cols, meta))
     return trials
+
+
+def _scale(values: list[Array], pose: dict[str, Array], units: dict[str, str]) -> dict[str, str]:
+    """Scale F/T and position columns given in other units to SI, in place; return the units applied."""
+    unknown = sorted(set(units) - {"force", "torque", "length"})
+    if unknown:
+        raise OptionsError(f"--units {', '.join(unknown)} does not apply to bags (force, torque, length do)")
+    for i, quantity in enumerate(("force",) * 3 + ("torque",) * 3):
+        if quantity in units:
+            values[i] = values[i] * factor(quantity, units[quantity])
+    for name in POSITION:
+        if name in pose and "length" in units:
+            pose[name] = pose[name] * factor("length", units["length"])
+    si = {"force": "N", "torque": "N·m", "length": "m"}
+    return {q: f"{units[q]} (option)" if q in units else f"{unit} (ROS convention)" for q, unit in si.items()}
 
 
 def _pose_columns(stream: Stream, columns: dict[str, Array], rows: Array | slice) -> dict[str, Array]:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -55,6 +55,7 @@ class _RosbagsConverter:
         split_gap: float | None = None,
         split_topic: str | None = None,
         hole_frame: str | None = None,
+        units: Mapping[str, str] | None = None,
     ) -> Iterator[Trial]:
         """Yield the trials of a recording: F/T and pose streams found by their fields."""
         if time_source not in TIME_SOURCES:
@@ -63,7 +64,9 @@ class _RosbagsConverter:
         try:
             recording = self._open(path)
             session = _Session(path, recording, self.name)
-            trials = session.trials(wrench_topic, pose_topic, pose_frame, time_source, split_gap, split_topic)
+            trials = session.trials(
+                wrench_topic, pose_topic, pose_frame, time_source, split_gap, split_topic, dict(units or {})
+            )
             if hole_frame is not None:
                 trials = session.relative_to_hole_frame(trials, hole_frame)
         except FtlogError:
@@ -95,6 +98,7 @@ class _Session:
         time_source: str,
         split_gap: float | None,
         split_topic: str | None,
+        units: dict[str, str],
     ) -> list[Trial]:
         notes: list[str] = []
         streams = read_streams(self.connections, self.recording.leaves)
@@ -127,7 +131,12 @@ class _Session:
             self.path, self.format, wrench_read.read, pose_read, self.connections, frame, notes
         )
         return build_trials(
-            parts, time_source=time_source, split_gap=split_gap, splits=splits, split_labels=labels
+            parts,
+            time_source=time_source,
+            split_gap=split_gap,
+            splits=splits,
+            split_labels=labels,
+            units=units,
         )
 
     def relative_to_hole_frame(self, trials: list[Trial], frame: str) -> list[Trial]:

@@ -419,3 +419,22 @@ def test_fewer_messages_than_the_index_says_is_a_warning(tmp_path):
             "(a damaged file, or metadata that does not match its storage)"
         )
     ]
+
+
+def test_units_of_a_custom_message(tmp_path):
+    store = typestore(ros1=True)
+    stamps, values = signal(20)
+    values = values.astype(np.float32).astype(np.float64)
+    messages = [("/ft", FT_SENSOR_TYPE, s, ft_sensor(store, v)) for s, v in zip(stamps, values, strict=True)]
+    path = write_ros1(tmp_path / "kn.bag", messages)
+    trial = one(path, units={"force": "kN", "torque": "Nmm"})
+    assert np.allclose(trial.wrench[:, :3], values[:, :3] * 1000)
+    assert np.allclose(trial.wrench[:, 3:], values[:, 3:] / 1000)
+    assert trial.meta.source.units == {
+        "force": "kN (option)",
+        "torque": "Nmm (option)",
+        "length": "m (ROS convention)",
+    }
+    assert one(path).meta.source.units["force"] == "N (ROS convention)"
+    with pytest.raises(OptionsError, match="--units time does not apply to bags"):
+        one(path, units={"time": "ms"})
