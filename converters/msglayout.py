@@ -264,19 +264,6 @@ class Decoded:
     errors: list[str]
 
 
-def decode(
-    fielddefs: dict[str, Any],
-    msgtype: str,
-    messages: Messages,
-    paths: Sequence[str],
-    encoding: str,
-    deserialize: Callable[[bytes], object],
-) -> Decoded:
-    """Decode numeric `paths` of all messages: in bulk where the layout is fixed, else one by one."""
-    decoded, _, _ = decode_blocks(fielddefs, msgtype, [messages], paths, encoding, deserialize)
-    return decoded
-
-
 def decode_blocks(
     fielddefs: dict[str, Any],
     msgtype: str,

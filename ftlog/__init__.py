@@ -13,7 +13,6 @@ from ftlog.dataset import Dataset
 from ftlog.errors import DatasetError, FormatError, FtlogError, OptionsError, SchemaError
 from ftlog.meta import MetaSpec
 from ftlog.schema import Counts, Offset, Source, Trial, TrialMeta
-from ftlog.units import Units
 
 
 def load(path: Path | str, **options: Any) -> list[Trial]:  # noqa: ANN401
@@ -45,7 +44,6 @@ __all__ = [
     "Source",
     "Trial",
     "TrialMeta",
-    "Units",
     "__version__",
     "convert",
     "load",

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass, replace
 
 from ftlog.errors import SchemaError
 
@@ -69,42 +68,6 @@ def quantity_of_unit(unit: str) -> str | None:
         if key in table:
             return quantity
     return None
-
-
-@dataclass(frozen=True)
-class Units:
-    """The units of a source, one per quantity; SI where not given."""
-
-    force: str = "N"
-    torque: str = "N·m"
-    length: str = "m"
-    angle: str = "rad"
-    time: str = "s"
-
-    def __post_init__(self) -> None:
-        for quantity in FACTORS:
-            factor(quantity, getattr(self, quantity))  # raises SchemaError when unknown
-
-    def factor(self, quantity: str) -> float:
-        """Return the factor to SI for this source's unit of `quantity`."""
-        return factor(quantity, getattr(self, quantity))
-
-    def is_si(self) -> bool:
-        """Return True when every quantity is already in SI units."""
-        return all(self.factor(q) == 1.0 for q in FACTORS)
-
-    def as_dict(self) -> dict[str, str]:
-        """Return the units as a plain mapping, for metadata."""
-        return {q: getattr(self, q) for q in FACTORS}
-
-    def merged(self, given: dict[str, str]) -> Units:
-        """Return these units with the quantities in `given` replaced."""
-        return replace(self, **given)
-
-    @classmethod
-    def parse(cls, text: str) -> Units:
-        """Parse 'force=N,torque=Nmm,length=mm' (or 'F=N,M=Nmm,P=mm,A=deg,t=ms')."""
-        return cls().merged(parse_unit_map(text))
 
 
 def parse_unit_map(text: str) -> dict[str, str]:

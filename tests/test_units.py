@@ -3,7 +3,7 @@ import math
 import pytest
 
 from ftlog.errors import SchemaError
-from ftlog.units import Units, factor, parse_quantity, parse_unit_map, quantity_of_unit
+from ftlog.units import factor, parse_quantity, parse_unit_map, quantity_of_unit
 
 
 @pytest.mark.parametrize(
@@ -27,7 +27,7 @@ def test_unknown_unit_names_the_known_ones():
     with pytest.raises(SchemaError, match=r"unknown length unit 'furlong'; known: .*mm"):
         factor("length", "furlong")
     with pytest.raises(SchemaError, match="unknown force unit"):
-        Units(force="parsec")
+        parse_unit_map("F=parsec")
 
 
 def test_parse_unit_map_accepts_channel_letters():
