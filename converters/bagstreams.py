@@ -13,7 +13,7 @@ import numpy as np
 from ftlog.errors import FormatError, OptionsError
 from ftlog.pose import resample, yaw_from_quaternion
 from ftlog.schema import COUNTER, POSITION, STAMP, TIME, WRENCH, Counts, Source, Trial, TrialMeta
-from ftlog.units import factor
+from ftlog.units import SI_NAMES, factor
 
 from .csvlayout import QUATERNION, parse_column
 from .msglayout import Decoded, Leaf
@@ -327,8 +327,10 @@ def _scale(values: list[Array], pose: dict[str, Array], units: dict[str, str]) -
     for name in POSITION:
         if name in pose and "length" in units:
             pose[name] = pose[name] * factor("length", units["length"])
-    si = {"force": "N", "torque": "N·m", "length": "m"}
-    return {q: f"{units[q]} (option)" if q in units else f"{unit} (ROS convention)" for q, unit in si.items()}
+    return {
+        q: f"{units[q]} (option)" if q in units else f"{SI_NAMES[q]} (ROS convention)"
+        for q in ("force", "torque", "length")
+    }
 
 
 def _pose_columns(stream: Stream, columns: dict[str, Array], rows: Array | slice) -> dict[str, Array]:

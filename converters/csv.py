@@ -26,7 +26,7 @@ from ftlog.schema import (
     TrialMeta,
 )
 from ftlog.timebase import Timebase, from_index, from_values, looks_like_index
-from ftlog.units import factor, quantity_of_unit
+from ftlog.units import SI_NAMES, factor, quantity_of_unit
 
 from .csvlayout import (
     MAP_TARGETS,
@@ -431,8 +431,7 @@ def _unit_factor(column: str, channel: str, units: dict[str, str]) -> tuple[floa
                 f"unit ftlog knows; pass --units {quantity}=UNIT to say what it is"
             )
         return factor(quantity, written), written, "header"
-    si = {"force": "N", "torque": "N·m", "length": "m", "angle": "rad", "time": "s"}[quantity]
-    return 1.0, si, "default"
+    return 1.0, SI_NAMES[quantity], "default"
 
 
 @dataclass

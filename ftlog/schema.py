@@ -27,7 +27,6 @@ PHASE = "phase"
 # Column order on disk and in DataFrames; stamp_ns and phase are present only when known.
 COLUMNS = (TIME, COUNTER, STAMP, *WRENCH, *POSE, PHASE)
 REQUIRED = (TIME, *WRENCH)
-OPTIONAL = (STAMP, PHASE)
 DTYPES: dict[str, np.dtype[Any]] = {
     TIME: np.dtype(np.float64),
     COUNTER: np.dtype(np.int64),
