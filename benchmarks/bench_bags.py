@@ -3,7 +3,9 @@
 Run: python benchmarks/bench_bags.py [--messages N] [--repeat K]. Writes N WrenchStamped messages
 (100 Hz, constant frame_id) as a ROS 1 bag, a ROS 2 bag (MCAP storage), a ROS 2 bag (sqlite3)
 and a standalone MCAP, then times, each as the median of K runs:
-  ftlog convert (file -> Parquet dataset, end to end, in a subprocess for its peak RSS),
+  ftlog convert (file -> Parquet dataset, end to end, in a subprocess for its peak RSS; the file
+  converted twice there: the second time is what each file of a batch costs, the first time
+  and the process wall time are printed beside it),
   the rosbags AnyReader + deserialize loop (decode only, no output),
   the mcap-ros2 decoded-message loop on the MCAP (decode only),
   `rerun mcap convert` on the MCAP (Rust, to .rrd).
@@ -119,27 +121,33 @@ def mcap_loop(path: Path) -> int:
     return count
 
 
-def ftlog_convert(path: Path, out: Path) -> tuple[float, float, float]:
-    """Run a conversion in a fresh process; return (convert seconds, process wall seconds, peak RSS MB).
+def ftlog_convert(path: Path, warmup: Path, out: Path) -> tuple[float, float, float, float]:
+    """Convert in a fresh process; return (cold s, warm s, process wall s, peak RSS MB).
 
-    The convert time starts after the imports (what a long batch pays per file); the wall time is
-    what one `ftlog convert FILE` costs from a shell, Python start and imports included. Peak
-    memory is the process's VmHWM (ru_maxrss would count the parent's pages from before exec).
+    cold: the first conversion after the imports; warm: the same file again after it (what each
+    file of a long batch pays, lazy imports and first-call costs paid); wall: one `ftlog convert`
+    from a shell, Python start and imports included. Peak memory is the process's VmHWM
+    (ru_maxrss would count the parent's pages from before exec).
     """
     script = (
         "import sys, time; import ftlog.batch, ftlog.converters.rosbag, pyarrow.parquet; "
-        "t = time.perf_counter(); r = ftlog.batch.convert([sys.argv[1]], sys.argv[2], jobs=1); "
-        "assert r.ok, r.failed[0].error; "
+        "t = time.perf_counter(); r = ftlog.batch.convert([sys.argv[1]], sys.argv[3] + '-cold', jobs=1); "
+        "cold = time.perf_counter() - t; assert r.ok, r.failed[0].error; "
+        "t = time.perf_counter(); r = ftlog.batch.convert([sys.argv[1]], sys.argv[3] + '-warm', jobs=1); "
+        "warm = time.perf_counter() - t; "
         "hwm = [l for l in open('/proc/self/status') if l.startswith('VmHWM')][0].split()[1]; "
-        "print(time.perf_counter() - t, int(hwm) / 1024)"
+        "print(cold, warm, int(hwm) / 1024)"
     )
     start = time.perf_counter()
     result = subprocess.run(
-        [sys.executable, "-c", script, str(path), str(out)], capture_output=True, text=True, check=True
+        [sys.executable, "-c", script, str(path), str(warmup), str(out)],
+        capture_output=True,
+        text=True,
+        check=True,
     )
     wall = time.perf_counter() - start
-    seconds, rss = result.stdout.split()
-    return float(seconds), wall, float(rss)
+    cold, warm, rss = (float(v) for v in result.stdout.split())
+    return cold, warm, wall, rss
 
 
 def timed(run, *args, **kwargs) -> float:
@@ -164,13 +172,15 @@ def main() -> None:
         print(f"{n} WrenchStamped messages per file, written in {time.perf_counter() - start:.1f} s")
         rows = []
         for name, path in files.items():
-            runs, walls, rss = [], [], 0.0
+            colds, warms, walls, rss = [], [], [], 0.0
             for i in range(args.repeat):
-                seconds, wall, peak = ftlog_convert(path, work / f"out-{name.replace(' ', '_')}-{i}")
-                runs.append(seconds)
+                cold, warm, wall, peak = ftlog_convert(path, path, work / f"out-{name.replace(' ', '_')}-{i}")
+                colds.append(cold)
+                warms.append(warm)
                 walls.append(wall)
                 rss = max(rss, peak)
-            ours = statistics.median(runs)
+            ours = statistics.median(warms)
+            first = statistics.median(colds)
             anchors_wall = statistics.median(walls)
             anchors = {
                 "rosbags loop": statistics.median(timed(rosbags_loop, path) for _ in range(args.repeat))
@@ -189,11 +199,10 @@ def main() -> None:
                     )
                     for _ in range(args.repeat)
                 )
-            rows.append((name, ours, anchors_wall, rss, anchors))
-        for name, ours, wall, rss, anchors in rows:
-            rate = n / ours / 1e6
-            line = f"{name:10s} ftlog convert {ours:6.3f} s = {rate:5.2f} M msg/s"
-            print(f"{line} (process wall {wall:.3f} s), peak RSS {rss:4.0f} MB")
+            rows.append((name, ours, first, anchors_wall, rss, anchors))
+        for name, ours, first, wall, rss, anchors in rows:
+            line = f"{name:10s} ftlog convert {ours:6.3f} s = {n / ours / 1e6:5.2f} M msg/s"
+            print(f"{line} (first file {first:.3f} s, process wall {wall:.3f} s), peak RSS {rss:4.0f} MB")
             for anchor, seconds in anchors.items():
                 print(f"{'':10s}   {anchor:20s} {seconds:6.3f} s = {n / seconds / 1e6:5.2f} M msg/s;"
                       f" ftlog is {seconds / ours:5.1f}x")  # fmt: skip
