@@ -125,9 +125,9 @@ def ftlog_convert(path: Path, warmup: Path, out: Path) -> tuple[float, float, fl
     """Convert in a fresh process; return (cold s, warm s, process wall s, peak RSS MB).
 
     cold: the first conversion after the imports; warm: the same file again after it (what each
-    file of a long batch pays, lazy imports and first-call costs paid); wall: one `ftlog convert`
-    from a shell, Python start and imports included. Peak memory is the process's VmHWM
-    (ru_maxrss would count the parent's pages from before exec).
+    file of a long batch pays, lazy imports and first-call costs paid); wall: the process less its
+    second conversion, i.e. one `ftlog convert` from a shell, Python start and imports included.
+    Peak memory is the process's VmHWM (ru_maxrss would count the parent's pages from before exec).
     """
     script = (
         "import sys, time; import ftlog.batch, ftlog.converters.rosbag, pyarrow.parquet; "
@@ -145,8 +145,8 @@ def ftlog_convert(path: Path, warmup: Path, out: Path) -> tuple[float, float, fl
         text=True,
         check=True,
     )
-    wall = time.perf_counter() - start
     cold, warm, rss = (float(v) for v in result.stdout.split())
+    wall = time.perf_counter() - start - warm  # the process as if it had converted once
     return cold, warm, wall, rss
 
 
