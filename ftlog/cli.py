@@ -16,8 +16,11 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from ftlog import __version__
-from ftlog.batch import ConvertReport, InputResult, convert
+from ftlog.batch import ConvertReport, InputResult, convert, read_trials, walk
+from ftlog.dataset import Dataset
 from ftlog.errors import FtlogError
+from ftlog.export import FORMATS as EXPORT_FORMATS
+from ftlog.export import export
 from ftlog.info import describe
 from ftlog.meta import MetaSpec, parse_pairs
 from ftlog.pose import parse_hole_pose
@@ -30,7 +33,7 @@ _state = {"debug": False}
 NOTEWORTHY = ("chosen", "guessed", "from ", "sorted", "WARNING")
 # Off a terminal (pipes, CI logs) tables get a fixed, wide width instead of rich's 80 columns.
 _WIDTH = None if sys.stdout.isatty() else 140
-out = Console(highlight=False, soft_wrap=True, width=_WIDTH)
+console = Console(highlight=False, soft_wrap=True, width=_WIDTH)
 err = Console(stderr=True, highlight=False, soft_wrap=True, width=_WIDTH)
 
 
@@ -257,9 +260,9 @@ def _print_report(report: ConvertReport, *, verbose: bool) -> None:
             if verbose or any(word in note for word in NOTEWORTHY):
                 err.print(f"note: {Path(result.path).name}: {note}", markup=False)
     err.file.flush()
-    out.print(table)
+    console.print(table)
     trials = len(report.rows())
-    out.print(
+    console.print(
         f"{trials} trials, {samples} samples, {duration:.2f} s written to {report.out}; "
         f"{len(report.failed)} of {len(report.results)} inputs failed"
     )
@@ -284,14 +287,16 @@ def info_command(path: Path, as_json: bool, **kwargs: Any) -> int:  # noqa: ANN4
     format_, options, spec = _reader_args(kwargs)
     info = describe(path, format=format_, options=options, meta=spec)
     if as_json:
-        out.print_json(json.dumps(info, default=str))
+        console.print_json(json.dumps(info, default=str))
         return 0
-    out.print(
+    console.print(
         f"{info['kind']} {info['path']}: {info['trials']} trials, {info['samples']} "
         f"samples, {info['duration']:.2f} s"
     )
     if info["kind"] == "dataset":
-        out.print(f"rates (Hz): {info['sample_rates']}; shapes: {info['shapes']}; formats: {info['formats']}")
+        console.print(
+            f"rates (Hz): {info['sample_rates']}; shapes: {info['shapes']}; formats: {info['formats']}"
+        )
         table = Table("samples", "duration s", "rate Hz", "shape", "pose", "source file")
         table.add_column("id", overflow="fold", ratio=1)
         table.columns.insert(0, table.columns.pop())
@@ -305,8 +310,8 @@ def info_command(path: Path, as_json: bool, **kwargs: Any) -> int:  # noqa: ANN4
                 "yes" if t["has_pose"] else "no",
                 Path(t["source"]).name,
             )
-        out.print(table)
-        out.print(_ranges_table(info["ranges"], "channel ranges over all trials"))
+        console.print(table)
+        console.print(_ranges_table(info["ranges"], "channel ranges over all trials"))
         return 0
     for trial in info["list"]:
         _print_trial(trial)
@@ -323,26 +328,55 @@ def _ranges_table(ranges: dict[str, list[float] | None], title: str | None = Non
 
 def _print_trial(trial: dict[str, Any]) -> None:
     meta = trial["meta"]
-    out.print(
+    console.print(
         f"\n[bold]{escape(trial['id'])}[/bold]: {trial['samples']} samples, "
         f"{trial['duration']:.3f} s at {trial['sample_rate'] or 0:g} Hz; "
         f"pose: {'yes' if trial['has_pose'] else 'no'}"
     )
-    out.print(_ranges_table(trial["ranges"]))
+    console.print(_ranges_table(trial["ranges"]))
     source = meta["source"]
-    out.print(f"source: {source['file']} ({source['format']}); streams: {source['topics']}")
-    out.print(f"units read: {source['units']}", markup=False)
+    console.print(f"source: {source['file']} ({source['format']}); streams: {source['topics']}")
+    console.print(f"units read: {source['units']}", markup=False)
     counts = meta["counts"]
-    out.print(
+    console.print(
         f"read {counts['read']}, written {counts['written']}, merged {counts['merged']}, "
         f"dropped {counts['dropped'] or 0}",
         markup=False,
     )
     for key in ("shape_sides", "offset", "clearance", "sensor_frame", "labels", "user"):
         if meta.get(key):
-            out.print(f"{key}: {meta[key]}", markup=False)
+            console.print(f"{key}: {meta[key]}", markup=False)
     for note in source["notes"]:
-        out.print(f"note: {note}", markup=False)
+        console.print(f"note: {note}", markup=False)
+
+
+@app.command("export")
+@click.argument("path", type=click.Path(exists=True, path_type=Path))
+@click.option("-o", "--out", required=True, type=click.Path(path_type=Path), help="The folder to write into.")
+@click.option(
+    "--to",
+    "fmt",
+    required=True,
+    type=click.Choice(list(EXPORT_FORMATS)),
+    help="csv (the paper's layout, mm and degrees), rosbag1, rosbag2 (MCAP storage), rosbag2-sqlite3, mcap.",
+)
+@_input_options
+def export_command(path: Path, out: Path, fmt: str, **kwargs: Any) -> int:  # noqa: ANN401
+    """Write the trials of a dataset or any input as CSV, ROS 1 bags, ROS 2 bags or MCAP files.
+
+    Topics: /ft_sensor/wrench (WrenchStamped), /peg_pose (PoseStamped, relative to the hole) and
+    /tf (child frame 'peg'); one file or bag per trial.
+    """
+    format_, options, spec = _reader_args(kwargs)
+    if Dataset.is_dataset(path):
+        trials = list(Dataset(path))
+    else:
+        inputs, _ = walk([path])
+        trials = [t for p in inputs for t in read_trials(p, format=format_, options=options, meta=spec)]
+    written = export(trials, out, fmt)
+    names = ", ".join(p.name for p in written[:5]) + (" …" if len(written) > 5 else "")
+    console.print(f"{len(written)} trials written as {fmt} to {out}: {names}", markup=False)
+    return 0
 
 
 def main(argv: Sequence[str] | None = None) -> int:
