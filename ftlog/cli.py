@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 import click
+import numpy as np
 from rich.console import Console
 from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -376,6 +377,100 @@ def export_command(path: Path, out: Path, fmt: str, **kwargs: Any) -> int:  # no
     written = export(trials, out, fmt)
     names = ", ".join(p.name for p in written[:5]) + (" …" if len(written) > 5 else "")
     console.print(f"{len(written)} trials written as {fmt} to {out}: {names}", markup=False)
+    return 0
+
+
+@app.command("simulate")
+@click.option(
+    "-o", "--out", required=True, type=click.Path(path_type=Path), help="The dataset folder to write."
+)
+@click.option("--shape", "shape", type=click.IntRange(min=3), default=4, show_default=True,
+              help="Sides of the peg's n-gon (200: round).")  # fmt: skip
+@click.option(
+    "--offset", default="0,0", show_default=True, metavar="X,Y", help="Peg offset from the hole, mm."
+)
+@click.option("--angle", type=float, default=0.0, show_default=True, help="Peg angle offset, degrees.")
+@click.option("--grid", is_flag=True, help="Run the paper's grid: shapes x offsets x angles (see below).")
+@click.option("--shapes", default="3,4,5,6,200", show_default=True, metavar="N,…", help="Grid: the shapes.")
+@click.option("--angles", default="0", show_default=True, metavar="DEG,…", help="Grid: the angle offsets.")
+@click.option("--step", type=float, default=1.5, show_default=True, help="Grid: offset increment, mm.")
+@click.option("--limit", type=float, default=8.5, show_default=True, help="Grid: largest offset, mm.")
+@click.option("--duration", type=click.FloatRange(min=0.1), default=10.0, show_default=True,
+              help="Seconds recorded after the tare (the paper pushes for 10 s).")  # fmt: skip
+@click.option(
+    "--seed", type=int, default=0, show_default=True, help="Noise seed (the grid adds the trial's index)."
+)
+@click.option("--no-noise", is_flag=True, help="Record the sensor without the FT-150's noise and resolution.")
+@click.option(
+    "--clearance", type=float, default=0.5, show_default=True, help="Hole clearance across flats, mm."
+)
+@click.option("--friction", type=float, default=0.3, show_default=True, help="Sliding friction (PLA on PLA).")
+@click.option("--grasp-stiffness", type=float, default=20.0, show_default=True,
+              help="Grasp hinge stiffness, N·m/rad: lower tilts the peg more at contact.")  # fmt: skip
+@click.option("--to", "formats", multiple=True, type=click.Choice(list(EXPORT_FORMATS)),
+              help="Also write the trials in this format, under OUT/FORMAT/ (repeatable).")  # fmt: skip
+@click.option("-j", "--jobs", type=click.IntRange(min=1), default=None, help="Grid: worker processes.")
+def simulate_command(
+    out: Path,
+    shape: int,
+    offset: str,
+    angle: float,
+    grid: bool,
+    shapes: str,
+    angles: str,
+    step: float,
+    limit: float,
+    duration: float,
+    seed: int,
+    no_noise: bool,
+    clearance: float,
+    friction: float,
+    grasp_stiffness: float,
+    formats: tuple[str, ...],
+    jobs: int | None,
+) -> int:
+    """Simulate trials of the paper's protocol in MuJoCo (push down with 30 N at an offset).
+
+    One trial by default; with --grid every shape x the offset grid (multiples of --step within
+    --limit in x and y) x --angles, in parallel, resumable: trials already in OUT are skipped.
+    Ground truth (true contact and settling times, whether the peg entered) is in meta.user.
+    """
+    from ftlog.sim import Protocol, SceneParams  # noqa: PLC0415 - mujoco loads only here
+    from ftlog.sim.grid import GridPoint, angles_of, parse_offset, run_grid  # noqa: PLC0415
+    from ftlog.sim.grid import grid as make_grid  # noqa: PLC0415
+
+    try:
+        x, y = parse_offset(offset)
+        shape_list = [int(s) for s in shapes.split(",") if s.strip()]
+        angle_list = angles_of(angles)
+    except ValueError as exc:
+        raise click.BadParameter(str(exc)) from None
+    scene = SceneParams(
+        shape_sides=shape, clearance=clearance / 1e3, friction=friction, grasp_stiffness=grasp_stiffness
+    )
+    protocol = Protocol(duration=duration, noise=not no_noise, seed=seed)
+    if grid:
+        points = make_grid(shape_list, angle_list, step=step / 1e3, limit=limit / 1e3, seed=seed)
+    else:
+        points = [GridPoint(shape, x, y, float(np.radians(angle)), seed)]
+    progress = Progress(TextColumn("simulating"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                        console=err, transient=True, disable=not err.is_terminal)  # fmt: skip
+    with progress:
+        task = progress.add_task("simulating", total=None)
+        made, skipped = run_grid(
+            points, out, scene=scene, protocol=protocol, jobs=jobs,
+            on_start=lambda total, _: progress.update(task, total=total),
+            on_done=lambda _: progress.update(task, advance=1),
+        )  # fmt: skip
+    dataset = Dataset(out)
+    console.print(
+        f"{made} trials simulated, {skipped} already in {out} kept; the dataset holds {len(dataset)}"
+    )
+    if formats:
+        trials = list(dataset)
+        for fmt in formats:
+            written = export(trials, out / fmt, fmt)
+            console.print(f"{len(written)} trials written as {fmt} to {out / fmt}")
     return 0
 
 

@@ -1,0 +1,133 @@
+"""The paper's grid of trials: every shape x the 1.5 mm offset grid x angles, in parallel, resumable."""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ftlog.dataset import SUFFIX, Dataset, file_name
+from ftlog.sim.protocol import Protocol, simulate, trial_name
+from ftlog.sim.scene import SHAPES, SceneParams
+
+STEP = 0.0015  # the paper's offset increment, m
+LIMIT = 0.0085  # the paper's offsets stay within this distance of the hole centre, m
+
+
+@dataclass(frozen=True)
+class GridPoint:
+    """One trial of the grid."""
+
+    shape_sides: int
+    x: float
+    y: float
+    angle: float
+    seed: int
+
+    @property
+    def trial_id(self) -> str:
+        """Return the id the trial is stored under (deterministic, so a rerun can skip it)."""
+        return trial_name(self.shape_sides, self.x, self.y, self.angle, self.seed)
+
+
+def offsets(step: float = STEP, limit: float = LIMIT) -> list[float]:
+    """Return the offsets k * step with |k * step| <= limit, in m."""
+    count = math.floor(limit / step + 1e-9)
+    return [k * step for k in range(-count, count + 1)]
+
+
+def grid(
+    shapes: Sequence[int] = SHAPES,
+    angles: Sequence[float] = (0.0,),
+    *,
+    step: float = STEP,
+    limit: float = LIMIT,
+    seed: int = 0,
+) -> list[GridPoint]:
+    """Return the grid points: shapes x offsets(step, limit)^2 x angles; each trial gets its own seed."""
+    values = offsets(step, limit)
+    points: list[GridPoint] = []
+    for shape in shapes:
+        for x in values:
+            for y in values:
+                for angle in angles:
+                    points.append(GridPoint(shape, x, y, angle, seed + len(points)))
+    return points
+
+
+def _run_one(point: GridPoint, scene: SceneParams, protocol: Protocol, root: str) -> dict[str, Any]:
+    trial = simulate(
+        (point.x, point.y, point.angle),
+        scene=replace(scene, shape_sides=point.shape_sides),
+        protocol=replace(protocol, seed=point.seed),
+        trial_id=point.trial_id,
+    )
+    return Dataset(root).write_file(trial)
+
+
+def run_grid(
+    points: Iterable[GridPoint],
+    out: Path,
+    *,
+    scene: SceneParams | None = None,
+    protocol: Protocol | None = None,
+    executor: Executor | None = None,
+    jobs: int | None = None,
+    on_start: Callable[[int, int], None] | None = None,
+    on_done: Callable[[GridPoint], None] | None = None,
+) -> tuple[int, int]:
+    """Simulate the points not yet in the dataset `out`; return (simulated, skipped).
+
+    Each trial is written as soon as it is done, so an interrupted grid continues where it
+    stopped: trials whose files exist are skipped, and the index is rebuilt at the end.
+    """
+    dataset = Dataset.create(out)
+    done = {p.name for p in dataset.root.glob(f"*{SUFFIX}")}
+    wanted = list(points)
+    todo = [p for p in wanted if file_name(p.trial_id) not in done]
+    skipped = len(wanted) - len(todo)
+    if on_start is not None:
+        on_start(len(todo), skipped)
+    scene = scene or SceneParams()
+    protocol = protocol or Protocol()
+    own = executor is None and len(todo) > 1 and jobs != 1
+    pool = executor or (
+        ProcessPoolExecutor(max_workers=min(jobs or os.cpu_count() or 1, len(todo))) if own else None
+    )
+    try:
+        if pool is None:
+            for point in todo:
+                _run_one(point, scene, protocol, str(dataset.root))
+                if on_done is not None:
+                    on_done(point)
+        else:
+            futures = {pool.submit(_run_one, p, scene, protocol, str(dataset.root)): p for p in todo}
+            for future in as_completed(futures):
+                future.result()
+                if on_done is not None:
+                    on_done(futures[future])
+    finally:
+        if own and pool is not None:
+            pool.shutdown(cancel_futures=True)
+        dataset.reindex()
+    return len(todo), skipped
+
+
+def parse_offset(text: str) -> tuple[float, float]:
+    """Parse 'X,Y' in mm into metres."""
+    parts = [p.strip() for p in text.split(",")]
+    if len(parts) != 2:
+        msg = f"--offset {text!r}: give X,Y in mm (e.g. 1.5,-3.0)"
+        raise ValueError(msg)
+    return float(parts[0]) / 1e3, float(parts[1]) / 1e3
+
+
+def angles_of(text: str) -> list[float]:
+    """Parse a list of angle offsets in degrees ('0,5,-5') into radians."""
+    return [float(np.radians(float(a))) for a in text.split(",") if a.strip()]

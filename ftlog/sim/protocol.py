@@ -1,0 +1,176 @@
+"""The paper's protocol in MuJoCo: settle, tare, approach at an offset, push with 30 N, record at 100 Hz."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from ftlog.schema import Counts, Offset, Source, Trial, TrialMeta
+from ftlog.sim.scene import SceneParams, build_xml, peg_bottom
+from ftlog.synthetic import NOISE, RESOLUTION, START_NS
+
+Array = np.ndarray[Any, Any]
+
+
+@dataclass(frozen=True)
+class Protocol:
+    """How a trial is run: the push, its timing, the recording and the sensor model.
+
+    The carriage holds still for `settle` s, the sensor is tared (a tare during free fall reads
+    the wrong weight), then an admittance law in z drives the peg down until it pushes with
+    `push` N: the z set point moves at (-push - Fz) / `damping` m/s. Samples are taken at
+    `rate` Hz for `duration` s after the tare, in the FT-150's frame and sign convention
+    (pushing down reads Fz = -push), with its noise and resolution unless `noise` is False.
+    """
+
+    push: float = 30.0
+    duration: float = 10.0
+    rate: float = 100.0
+    settle: float = 0.3
+    start_height: float = 0.003
+    damping: float = 1500.0
+    noise: bool = True
+    seed: int = 0
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the protocol as plain data, for metadata."""
+        return asdict(self)
+
+
+@dataclass
+class _Record:
+    t: list[float] = field(default_factory=list)
+    wrench: list[Array] = field(default_factory=list)
+    pose: list[Array] = field(default_factory=list)
+
+
+def simulate(
+    offset: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    *,
+    scene: SceneParams | None = None,
+    protocol: Protocol | None = None,
+    trial_id: str | None = None,
+) -> Trial:
+    """Run one trial: the peg `offset` (x m, y m, angle rad) from the hole; return it with ground truth."""
+    scene = scene or SceneParams()
+    protocol = protocol or Protocol()
+    model = mujoco.MjModel.from_xml_string(build_xml(scene))
+    data = mujoco.MjData(model)
+    x, y, angle = (float(v) for v in offset)
+    z0 = protocol.start_height - peg_bottom(scene)
+    data.qpos[:4] = [x, y, z0, angle]
+    data.ctrl[:] = [x, y, z0, angle]
+    mujoco.mj_forward(model, data)
+    peg_geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "peg")
+    dt = model.opt.timestep
+    every = max(1, round(1.0 / (protocol.rate * dt)))
+    settle_steps = round(protocol.settle / dt)
+    steps = settle_steps + round(protocol.duration / dt)
+    tare = np.zeros(6)
+    z_set = z0
+    record = _Record()
+    contact_time: float | None = None
+    for step in range(steps):
+        if step == settle_steps:
+            tare = data.sensordata[:6].copy()
+        if step >= settle_steps:
+            fz = data.sensordata[2] - tare[2]
+            z_set += dt * (-protocol.push - fz) / protocol.damping
+            data.ctrl[2] = z_set
+            if (step - settle_steps) % every == 0:
+                record.t.append((step - settle_steps) * dt)
+                record.wrench.append(data.sensordata[:6] - tare)
+                record.pose.append(_pose(data, peg_geom, scene))
+        mujoco.mj_step(model, data)
+        if contact_time is None and step >= settle_steps and _touching(data, peg_geom):
+            contact_time = (step + 1 - settle_steps) * dt
+    return _trial(record, contact_time, scene, protocol, (x, y, angle), trial_id)
+
+
+def trial_name(shape_sides: int, x: float, y: float, angle: float, seed: int) -> str:
+    """Return the id of a simulated trial: shape, offset in mm, angle in degrees and seed."""
+    return f"sim-n{shape_sides}-x{x * 1e3:+.1f}-y{y * 1e3:+.1f}-a{np.degrees(angle):+.0f}-s{seed}"
+
+
+def _touching(data: mujoco.MjData, peg: int) -> bool:
+    return any(peg in (data.contact[i].geom1, data.contact[i].geom2) for i in range(data.ncon))
+
+
+def _pose(data: mujoco.MjData, peg: int, scene: SceneParams) -> Array:
+    """Return Px Py Pz Az of the peg relative to the hole: its bottom centre and its yaw."""
+    centre = data.geom_xpos[peg]
+    rotation = data.geom_xmat[peg].reshape(3, 3)
+    bottom = centre - rotation[:, 2] * scene.peg_height / 2
+    yaw = float(np.arctan2(rotation[1, 0], rotation[0, 0]))
+    return np.array([bottom[0], bottom[1], bottom[2], yaw])
+
+
+def _settling(t: Array, fz: Array, push: float, after: float | None) -> float | None:
+    """Return the first time after contact from which Fz stays within 1 N of -push to the end."""
+    if after is None:
+        return None
+    outside = np.flatnonzero((np.abs(fz + push) > 1.0) | (t < after))
+    if len(outside) == len(t):
+        return None
+    last = int(outside[-1]) + 1 if len(outside) else 0
+    return float(t[last]) if last < len(t) else None
+
+
+def _trial(
+    record: _Record,
+    contact_time: float | None,
+    scene: SceneParams,
+    protocol: Protocol,
+    offset: tuple[float, float, float],
+    trial_id: str | None,
+) -> Trial:
+    t = np.array(record.t)
+    clean = np.array(record.wrench)
+    pose = np.array(record.pose)
+    wrench = clean.copy()
+    if protocol.noise:
+        rng = np.random.default_rng(protocol.seed)
+        sigma = np.array([NOISE[0]] * 3 + [NOISE[1]] * 3) / 3.0
+        resolution = np.array([RESOLUTION[0]] * 3 + [RESOLUTION[1]] * 3)
+        wrench = (
+            np.round((wrench + rng.normal(0.0, 1.0, wrench.shape) * sigma) / resolution) * resolution + 0.0
+        )
+    n = len(t)
+    settling = _settling(t, clean[:, 2], protocol.push, contact_time)
+    entered = bool(pose[-1, 2] < -scene.depth / 2)
+    columns = {
+        "t": t,
+        "cont": np.arange(n, dtype=np.int64),
+        "stamp_ns": START_NS + protocol.seed * 60_000_000_000 + np.round(t * 1e9).astype(np.int64),
+        **{
+            name: np.ascontiguousarray(wrench[:, i])
+            for i, name in enumerate(("Fx", "Fy", "Fz", "Mx", "My", "Mz"))
+        },
+        **{name: np.ascontiguousarray(pose[:, i]) for i, name in enumerate(("Px", "Py", "Pz", "Az"))},
+    }
+    x, y, angle = offset
+    name = trial_id or trial_name(scene.shape_sides, x, y, angle, protocol.seed)
+    meta = TrialMeta(
+        id=name,
+        shape_sides=scene.shape_sides,
+        offset=Offset(x, y, angle),
+        clearance=scene.clearance,
+        sensor_frame="ft_sensor",
+        sample_rate=protocol.rate,
+        source=Source(
+            format="mujoco", notes=[f"MuJoCo {mujoco.__version__} simulation of the paper's protocol"]
+        ),
+        counts=Counts(read={"simulation": n}, written=n),
+        user={
+            "synthetic": True,
+            "true_contact_time": contact_time,
+            "true_settling_time": settling,
+            "entered_hole": entered,
+            "scene": scene.to_dict(),
+            "protocol": protocol.to_dict(),
+        },
+    )
+    return Trial(columns, meta)

@@ -1,0 +1,145 @@
+"""The peg-in-hole scene built in code as MJCF: an n-gon peg on a compliant grasp, a hole of convex walls."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+from ftlog.errors import OptionsError
+
+ROUND = 200  # the paper's round peg: n = 200
+ROUND_WALLS = 32  # the round hole is made of this many convex pieces (a 200-gon mesh is slow and unsteady)
+SHAPES = (3, 4, 5, 6, ROUND)
+# Heights of the drive chain: carriage origin -> F/T body -> peg top.
+FT_HEIGHT = 0.06
+FT_THICKNESS = 0.005
+
+
+@dataclass(frozen=True)
+class SceneParams:
+    """Everything that shapes the scene, in SI units.
+
+    `size` is the peg's width across flats (the diameter for the round peg); `clearance` is
+    the hole's extra width across flats. `friction` is the sliding friction of PLA on PLA;
+    `grasp_stiffness` (N·m/rad) and `grasp_damping` of the two hinges between the F/T body and
+    the peg set how much the peg tilts at contact, and so the transient and the size of the
+    moments; `noslip` adds MuJoCo's no-slip iterations, which stop the slow creep of a peg
+    resting on an edge (steadier steady phase, slower steps).
+    """
+
+    shape_sides: int = 4
+    size: float = 0.02
+    clearance: float = 0.0005
+    depth: float = 0.02
+    wall: float = 0.02
+    peg_height: float = 0.04
+    friction: float = 0.3
+    grasp_stiffness: float = 20.0
+    grasp_damping: float = 0.2
+    noslip: int = 0
+    timestep: float = 0.001
+
+    def __post_init__(self) -> None:
+        if self.shape_sides < 3:
+            raise OptionsError(f"shape_sides must be >= 3 (200 for the round peg), got {self.shape_sides}")
+        for name in ("size", "depth", "wall", "peg_height", "timestep"):
+            if not getattr(self, name) > 0:
+                raise OptionsError(f"scene {name} must be > 0, got {getattr(self, name)}")
+        if self.clearance < 0 or self.friction < 0 or self.grasp_stiffness <= 0:
+            raise OptionsError("clearance and friction must be >= 0 and grasp_stiffness > 0")
+
+    @property
+    def round(self) -> bool:
+        """Return True for the round peg (a cylinder), n >= 32 sides."""
+        return self.shape_sides >= ROUND_WALLS
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the parameters as plain data, for metadata."""
+        return asdict(self)
+
+
+def _peg_geom(params: SceneParams) -> tuple[str, str]:
+    """Return (asset, geom) MJCF for the peg, its bottom face at z = -peg_height below its body."""
+    half = params.peg_height / 2
+    common = f'name="peg" pos="0 0 {-half:.6f}" mass="0.05" rgba=".85 .35 .2 1"'
+    if params.round:
+        return "", f'<geom type="cylinder" size="{params.size / 2:.6f} {half:.6f}" {common}/>'
+    n = params.shape_sides
+    radius = params.size / 2 / math.cos(math.pi / n)
+    corners = [(radius * math.cos(2 * math.pi * k / n + math.pi / n), radius * math.sin(2 * math.pi * k / n + math.pi / n))
+               for k in range(n)]  # fmt: skip
+    vertex = " ".join(f"{x:.7f} {y:.7f} {z:.7f}" for z in (-half, half) for x, y in corners)
+    return f'<mesh name="peg" vertex="{vertex}"/>', f'<geom type="mesh" mesh="peg" {common}/>'
+
+
+def _hole_walls(params: SceneParams) -> list[str]:
+    """Return one box per edge of the hole polygon, outside it, tops at z = 0."""
+    n = ROUND_WALLS if params.round else params.shape_sides
+    apothem = params.size / 2 + params.clearance / 2
+    if params.round:  # the 32-gon that holds the circle of the hole's diameter
+        apothem = (params.size + params.clearance) / 2
+    half_edge = apothem * math.tan(math.pi / n)
+    walls = []
+    for k in range(n):
+        angle = 2 * math.pi * k / n
+        distance = apothem + params.wall / 2
+        half_length = half_edge + params.wall * math.tan(math.pi / n) + 0.002
+        walls.append(
+            f'<geom type="box" size="{params.wall / 2:.6f} {half_length:.6f} {params.depth / 2:.6f}" '
+            f'pos="{distance * math.cos(angle):.6f} {distance * math.sin(angle):.6f} {-params.depth / 2:.6f}" '
+            f'euler="0 0 {angle:.6f}" rgba=".55 .6 .65 1"/>'
+        )
+    return walls
+
+
+def build_xml(params: SceneParams) -> str:
+    """Return the MJCF of the scene: hole at the origin (plate top z = 0), peg above it on the drive chain."""
+    asset, peg = _peg_geom(params)
+    reach = params.size / 2 + params.clearance + params.wall
+    noslip = f' noslip_iterations="{params.noslip}"' if params.noslip else ""
+    return f"""<mujoco model="ftlog peg-in-hole">
+  <compiler angle="radian"/>
+  <option timestep="{params.timestep}" integrator="implicitfast" cone="elliptic"{noslip}/>
+  <default>
+    <geom condim="4" friction="{params.friction} 0.005 0.0001" solref="0.002 1" solimp="0.95 0.99 0.001"/>
+  </default>
+  <asset>{asset}</asset>
+  <worldbody>
+    <body name="hole">
+      {"".join(_hole_walls(params))}
+      <geom name="bottom" type="box" size="{reach:.6f} {reach:.6f} 0.005" pos="0 0 {-params.depth - 0.005:.6f}"/>
+    </body>
+    <body name="carriage">
+      <joint name="x" type="slide" axis="1 0 0" damping="50"/>
+      <joint name="y" type="slide" axis="0 1 0" damping="50"/>
+      <joint name="z" type="slide" axis="0 0 1" damping="50"/>
+      <joint name="yaw" type="hinge" axis="0 0 1" damping="1"/>
+      <geom type="box" size="0.01 0.01 0.01" pos="0 0 {FT_HEIGHT + 0.02}" mass="1" contype="0" conaffinity="0"/>
+      <body name="ft" pos="0 0 {FT_HEIGHT}">
+        <site name="ft_sensor" pos="0 0 0"/>
+        <geom type="cylinder" size="0.02 {FT_THICKNESS}" mass="0.3" contype="0" conaffinity="0"/>
+        <body name="peg_body" pos="0 0 {-FT_THICKNESS}">
+          <joint name="grasp_x" type="hinge" axis="1 0 0" stiffness="{params.grasp_stiffness}" damping="{params.grasp_damping}"/>
+          <joint name="grasp_y" type="hinge" axis="0 1 0" stiffness="{params.grasp_stiffness}" damping="{params.grasp_damping}"/>
+          {peg}
+        </body>
+      </body>
+    </body>
+  </worldbody>
+  <actuator>
+    <position joint="x" kp="20000" kv="400"/>
+    <position joint="y" kp="20000" kv="400"/>
+    <position joint="z" kp="20000" kv="400"/>
+    <position joint="yaw" kp="200" kv="4"/>
+  </actuator>
+  <sensor>
+    <force site="ft_sensor"/>
+    <torque site="ft_sensor"/>
+  </sensor>
+</mujoco>"""
+
+
+def peg_bottom(params: SceneParams) -> float:
+    """Return the height of the peg's bottom face above the carriage origin (negative: below it)."""
+    return FT_HEIGHT - FT_THICKNESS - params.peg_height

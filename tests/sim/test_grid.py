@@ -1,0 +1,40 @@
+"""The grid of trials: its points, parallel runs, and resuming an interrupted grid."""
+
+import pytest
+
+from ftlog.dataset import Dataset
+from ftlog.sim import Protocol
+from ftlog.sim.grid import grid, offsets, run_grid
+
+
+def test_offsets_are_the_papers_grid():
+    values = offsets()
+    assert len(values) == 11
+    assert values[0] == pytest.approx(-0.0075)
+    assert values[-1] == pytest.approx(0.0075)
+    assert len(grid()) == 5 * 11 * 11
+    assert len({p.trial_id for p in grid(angles=(0.0, 0.1))}) == 5 * 121 * 2
+
+
+def test_grid_runs_in_parallel_and_resumes(tmp_path):
+    points = grid(shapes=(4, 6), step=0.003, limit=0.003)  # 2 shapes x 3 x 3
+    protocol = Protocol(duration=0.4)
+    first = points[:5]
+    assert run_grid(first, tmp_path / "ds", protocol=protocol, jobs=2) == (5, 0)
+    assert run_grid(points, tmp_path / "ds", protocol=protocol, jobs=2) == (13, 5)
+    ds = Dataset(tmp_path / "ds")
+    assert len(ds) == 18
+    assert sorted(ds.ids()) == sorted(p.trial_id for p in points)
+    assert run_grid(points, tmp_path / "ds", protocol=protocol) == (0, 18)
+
+
+def test_simulate_command(cli, tmp_path):
+    run = cli("simulate", "--shape", "6", "--offset", "1.5,-3", "--angle", "5", "--duration", "0.5",
+              "-o", tmp_path / "ds", "--to", "rosbag1")  # fmt: skip
+    assert run.code == 0, run.err
+    assert "1 trials simulated" in run.out
+    (trial,) = Dataset(tmp_path / "ds")
+    assert trial.meta.id == "sim-n6-x+1.5-y-3.0-a+5-s0"
+    assert trial.meta.offset.y == pytest.approx(-0.003)
+    assert (tmp_path / "ds" / "rosbag1" / "sim-n6-x+1.5-y-3.0-a+5-s0.bag").is_file()
+    assert cli("simulate", "--offset", "1.5", "-o", tmp_path / "x").code == 2
