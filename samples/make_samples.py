@@ -1,6 +1,7 @@
-"""Write the bundled sample recordings: synthetic trials (ftlog.synthetic) in three CSV layouts.
+"""Write the bundled sample recordings: synthetic trials in three CSV layouts and three bag formats.
 
-These are SYNTHETIC: an analytic model of the paper's protocol, not real measurements.
+These are SYNTHETIC, not real measurements: the CSVs come from an analytic model of the paper's
+protocol (ftlog.synthetic), the bags from the MuJoCo simulation (ftlog.sim).
 Run `python samples/make_samples.py` to write them again (the output is deterministic).
 """
 
@@ -11,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ftlog.export import export
+from ftlog.sim import Protocol, SceneParams, simulate
 from ftlog.synthetic import make_trial
 
 HERE = Path(__file__).resolve().parent
@@ -92,11 +95,31 @@ def write_plotjuggler(folder: Path) -> None:
     (folder / "push_plotjuggler.csv").write_text("\n".join(lines) + "\n")
 
 
+# (shape sides, x mm, y mm, angle deg) of the simulated samples, one bag format each.
+SIM_TRIALS = {"rosbag1": (4, 3.0, 0.0, 0.0), "rosbag2": (6, 0.0, -3.0, 0.0), "mcap": (200, -1.5, 1.5, 0.0)}
+
+
+def write_simulated(folder: Path) -> None:
+    """Write MuJoCo trials (4 s, ftlog.sim) as a ROS 1 bag, a ROS 2 bag (MCAP storage) and an MCAP file."""
+    for seed, (fmt, (sides, x, y, angle)) in enumerate(SIM_TRIALS.items()):
+        trial = simulate(
+            (x / 1e3, y / 1e3, np.deg2rad(angle)),
+            scene=SceneParams(shape_sides=sides),
+            protocol=Protocol(duration=4.0, seed=seed),
+        )
+        (path,) = export([trial], folder, fmt)
+        sidecar = path / "meta.json" if path.is_dir() else path.with_name(path.name + ".json")
+        meta = {"shape_sides": sides, "offset": {"x": f"{x}mm", "y": f"{y}mm", "angle": f"{angle}deg"},
+                "clearance": "0.5mm", "synthetic": True, "simulated": "ftlog.sim (MuJoCo)"}  # fmt: skip
+        sidecar.write_text(json.dumps(meta, indent=2) + "\n")
+
+
 def main() -> None:
     """Write every sample."""
     write_paper(HERE / "paper")
     write_rostopic(HERE / "rostopic")
     write_plotjuggler(HERE / "plotjuggler")
+    write_simulated(HERE / "sim")
     print(f"samples written under {HERE}")
 
 

@@ -17,10 +17,10 @@ GOOD = "t,Fx,Fy,Fz,Mx,My,Mz\n" + "".join(f"{i / 100},1,2,3,4,5,6\n" for i in ran
 def test_convert_samples_and_info(cli, tmp_path):
     run = cli("convert", SAMPLES, "-o", tmp_path / "ds")
     assert run.code == 0, run.err
-    assert "7 trials, 5200 samples" in run.out
-    assert "0 of 7 inputs failed" in run.out
+    assert "10 trials, 6400 samples" in run.out
+    assert "0 of 10 inputs failed" in run.out
     ds = Dataset(tmp_path / "ds")
-    assert len(ds) == 7
+    assert len(ds) == 10
     peg = ds["peg4_x+1.5_y-3.0_a+0"]
     assert peg.meta.shape_sides == 4
     assert peg.meta.offset.x == pytest.approx(0.0015)
@@ -30,13 +30,13 @@ def test_convert_samples_and_info(cli, tmp_path):
     info = cli("info", tmp_path / "ds", "--json")
     assert info.code == 0
     data = json.loads(info.out)
-    assert data["trials"] == 7
-    assert data["shapes"] == {"3": 1, "4": 2, "6": 1, "200": 1, "unknown": 2}
+    assert data["trials"] == 10
+    assert data["shapes"] == {"3": 1, "4": 3, "6": 2, "200": 2, "unknown": 2}
     lowest_fz = min(float(t["Fz"].min()) for t in ds)
     assert data["ranges"]["Fz"][0] == lowest_fz  # from the Parquet footers
     assert data["ranges"]["Px"] == pytest.approx([-0.0045, 0.0075])
     text = cli("info", tmp_path / "ds")
-    assert "7 trials, 5200 samples" in text.out
+    assert "10 trials, 6400 samples" in text.out
 
 
 def test_info_on_a_file(cli):
