@@ -1,6 +1,8 @@
 """The grid of trials: its points, parallel runs, and resuming an interrupted grid."""
 
+import numpy as np
 import pytest
+from ftlog.converters import read
 
 from ftlog.dataset import Dataset
 from ftlog.sim import Protocol
@@ -36,5 +38,6 @@ def test_simulate_command(cli, tmp_path):
     (trial,) = Dataset(tmp_path / "ds")
     assert trial.meta.id == "sim-n6-x+1.5-y-3.0-a+5-s0"
     assert trial.meta.offset.y == pytest.approx(-0.003)
-    assert (tmp_path / "ds" / "rosbag1" / "sim-n6-x+1.5-y-3.0-a+5-s0.bag").is_file()
+    (bag,) = read(tmp_path / "ds" / "rosbag1" / "sim-n6-x+1.5-y-3.0-a+5-s0.bag")
+    assert np.array_equal(bag.wrench, trial.wrench)
     assert cli("simulate", "--offset", "1.5", "-o", tmp_path / "x").code == 2
