@@ -44,6 +44,8 @@ def test_export_command(cli, tmp_path):
         "synthetic-n4-s0.bag",
         "synthetic-n4-s1.bag",
     ]
+    (back,) = ftlog.load(tmp_path / "bags" / "synthetic-n4-s1.bag")
+    assert np.array_equal(back.wrench, make_trial(seed=1, duration=1.0).wrench)
     assert "2 trials written as rosbag1" in run.out
     run = cli("export", tmp_path / "ds", "-o", tmp_path / "x", "--to", "xls")
     assert run.code == 2
