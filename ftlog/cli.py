@@ -404,6 +404,9 @@ def export_command(path: Path, out: Path, fmt: str, **kwargs: Any) -> int:  # no
 @click.option(
     "--clearance", type=float, default=0.5, show_default=True, help="Hole clearance across flats, mm."
 )
+@click.option(
+    "--chamfer", type=float, default=0.0, show_default=True, help="45-degree chamfer of the hole edge, mm."
+)
 @click.option("--friction", type=float, default=0.3, show_default=True, help="Sliding friction (PLA on PLA).")
 @click.option("--grasp-stiffness", type=float, default=20.0, show_default=True,
               help="Grasp hinge stiffness, N·m/rad: lower tilts the peg more at contact.")  # fmt: skip
@@ -424,6 +427,7 @@ def simulate_command(
     seed: int,
     no_noise: bool,
     clearance: float,
+    chamfer: float,
     friction: float,
     grasp_stiffness: float,
     formats: tuple[str, ...],
@@ -446,7 +450,11 @@ def simulate_command(
     except ValueError as exc:
         raise click.BadParameter(str(exc)) from None
     scene = SceneParams(
-        shape_sides=shape, clearance=clearance / 1e3, friction=friction, grasp_stiffness=grasp_stiffness
+        shape_sides=shape,
+        clearance=clearance / 1e3,
+        chamfer=chamfer / 1e3,
+        friction=friction,
+        grasp_stiffness=grasp_stiffness,
     )
     protocol = Protocol(duration=duration, noise=not no_noise, seed=seed)
     if grid:

@@ -24,7 +24,8 @@ class SceneParams:
     the hole's extra width across flats. `friction` is the sliding friction of PLA on PLA;
     `grasp_stiffness` (N·m/rad) and `grasp_damping` of the two hinges between the F/T body and
     the peg set how much the peg tilts at contact, and so the transient and the size of the
-    moments; `noslip` adds MuJoCo's no-slip iterations, which stop the slow creep of a peg
+    moments; `chamfer` cuts the hole's top edges at 45 degrees (m), which guides a peg that
+    lands within it into the hole; `noslip` adds MuJoCo's no-slip iterations, which stop the slow creep of a peg
     resting on an edge (steadier steady phase, slower steps).
     """
 
@@ -37,6 +38,7 @@ class SceneParams:
     friction: float = 0.3
     grasp_stiffness: float = 20.0
     grasp_damping: float = 0.2
+    chamfer: float = 0.0
     noslip: int = 0
     timestep: float = 0.001
 
@@ -46,8 +48,8 @@ class SceneParams:
         for name in ("size", "depth", "wall", "peg_height", "timestep"):
             if not getattr(self, name) > 0:
                 raise OptionsError(f"scene {name} must be > 0, got {getattr(self, name)}")
-        if self.clearance < 0 or self.friction < 0 or self.grasp_stiffness <= 0:
-            raise OptionsError("clearance and friction must be >= 0 and grasp_stiffness > 0")
+        if self.clearance < 0 or self.friction < 0 or self.chamfer < 0 or self.grasp_stiffness <= 0:
+            raise OptionsError("clearance, chamfer and friction must be >= 0 and grasp_stiffness > 0")
 
     @property
     def round(self) -> bool:
@@ -73,22 +75,50 @@ def _peg_geom(params: SceneParams) -> tuple[str, str]:
     return f'<mesh name="peg" vertex="{vertex}"/>', f'<geom type="mesh" mesh="peg" {common}/>'
 
 
+def _quat(angle: float, tilt: float = 0.0) -> str:
+    """Return the MJCF quaternion of a turn `angle` about z, then `tilt` about the new y axis."""
+    cz, sz = math.cos(angle / 2), math.sin(angle / 2)
+    cy, sy = math.cos(tilt / 2), math.sin(tilt / 2)
+    return f"{cz * cy:.7f} {-sz * sy:.7f} {cz * sy:.7f} {sz * cy:.7f}"
+
+
+def _box(angle: float, radial: tuple[float, float], height: tuple[float, float], half_length: float) -> str:
+    """Return a box spanning `radial` (distance from the hole axis) and `height` (z), turned by `angle`."""
+    (inner, outer), (bottom, top) = radial, height
+    middle = (inner + outer) / 2
+    return (
+        f'<geom type="box" size="{(outer - inner) / 2:.6f} {half_length:.6f} {(top - bottom) / 2:.6f}" '
+        f'pos="{middle * math.cos(angle):.6f} {middle * math.sin(angle):.6f} {(top + bottom) / 2:.6f}" '
+        f'quat="{_quat(angle)}" rgba=".55 .6 .65 1"/>'
+    )
+
+
 def _hole_walls(params: SceneParams) -> list[str]:
-    """Return one box per edge of the hole polygon, outside it, tops at z = 0."""
+    """Return the convex pieces of the hole's walls, outside the hole polygon, tops at z = 0.
+
+    One box per edge; with a chamfer of size c, the edge's top is cut at 45 degrees: a low box,
+    a high box set back by c, and a box turned 45 degrees whose face is the chamfer.
+    """
     n = ROUND_WALLS if params.round else params.shape_sides
-    apothem = params.size / 2 + params.clearance / 2
-    if params.round:  # the 32-gon that holds the circle of the hole's diameter
-        apothem = (params.size + params.clearance) / 2
-    half_edge = apothem * math.tan(math.pi / n)
+    apothem = (params.size + params.clearance) / 2  # for the round hole: the 32-gon around its circle
+    half_length = apothem * math.tan(math.pi / n) + params.wall * math.tan(math.pi / n) + 0.002
+    outer, c = apothem + params.wall, min(params.chamfer, params.depth / 2, params.wall / 2)
     walls = []
     for k in range(n):
         angle = 2 * math.pi * k / n
-        distance = apothem + params.wall / 2
-        half_length = half_edge + params.wall * math.tan(math.pi / n) + 0.002
+        if c <= 0:
+            walls.append(_box(angle, (apothem, outer), (-params.depth, 0.0), half_length))
+            continue
+        walls.append(_box(angle, (apothem, outer), (-params.depth, -c), half_length))
+        walls.append(_box(angle, (apothem + c, outer), (-c, 0.0), half_length))
+        corner = (
+            apothem + c
+        )  # the diamond's centre: its inner-upper face runs from (apothem, -c) to (apothem + c, 0)
+        half = c / math.sqrt(2)
         walls.append(
-            f'<geom type="box" size="{params.wall / 2:.6f} {half_length:.6f} {params.depth / 2:.6f}" '
-            f'pos="{distance * math.cos(angle):.6f} {distance * math.sin(angle):.6f} {-params.depth / 2:.6f}" '
-            f'euler="0 0 {angle:.6f}" rgba=".55 .6 .65 1"/>'
+            f'<geom type="box" size="{half:.6f} {half_length:.6f} {half:.6f}" '
+            f'pos="{corner * math.cos(angle):.6f} {corner * math.sin(angle):.6f} {-c:.6f}" '
+            f'quat="{_quat(angle, math.pi / 4)}" rgba=".55 .6 .65 1"/>'
         )
     return walls
 

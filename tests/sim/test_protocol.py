@@ -60,3 +60,12 @@ def test_simulated_trial_survives_every_format(tmp_path):
         (path,) = export([trial], tmp_path / fmt, fmt)
         (back,) = read(path)
         assert np.array_equal(back.wrench, trial.wrench)
+
+
+def test_a_chamfer_guides_a_peg_that_lands_on_it():
+    offset = (0.0008, 0.0, 0.0)  # past the 0.25 mm clearance, within a 1 mm chamfer
+    plain = simulate(offset, scene=SceneParams(shape_sides=4), protocol=SHORT)
+    chamfered = simulate(offset, scene=SceneParams(shape_sides=4, chamfer=0.001), protocol=SHORT)
+    assert plain.meta.user["entered_hole"] is False
+    assert chamfered.meta.user["entered_hole"] is True
+    assert chamfered.meta.user["scene"]["chamfer"] == 0.001
