@@ -70,33 +70,36 @@ def _peg_geom(params: SceneParams) -> tuple[str, str]:
     common = f'name="peg" pos="0 0 {-half:.6f}" mass="0.05" rgba=".85 .35 .2 1"'
     if params.round:
         return "", f'<geom type="cylinder" size="{params.size / 2:.6f} {half:.6f}" {common}/>'
-    n = params.shape_sides
-    radius = params.size / 2 / math.cos(math.pi / n)
-    corners = [(radius * math.cos(2 * math.pi * k / n + math.pi / n), radius * math.sin(2 * math.pi * k / n + math.pi / n))
-               for k in range(n)]  # fmt: skip
+    corners = peg_outline(params)
     vertex = " ".join(f"{x:.7f} {y:.7f} {z:.7f}" for z in (-half, half) for x, y in corners)
     return f'<mesh name="peg" vertex="{vertex}"/>', f'<geom type="mesh" mesh="peg" {common}/>'
 
 
-def _quat(angle: float, tilt: float = 0.0) -> str:
-    """Return the MJCF quaternion of a turn `angle` about z, then `tilt` about the new y axis."""
+@dataclass(frozen=True)
+class Box:
+    """A box of the hole's walls: centre (m), half sizes (m) and orientation (w, x, y, z)."""
+
+    center: tuple[float, float, float]
+    half_size: tuple[float, float, float]
+    quat: tuple[float, float, float, float]
+
+
+def _quat(angle: float, tilt: float = 0.0) -> tuple[float, float, float, float]:
+    """Return the quaternion (w, x, y, z) of a turn `angle` about z, then `tilt` about the new y axis."""
     cz, sz = math.cos(angle / 2), math.sin(angle / 2)
     cy, sy = math.cos(tilt / 2), math.sin(tilt / 2)
-    return f"{cz * cy:.7f} {-sz * sy:.7f} {cz * sy:.7f} {sz * cy:.7f}"
+    return (cz * cy, -sz * sy, cz * sy, sz * cy)
 
 
-def _box(angle: float, radial: tuple[float, float], height: tuple[float, float], half_length: float) -> str:
+def _box(angle: float, radial: tuple[float, float], height: tuple[float, float], half_length: float) -> Box:
     """Return a box spanning `radial` (distance from the hole axis) and `height` (z), turned by `angle`."""
     (inner, outer), (bottom, top) = radial, height
     middle = (inner + outer) / 2
-    return (
-        f'<geom type="box" size="{(outer - inner) / 2:.6f} {half_length:.6f} {(top - bottom) / 2:.6f}" '
-        f'pos="{middle * math.cos(angle):.6f} {middle * math.sin(angle):.6f} {(top + bottom) / 2:.6f}" '
-        f'quat="{_quat(angle)}" rgba=".55 .6 .65 1"/>'
-    )
+    center = (middle * math.cos(angle), middle * math.sin(angle), (top + bottom) / 2)
+    return Box(center, ((outer - inner) / 2, half_length, (top - bottom) / 2), _quat(angle))
 
 
-def _hole_walls(params: SceneParams) -> list[str]:
+def wall_boxes(params: SceneParams) -> list[Box]:
     """Return the convex pieces of the hole's walls, outside the hole polygon, tops at z = 0.
 
     One box per edge; with a chamfer of size c, the edge's top is cut at 45 degrees: a low box,
@@ -106,30 +109,45 @@ def _hole_walls(params: SceneParams) -> list[str]:
     apothem = (params.size + params.clearance) / 2  # for the round hole: the polygon around its circle
     half_length = apothem * math.tan(math.pi / n) + params.wall * math.tan(math.pi / n) + 0.002
     outer, c = apothem + params.wall, min(params.chamfer, params.depth / 2, params.wall / 2)
-    walls = []
+    boxes = []
     for k in range(n):
         angle = 2 * math.pi * k / n
         if c <= 0:
-            walls.append(_box(angle, (apothem, outer), (-params.depth, 0.0), half_length))
+            boxes.append(_box(angle, (apothem, outer), (-params.depth, 0.0), half_length))
             continue
-        walls.append(_box(angle, (apothem, outer), (-params.depth, -c), half_length))
-        walls.append(_box(angle, (apothem + c, outer), (-c, 0.0), half_length))
+        boxes.append(_box(angle, (apothem, outer), (-params.depth, -c), half_length))
+        boxes.append(_box(angle, (apothem + c, outer), (-c, 0.0), half_length))
         corner = (
             apothem + c
         )  # the diamond's centre: its inner-upper face runs from (apothem, -c) to (apothem + c, 0)
         half = c / math.sqrt(2)
-        walls.append(
-            f'<geom type="box" size="{half:.6f} {half_length:.6f} {half:.6f}" '
-            f'pos="{corner * math.cos(angle):.6f} {corner * math.sin(angle):.6f} {-c:.6f}" '
-            f'quat="{_quat(angle, math.pi / 4)}" rgba=".55 .6 .65 1"/>'
-        )
-    return walls
+        center = (corner * math.cos(angle), corner * math.sin(angle), -c)
+        boxes.append(Box(center, (half, half_length, half), _quat(angle, math.pi / 4)))
+    reach = params.size / 2 + params.clearance + params.wall
+    boxes.append(Box((0.0, 0.0, -params.depth - 0.005), (reach, reach, 0.005), (1.0, 0.0, 0.0, 0.0)))
+    return boxes
+
+
+def peg_outline(params: SceneParams) -> list[tuple[float, float]]:
+    """Return the corners of the peg's n-gon (x, y in m); the round peg as a 48-gon."""
+    n = 48 if params.round else params.shape_sides
+    radius = params.size / 2 if params.round else params.size / 2 / math.cos(math.pi / n)
+    offset = 0.0 if params.round else math.pi / n
+    return [(radius * math.cos(2 * math.pi * k / n + offset), radius * math.sin(2 * math.pi * k / n + offset))
+            for k in range(n)]  # fmt: skip
+
+
+def _geom(box: Box) -> str:
+    return (
+        f'<geom type="box" size="{" ".join(f"{v:.6f}" for v in box.half_size)}" '
+        f'pos="{" ".join(f"{v:.6f}" for v in box.center)}" quat="{" ".join(f"{v:.7f}" for v in box.quat)}" '
+        'rgba=".55 .6 .65 1"/>'
+    )
 
 
 def build_xml(params: SceneParams) -> str:
     """Return the MJCF of the scene: hole at the origin (plate top z = 0), peg above it on the drive chain."""
     asset, peg = _peg_geom(params)
-    reach = params.size / 2 + params.clearance + params.wall
     noslip = f' noslip_iterations="{params.noslip}"' if params.noslip else ""
     return f"""<mujoco model="ftlog peg-in-hole">
   <compiler angle="radian"/>
@@ -140,8 +158,7 @@ def build_xml(params: SceneParams) -> str:
   <asset>{asset}</asset>
   <worldbody>
     <body name="hole">
-      {"".join(_hole_walls(params))}
-      <geom name="bottom" type="box" size="{reach:.6f} {reach:.6f} 0.005" pos="0 0 {-params.depth - 0.005:.6f}"/>
+      {"".join(_geom(box) for box in wall_boxes(params))}
     </body>
     <body name="carriage">
       <joint name="x" type="slide" axis="1 0 0" damping="50"/>
