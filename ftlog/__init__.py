@@ -23,6 +23,16 @@ def load(path: Path | str, **options: Any) -> list[Trial]:  # noqa: ANN401
     return read_trials(path, format=options.pop("format", None), options=options)
 
 
+def __getattr__(name: str) -> Any:  # noqa: ANN401 - the lazily imported Rerun functions
+    """Import the Rerun layer only when `ftlog.log_trial` or `ftlog.save_rrd` is asked for."""
+    if name in ("log_trial", "save_rrd"):
+        from ftlog import recording  # noqa: PLC0415 - rerun is slow to import
+
+        return getattr(recording, name)
+    msg = f"module 'ftlog' has no attribute {name!r}"
+    raise AttributeError(msg)
+
+
 def save(trials: Trial | Iterable[Trial], path: Path | str) -> Dataset:
     """Write one trial or many into the dataset folder `path` (same ids are replaced)."""
     dataset = Dataset.create(path)

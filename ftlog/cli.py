@@ -3,8 +3,13 @@
 from __future__ import annotations
 
 import json
+import os
+import shutil
+import subprocess
 import sys
+import tempfile
 import traceback
+import urllib.parse
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, TypeVar
@@ -18,14 +23,16 @@ from rich.table import Table
 
 from ftlog import __version__
 from ftlog.batch import ConvertReport, InputResult, convert, read_trials, walk
+from ftlog.blueprints import BLUEPRINTS
 from ftlog.dataset import Dataset
-from ftlog.errors import FtlogError
+from ftlog.errors import FtlogError, OptionsError
 from ftlog.export import FORMATS as EXPORT_FORMATS
 from ftlog.export import export
 from ftlog.info import describe
 from ftlog.meta import MetaSpec, parse_pairs
 from ftlog.pose import parse_hole_pose
-from ftlog.schema import UNITS
+from ftlog.recording import save_rrd
+from ftlog.schema import UNITS, Trial
 from ftlog.units import parse_unit_map
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -184,26 +191,37 @@ def app(debug: bool) -> None:
     "--out",
     required=True,
     type=click.Path(path_type=Path),
-    help="The dataset folder to write (created; an existing dataset is updated).",
+    help="The dataset folder to write (created; an existing dataset is updated), or X.rrd for one trial.",
 )
 @click.option(
     "-j", "--jobs", type=click.IntRange(min=1), default=None, help="Worker processes (default: one per core)."
 )
 @click.option("-v", "--verbose", is_flag=True, help="Print every note about every trial.")
+@click.option("--rrd", "rrd_dir", type=click.Path(file_okay=False, path_type=Path),
+              help="Also write each trial converted as a Rerun recording DIR/ID.rrd.")  # fmt: skip
 @_input_options
 def convert_command(
     inputs: tuple[Path, ...],
     out: Path,
     jobs: int | None,
     verbose: bool,
+    rrd_dir: Path | None,
     **kwargs: Any,  # noqa: ANN401 - the shared input options
 ) -> int:
-    """Convert recordings (files or folders of CSV, …) into a dataset folder of Parquet trials.
+    """Convert recordings (bags, MCAP, CSV, … files or folders) into a dataset folder of Parquet trials.
 
     Folders are walked; inputs are converted in parallel; one bad input does not stop the
-    others (it is reported and the exit code is 1).
+    others (it is reported and the exit code is 1). With -o X.rrd, one trial becomes a Rerun
+    recording instead.
     """
     format_, options, spec = _reader_args(kwargs)
+    if out.suffix == ".rrd":
+        trials = _read_all(inputs, format_, options, spec)
+        if len(trials) != 1:
+            raise OptionsError(f"{len(trials)} trials can't go into one .rrd here; write them with --rrd DIR")
+        save_rrd(trials[0], out)
+        console.print(f"{trials[0].meta.id}: {len(trials[0])} samples written to {out}", markup=False)
+        return 0
     progress = Progress(
         TextColumn("{task.description}"),
         BarColumn(),
@@ -226,7 +244,28 @@ def convert_command(
             inputs, out, format=format_, options=options, meta=spec, jobs=jobs, on_start=start, on_result=done
         )
     _print_report(report, verbose=verbose)
+    if rrd_dir is not None:
+        rrd_dir.mkdir(parents=True, exist_ok=True)
+        dataset = Dataset(report.out)
+        for row in report.rows():
+            save_rrd(dataset[row["id"]], rrd_dir / (Path(row["file"]).stem + ".rrd"))
+        console.print(f"{len(report.rows())} Rerun recordings written to {rrd_dir}", markup=False)
     return 0 if report.ok else 1
+
+
+def _read_all(
+    inputs: Sequence[Path], format_: str | None, options: dict[str, Any], spec: MetaSpec
+) -> list[Trial]:
+    """Read every trial of some inputs (dataset folders, files, folders of files) into memory."""
+    trials: list[Trial] = []
+    for path in inputs:
+        if Dataset.is_dataset(path):
+            trials += list(Dataset(path))
+            continue
+        found, _ = walk([path])
+        for one in found:
+            trials += read_trials(one, format=format_, options=options, meta=spec)
+    return trials
 
 
 def _print_report(report: ConvertReport, *, verbose: bool) -> None:
@@ -369,12 +408,7 @@ def export_command(path: Path, out: Path, fmt: str, **kwargs: Any) -> int:  # no
     /tf (child frame 'peg'); one file or bag per trial.
     """
     format_, options, spec = _reader_args(kwargs)
-    if Dataset.is_dataset(path):
-        trials = list(Dataset(path))
-    else:
-        inputs, _ = walk([path])
-        trials = [t for p in inputs for t in read_trials(p, format=format_, options=options, meta=spec)]
-    written = export(trials, out, fmt)
+    written = export(_read_all([path], format_, options, spec), out, fmt)
     names = ", ".join(p.name for p in written[:5]) + (" …" if len(written) > 5 else "")
     console.print(f"{len(written)} trials written as {fmt} to {out}: {names}", markup=False)
     return 0
@@ -480,6 +514,85 @@ def simulate_command(
             written = export(trials, out / fmt, fmt)
             console.print(f"{len(written)} trials written as {fmt} to {out / fmt}")
     return 0
+
+
+@app.command("view")
+@click.argument("paths", nargs=-1, required=True, type=click.Path(exists=True, path_type=Path))
+@click.option("--save", type=click.Path(dir_okay=False, path_type=Path),
+              help="Write the recording to this .rrd (one trial) instead of viewing it.")  # fmt: skip
+@click.option("--web", is_flag=True, help="Serve the web viewer (the default where there is no display).")
+@click.option("--bind", default="127.0.0.1", show_default=True, help="Address the web viewer listens on.")
+@click.option("--port", type=click.IntRange(min=1, max=65535), default=9090, show_default=True,
+              help="Port of the web viewer page (the data is served on the next port).")  # fmt: skip
+@click.option("--blueprint", default="trial", show_default=True, help="The layout: " + ", ".join(BLUEPRINTS))
+@_input_options
+def view_command(
+    paths: tuple[Path, ...],
+    save: Path | None,
+    web: bool,
+    bind: str,
+    port: int,
+    blueprint: str,
+    **kwargs: Any,  # noqa: ANN401 - the shared input options
+) -> int:
+    """Look at trials in Rerun: .rrd files as they are, anything else converted on the fly.
+
+    Opens the native viewer where there is a display; otherwise, or with --web, serves the web
+    viewer on --bind (127.0.0.1 unless told) and prints its address.
+    """
+    format_, options, spec = _reader_args(kwargs)
+    recordings = [p for p in paths if p.suffix == ".rrd"]
+    others = [p for p in paths if p.suffix != ".rrd"]
+    trials = _read_all(others, format_, options, spec) if others else []
+    if save is not None:
+        if len(trials) != 1 or recordings:
+            raise OptionsError(f"--save writes one trial; {len(trials) + len(recordings)} given")
+        save_rrd(trials[0], save, blueprint=blueprint)
+        console.print(f"{trials[0].meta.id}: written to {save}", markup=False)
+        return 0
+    folder = Path(tempfile.mkdtemp(prefix="ftlog-view-"))
+    recordings += [save_rrd(t, folder / f"{i:04d}.rrd", blueprint=blueprint) for i, t in enumerate(trials)]
+    viewer = _rerun_binary()
+    if not web and (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        return _run_viewer([viewer, *map(str, recordings)])
+    data_port = port + 1
+    url = f"http://{bind}:{port}/?url=" + urllib.parse.quote(
+        f"rerun+http://{bind}:{data_port}/proxy", safe=""
+    )
+    console.print(f"serving the Rerun web viewer at {url} (Ctrl-C to stop)", markup=False)
+    command = [
+        viewer,
+        "--serve-web",
+        "--bind",
+        bind,
+        "--web-viewer-port",
+        str(port),
+        "--port",
+        str(data_port),
+    ]
+    return _run_viewer([*command, *map(str, recordings)])
+
+
+def _run_viewer(command: list[str]) -> int:
+    """Run the viewer until it ends or the user stops it; it never outlives ftlog."""
+    viewer = subprocess.Popen(command)  # noqa: S603 - our own viewer binary
+    try:
+        return viewer.wait()
+    except KeyboardInterrupt:
+        return 0
+    finally:
+        if viewer.poll() is None:
+            viewer.terminate()
+            viewer.wait(timeout=10)
+
+
+def _rerun_binary() -> str:
+    """Return the `rerun` command of the installed rerun-sdk."""
+    beside = Path(sys.executable).with_name("rerun")
+    found = str(beside) if beside.exists() else shutil.which("rerun")
+    if found is None:
+        raise OptionsError("the rerun viewer is not installed (pip install rerun-sdk)")
+    return found
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -1,0 +1,212 @@
+"""Trials logged to Rerun column-wise: F/T series, the peg and hole in 3D, phases, labels, metadata."""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import rerun as rr
+
+from ftlog.errors import OptionsError
+from ftlog.schema import PHASE, PHASES, POSE, STAMP, TIME, Offset, Trial
+from ftlog.sim.scene import SceneParams, peg_outline, wall_boxes
+
+APPLICATION = "ftlog"
+__all__ = ["FORCE", "META", "PHASE_LANE", "TORQUE", "WORLD", "log_trial", "save_rrd"]
+
+FORCE = "ft/force"
+TORQUE = "ft/torque"
+WORLD = "world"
+HOLE = "world/hole"
+PEG = "world/peg"
+PEG_SHAPE = "world/peg/shape"
+WRENCH_ARROW = "world/peg/wrench"
+PHASE_LANE = "phase"
+LABELS = "labels"
+PREDICTIONS = "predictions"
+META = "meta"
+# Distinct colours that read on the viewer's dark background: x red, y green, z blue, lighter for moments.
+FORCE_COLORS = [(230, 80, 80), (90, 200, 90), (80, 140, 240)]
+TORQUE_COLORS = [(250, 160, 120), (170, 230, 140), (150, 190, 255)]
+PHASE_COLORS = [(120, 120, 120), (240, 170, 40), (60, 180, 110)]
+ARROW_SCALE = 0.001  # m of arrow per N
+PEG_HEIGHT = 0.04
+
+
+def _time_columns(trial: Trial, rows: np.ndarray[Any, Any] | None = None) -> list[rr.TimeColumn]:
+    """Return the timelines of some rows (all when None).
+
+    `time` from the start, `sample`, and `stamp` when absolute time is known; times go in as
+    int64 ns (float seconds would round).
+    """
+
+    def pick(name: str) -> np.ndarray[Any, Any]:
+        values = np.asarray(trial[name])
+        return values if rows is None else values[rows]
+
+    ns = np.round(pick(TIME) * 1e9).astype(np.int64)
+    columns = [
+        rr.TimeColumn("time", duration=ns.astype("timedelta64[ns]")),
+        rr.TimeColumn("sample", sequence=pick("cont")),
+    ]
+    if STAMP in trial:
+        columns.append(rr.TimeColumn("stamp", timestamp=pick(STAMP).astype("datetime64[ns]")))
+    return columns
+
+
+def _scene(trial: Trial) -> SceneParams:
+    """Return the geometry to draw: the trial's shape and clearance, else a square peg."""
+    params: dict[str, Any] = {}
+    scene = trial.meta.user.get("scene")
+    if isinstance(scene, dict):
+        params.update({k: v for k, v in scene.items() if k in SceneParams.__dataclass_fields__})
+    if trial.meta.shape_sides is not None:
+        params["shape_sides"] = trial.meta.shape_sides
+    if trial.meta.clearance is not None:
+        params["clearance"] = trial.meta.clearance
+    return SceneParams(**params)
+
+
+def _prism(outline: Sequence[tuple[float, float]], height: float) -> rr.Mesh3D:
+    """Return a closed prism over an outline, bottom face at z = 0."""
+    n = len(outline)
+    vertices = [(x, y, 0.0) for x, y in outline] + [(x, y, height) for x, y in outline]
+    triangles = [(0, k + 1, k) for k in range(1, n - 1)] + [(n, n + k, n + k + 1) for k in range(1, n - 1)]
+    for k in range(n):
+        j = (k + 1) % n
+        triangles += [(k, j, n + j), (k, n + j, n + k)]
+    return rr.Mesh3D(vertex_positions=vertices, triangle_indices=triangles, albedo_factor=(220, 90, 50, 200))
+
+
+def _log_geometry(rec: rr.RecordingStream, trial: Trial) -> None:
+    scene = _scene(trial)
+    boxes = wall_boxes(scene)
+    rec.log(
+        HOLE,
+        rr.Boxes3D(
+            centers=[b.center for b in boxes],
+            half_sizes=[b.half_size for b in boxes],
+            quaternions=[rr.Quaternion(xyzw=(b.quat[1], b.quat[2], b.quat[3], b.quat[0])) for b in boxes],
+            colors=(150, 160, 170, 255),
+            fill_mode="solid",
+        ),
+        static=True,
+    )
+    rec.log(PEG_SHAPE, _prism(peg_outline(scene), PEG_HEIGHT), static=True)
+
+
+def _log_pose(rec: rr.RecordingStream, trial: Trial) -> None:
+    known = np.isfinite(np.column_stack([trial[c] for c in POSE])).all(axis=1)
+    rows = np.flatnonzero(known)
+    if not len(rows):
+        return
+    index = _time_columns(trial, rows)
+    yaw = np.asarray(trial["Az"])[rows]
+    quats = np.column_stack([np.zeros(len(rows)), np.zeros(len(rows)), np.sin(yaw / 2), np.cos(yaw / 2)])
+    translation = np.column_stack([np.asarray(trial[c])[rows] for c in ("Px", "Py", "Pz")])
+    rec.send_columns(
+        PEG, indexes=index, columns=rr.Transform3D.columns(translation=translation, quaternion=quats)
+    )
+    # The force on the peg (the opposite of the sensor's reading), drawn from the peg's top.
+    vectors = -trial.wrench[rows, :3] * ARROW_SCALE
+    rec.log(
+        WRENCH_ARROW,
+        rr.Arrows3D.from_fields(origins=[(0.0, 0.0, PEG_HEIGHT)], colors=(250, 220, 60, 255), radii=0.0015),
+        static=True,
+    )
+    rec.send_columns(WRENCH_ARROW, indexes=index, columns=rr.Arrows3D.columns(vectors=vectors))
+
+
+def _log_states(rec: rr.RecordingStream, trial: Trial) -> None:
+    """Log the phase lane (at each change) and the labels (at the start)."""
+    if PHASE in trial:
+        phase = np.asarray(trial[PHASE])
+        changes = np.flatnonzero(np.r_[True, phase[1:] != phase[:-1]])
+        rec.log(
+            PHASE_LANE,
+            rr.StateConfiguration(
+                values=[str(k) for k in PHASES], labels=list(PHASES.values()), colors=PHASE_COLORS
+            ),
+            static=True,
+        )
+        rec.send_columns(
+            PHASE_LANE,
+            indexes=_time_columns(trial, changes),
+            columns=rr.StateChange.columns(state=[str(int(phase[i])) for i in changes]),
+        )
+    first = np.array([0])
+    for name, value in sorted(trial.meta.labels.items()):
+        rec.send_columns(
+            f"{LABELS}/{name}",
+            indexes=_time_columns(trial, first),
+            columns=rr.StateChange.columns(state=[str(value)]),
+        )
+
+
+def _offset_text(offset: Offset | None) -> str:
+    if offset is None:
+        return "unknown"
+    return f"x {offset.x * 1e3:.2f} mm, y {offset.y * 1e3:.2f} mm, angle {math.degrees(offset.angle):.1f}°"
+
+
+def _markdown(trial: Trial) -> str:
+    meta = trial.meta
+    lines = [f"# {meta.id}", ""]
+    facts = {
+        "samples": len(trial),
+        "duration": f"{trial.duration:.3f} s",
+        "sample rate": f"{meta.sample_rate:g} Hz" if meta.sample_rate else "unknown",
+        "shape": f"{meta.shape_sides}-gon" if meta.shape_sides else "unknown",
+        "offset": _offset_text(meta.offset),
+        "clearance": f"{meta.clearance * 1e3:.2f} mm" if meta.clearance is not None else "unknown",
+        "sensor frame": meta.sensor_frame or "unknown",
+        "source": f"{meta.source.file or '-'} ({meta.source.format})",
+    }
+    lines += [f"- **{k}**: {v}" for k, v in facts.items()]
+    if meta.labels:
+        lines += ["", "## Labels", *[f"- **{k}**: {v}" for k, v in meta.labels.items()]]
+    counts = meta.counts
+    lines += ["", "## Counts", f"- read: {counts.read}"]
+    lines += [f"- written: {counts.written}, merged: {counts.merged}", f"- dropped: {counts.dropped or 0}"]
+    if meta.source.notes:
+        lines += ["", "## Notes", *[f"- {note}" for note in meta.source.notes]]
+    if meta.user:
+        lines += ["", "## User fields", "```json", json.dumps(meta.user, indent=1, default=str), "```"]
+    return "\n".join(lines)
+
+
+def log_trial(trial: Trial, recording: rr.RecordingStream | None = None) -> rr.RecordingStream:
+    """Log one trial into `recording` (a new one named after the trial when None); return it."""
+    rec = recording or rr.RecordingStream(APPLICATION, recording_id=trial.meta.id)
+    times = _time_columns(trial)
+    rec.log(FORCE, rr.SeriesLines(names=["Fx", "Fy", "Fz"], colors=FORCE_COLORS, widths=1.5), static=True)
+    rec.log(TORQUE, rr.SeriesLines(names=["Mx", "My", "Mz"], colors=TORQUE_COLORS, widths=1.5), static=True)
+    wrench = trial.wrench
+    rec.send_columns(FORCE, indexes=times, columns=rr.Scalars.columns(scalars=wrench[:, :3]))
+    rec.send_columns(TORQUE, indexes=times, columns=rr.Scalars.columns(scalars=wrench[:, 3:]))
+    if trial.has_pose:
+        rec.log(WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        _log_geometry(rec, trial)
+        _log_pose(rec, trial)
+    _log_states(rec, trial)
+    rec.log(META, rr.TextDocument(_markdown(trial), media_type=rr.MediaType.MARKDOWN), static=True)
+    return rec
+
+
+def save_rrd(trial: Trial, path: Path, *, blueprint: str = "trial") -> Path:
+    """Write one trial as an .rrd recording with its default blueprint, atomically."""
+    from ftlog.blueprints import get  # noqa: PLC0415 - blueprints import this module's constants
+
+    if path.suffix != ".rrd":
+        raise OptionsError(f"{path}: a Rerun recording must end in .rrd")
+    rec = rr.RecordingStream(APPLICATION, recording_id=trial.meta.id)
+    tmp = path.with_name(f".{path.name}.tmp")
+    rec.save(tmp, default_blueprint=get(blueprint, trial))
+    log_trial(trial, rec)
+    rec.disconnect()
+    tmp.replace(path)
+    return path

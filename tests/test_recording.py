@@ -1,0 +1,128 @@
+"""Rerun recordings: read back what was written (entities, rows, values, timelines, blueprint)."""
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+
+import numpy as np
+import pytest
+from rerun.chunk import RrdReader
+
+from ftlog.recording import save_rrd
+from ftlog.synthetic import make_trial
+
+from .conftest import SAMPLES
+
+
+def frame(path, contents="/**"):
+    return RrdReader(path).stream().collect().reader(index="time", contents=contents).to_pandas()
+
+
+def test_trial_with_pose_phases_and_labels(tmp_path):
+    trial = make_trial(shape_sides=6, offset=(0.003, 0.0, 0.1), seed=2, duration=2.0)
+    phase = np.zeros(len(trial), dtype=np.int8)
+    phase[60:90], phase[90:] = 1, 2
+    trial = trial.with_columns(phase=phase)
+    trial.meta.labels["t1"] = "move left"
+    path = save_rrd(trial, tmp_path / "t.rrd")
+    reader = RrdReader(path)
+    (recording,) = reader.recordings()
+    assert (recording.application_id, recording.recording_id) == ("ftlog", trial.meta.id)
+    assert len(reader.blueprints()) == 1
+    df = frame(path, "/ft/**")
+    assert len(df) == len(trial)
+    assert np.array_equal(df["time"].to_numpy().astype("int64"), np.round(trial["t"] * 1e9).astype("int64"))
+    force = np.stack(df["/ft/force:Scalars:scalars"].to_numpy())
+    torque = np.stack(df["/ft/torque:Scalars:scalars"].to_numpy())
+    assert np.array_equal(force, trial.wrench[:, :3])
+    assert np.array_equal(torque, trial.wrench[:, 3:])
+    everything = frame(path)
+    assert {"time", "sample", "stamp"} <= set(everything.columns)
+    expected = [
+        "/world/hole:Boxes3D:centers",
+        "/world/peg:Transform3D:translation",
+        "/world/peg/shape:Mesh3D:vertex_positions",
+        "/world/peg/wrench:Arrows3D:vectors",
+        "/phase:StateChange:state",
+        "/labels/t1:StateChange:state",
+        "/meta:TextDocument:text",
+    ]
+    assert set(expected) <= set(everything.columns)
+    states = everything["/phase:StateChange:state"].dropna()
+    assert [s[0] for s in states] == ["0", "1", "2"]  # one row per change
+    peg = np.stack([row[0] for row in everything["/world/peg:Transform3D:translation"].dropna()])
+    assert np.allclose(peg[:, 0], 0.003)  # stored as float32 by Rerun
+
+
+def test_what_a_trial_lacks_is_left_out(tmp_path):
+    trial = make_trial(seed=1, duration=1.0)
+    columns = {k: v for k, v in trial.to_dict().items() if k not in ("Px", "Py", "Pz", "Az")}
+    bare = type(trial)(columns, trial.meta)
+    df = frame(save_rrd(bare, tmp_path / "bare.rrd"))
+    assert not [c for c in df.columns if c.startswith(("/world", "/phase", "/labels"))]
+    assert "/ft/force:Scalars:scalars" in df.columns
+
+
+def test_convert_to_rrd_and_view_save(cli, tmp_path):
+    bag = SAMPLES / "sim" / "sim-n4-x+3.0-y+0.0-a+0-s0.bag"
+    run = cli("convert", bag, "-o", tmp_path / "one.rrd")
+    assert run.code == 0, run.err
+    assert len(frame(tmp_path / "one.rrd", "/ft/**")) == 400
+    run = cli("convert", SAMPLES / "paper", "-o", tmp_path / "ds", "--rrd", tmp_path / "rrd")
+    assert run.code == 0, run.err
+    assert len(list((tmp_path / "rrd").glob("*.rrd"))) == 5
+    run = cli("view", bag, "--save", tmp_path / "view.rrd")
+    assert run.code == 0, run.err
+    assert RrdReader(tmp_path / "view.rrd").recordings()[0].recording_id == "sim-n4-x+3.0-y+0.0-a+0-s0"
+    assert cli("convert", SAMPLES / "paper", "-o", tmp_path / "many.rrd").code == 2
+    assert cli("view", bag, "--blueprint", "nope", "--save", tmp_path / "x.rrd").code == 2
+
+
+def _free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_view_serves_the_web_viewer_on_loopback(tmp_path):
+    port = _free_port()
+    bag = SAMPLES / "sim" / "sim-n4-x+3.0-y+0.0-a+0-s0.bag"
+    command = [sys.executable, "-m", "ftlog", "view", str(bag), "--web", "--port", str(port)]
+    process = subprocess.Popen(
+        command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+    )
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            try:
+                with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=2) as page:
+                    assert page.status == 200
+                    assert b"rerun" in page.read().lower()
+                    break
+            except OSError:
+                time.sleep(0.5)
+        else:
+            pytest.fail("the web viewer never answered")
+    finally:
+        os.killpg(process.pid, signal.SIGTERM)  # the viewer server runs in a child of ftlog
+        out, _ = process.communicate(timeout=20)
+    assert f"http://127.0.0.1:{port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{port + 1}%2Fproxy" in out
+
+
+def test_log_trial_into_a_recording_of_ones_own(tmp_path):
+    import rerun as rr
+
+    import ftlog
+
+    trial = make_trial(seed=5, duration=1.0)
+    rec = rr.RecordingStream("my_notebook", recording_id="mine")
+    rec.save(tmp_path / "mine.rrd")
+    assert ftlog.log_trial(trial, rec) is rec
+    rec.disconnect()
+    (entry,) = RrdReader(tmp_path / "mine.rrd").recordings()
+    assert entry.application_id == "my_notebook"
+    assert len(frame(tmp_path / "mine.rrd", "/ft/**")) == len(trial)
