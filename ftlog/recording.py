@@ -24,6 +24,7 @@ WORLD = "world"
 HOLE = "world/hole"
 PEG = "world/peg"
 PEG_SHAPE = "world/peg/shape"
+PATH = "world/path"  # the peg's whole trajectory, static
 WRENCH_ARROW = "world/peg/wrench"
 PHASE_LANE = "phase"
 LABELS = "labels"
@@ -83,6 +84,20 @@ def _prism(outline: Sequence[tuple[float, float]], height: float) -> rr.Mesh3D:
 
 
 def _log_geometry(rec: rr.RecordingStream, trial: Trial) -> None:
+    """Log the peg's shape, and the hole where the shape is known (the pose is then hole-relative)."""
+    if trial.meta.shape_sides is None:  # unknown peg: a plain cylinder, and no hole to guess at
+        rec.log(
+            PEG_SHAPE,
+            rr.Cylinders3D(
+                lengths=PEG_HEIGHT,
+                radii=0.01,
+                centers=(0.0, 0.0, PEG_HEIGHT / 2),
+                colors=(220, 90, 50, 200),
+                fill_mode="solid",
+            ),
+            static=True,
+        )
+        return
     scene = _scene(trial)
     boxes = wall_boxes(scene)
     rec.log(
@@ -111,6 +126,7 @@ def _log_pose(rec: rr.RecordingStream, trial: Trial) -> None:
     rec.send_columns(
         PEG, indexes=index, columns=rr.Transform3D.columns(translation=translation, quaternion=quats)
     )
+    rec.log(PATH, rr.LineStrips3D([translation], colors=(240, 200, 80, 255), radii=0.0004), static=True)
     # The force on the peg (the opposite of the sensor's reading), drawn from the peg's top.
     vectors = -trial.wrench[rows, :3] * ARROW_SCALE
     rec.log(
