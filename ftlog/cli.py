@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import subprocess
 import sys
 import tempfile
@@ -31,7 +30,7 @@ from ftlog.export import export
 from ftlog.info import describe
 from ftlog.meta import MetaSpec, parse_pairs
 from ftlog.pose import parse_hole_pose
-from ftlog.recording import save_rrd
+from ftlog.recording import rerun_binary, save_rrd, save_rrds
 from ftlog.schema import UNITS, Trial
 from ftlog.units import parse_unit_map
 
@@ -191,7 +190,7 @@ def app(debug: bool) -> None:
     "--out",
     required=True,
     type=click.Path(path_type=Path),
-    help="The dataset folder to write (created; an existing dataset is updated), or X.rrd for one trial.",
+    help="The dataset folder to write (created; an existing dataset is updated), or X.rrd for Rerun.",
 )
 @click.option(
     "-j", "--jobs", type=click.IntRange(min=1), default=None, help="Worker processes (default: one per core)."
@@ -211,16 +210,16 @@ def convert_command(
     """Convert recordings (bags, MCAP, CSV, … files or folders) into a dataset folder of Parquet trials.
 
     Folders are walked; inputs are converted in parallel; one bad input does not stop the
-    others (it is reported and the exit code is 1). With -o X.rrd, one trial becomes a Rerun
-    recording instead.
+    others (it is reported and the exit code is 1). With -o X.rrd the trials go into one Rerun
+    file instead, one recording each.
     """
     format_, options, spec = _reader_args(kwargs)
     if out.suffix == ".rrd":
         trials = _read_all(inputs, format_, options, spec)
-        if len(trials) != 1:
-            raise OptionsError(f"{len(trials)} trials can't go into one .rrd here; write them with --rrd DIR")
-        save_rrd(trials[0], out)
-        console.print(f"{trials[0].meta.id}: {len(trials[0])} samples written to {out}", markup=False)
+        if not trials:
+            raise OptionsError("no trials in the inputs")
+        save_rrds(trials, out)
+        console.print(f"{len(trials)} trials written to {out}, one recording each", markup=False)
         return 0
     progress = Progress(
         TextColumn("{task.description}"),
@@ -545,14 +544,14 @@ def view_command(
     others = [p for p in paths if p.suffix != ".rrd"]
     trials = _read_all(others, format_, options, spec) if others else []
     if save is not None:
-        if len(trials) != 1 or recordings:
-            raise OptionsError(f"--save writes one trial; {len(trials) + len(recordings)} given")
-        save_rrd(trials[0], save, blueprint=blueprint)
-        console.print(f"{trials[0].meta.id}: written to {save}", markup=False)
+        if recordings or not trials:
+            raise OptionsError("--save writes the trials of inputs that are not .rrd files")
+        save_rrds(trials, save, blueprint=blueprint)
+        console.print(f"{len(trials)} trials written to {save}", markup=False)
         return 0
     folder = Path(tempfile.mkdtemp(prefix="ftlog-view-"))
     recordings += [save_rrd(t, folder / f"{i:04d}.rrd", blueprint=blueprint) for i, t in enumerate(trials)]
-    viewer = _rerun_binary()
+    viewer = rerun_binary()
     if not web and (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         return _run_viewer([viewer, *map(str, recordings)])
     data_port = port + 1
@@ -584,15 +583,6 @@ def _run_viewer(command: list[str]) -> int:
         if viewer.poll() is None:
             viewer.terminate()
             viewer.wait(timeout=10)
-
-
-def _rerun_binary() -> str:
-    """Return the `rerun` command of the installed rerun-sdk."""
-    beside = Path(sys.executable).with_name("rerun")
-    found = str(beside) if beside.exists() else shutil.which("rerun")
-    if found is None:
-        raise OptionsError("the rerun viewer is not installed (pip install rerun-sdk)")
-    return found
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
+import subprocess
+import sys
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -16,7 +20,17 @@ from ftlog.schema import PHASE, PHASES, POSE, STAMP, TIME, Offset, Trial
 from ftlog.sim.scene import SceneParams, peg_outline, wall_boxes
 
 APPLICATION = "ftlog"
-__all__ = ["FORCE", "META", "PHASE_LANE", "TORQUE", "WORLD", "log_trial", "save_rrd"]
+__all__ = [
+    "FORCE",
+    "META",
+    "PHASE_LANE",
+    "TORQUE",
+    "WORLD",
+    "log_trial",
+    "rerun_binary",
+    "save_rrd",
+    "save_rrds",
+]
 
 FORCE = "ft/force"
 TORQUE = "ft/torque"
@@ -226,3 +240,36 @@ def save_rrd(trial: Trial, path: Path, *, blueprint: str = "trial") -> Path:
     rec.disconnect()
     tmp.replace(path)
     return path
+
+
+def save_rrds(trials: Sequence[Trial], path: Path, *, blueprint: str = "trial") -> Path:
+    """Write several trials into one .rrd, one recording each (merged with `rerun rrd merge`)."""
+    if len(trials) == 1:
+        return save_rrd(trials[0], path, blueprint=blueprint)
+    if path.suffix != ".rrd":
+        raise OptionsError(f"{path}: a Rerun recording must end in .rrd")
+    with tempfile.TemporaryDirectory(prefix=".ftlog-rrd-", dir=path.parent) as folder:
+        parts = [
+            save_rrd(t, Path(folder) / f"{i:05d}.rrd", blueprint=blueprint) for i, t in enumerate(trials)
+        ]
+        merged = Path(folder) / "merged.rrd"
+        result = subprocess.run(  # noqa: S603 - the rerun CLI of the installed rerun-sdk
+            [rerun_binary(), "rrd", "merge", *map(str, parts), "-o", str(merged)],
+            capture_output=True,
+            text=True,
+            check=False,
+        )
+        if result.returncode != 0:
+            tail = result.stderr.strip().splitlines()[-1:] or ["no message"]
+            raise OptionsError(f"rerun rrd merge failed: {tail[0]}")
+        merged.replace(path)
+    return path
+
+
+def rerun_binary() -> str:
+    """Return the `rerun` command of the installed rerun-sdk."""
+    beside = Path(sys.executable).with_name("rerun")
+    found = str(beside) if beside.exists() else shutil.which("rerun")
+    if found is None:
+        raise OptionsError("the rerun viewer is not installed (pip install rerun-sdk)")
+    return found

@@ -78,7 +78,10 @@ def test_convert_to_rrd_and_view_save(cli, tmp_path):
     run = cli("view", bag, "--save", tmp_path / "view.rrd")
     assert run.code == 0, run.err
     assert RrdReader(tmp_path / "view.rrd").recordings()[0].recording_id == "sim-n4-x+3.0-y+0.0-a+0-s0"
-    assert cli("convert", SAMPLES / "paper", "-o", tmp_path / "many.rrd").code == 2
+    run = cli("convert", SAMPLES / "paper", "-o", tmp_path / "many.rrd")
+    assert run.code == 0, run.err
+    ids = sorted(r.recording_id for r in RrdReader(tmp_path / "many.rrd").recordings())
+    assert ids == sorted(p.stem for p in (SAMPLES / "paper").glob("*.csv"))
     assert cli("view", bag, "--blueprint", "nope", "--save", tmp_path / "x.rrd").code == 2
 
 
