@@ -22,7 +22,6 @@ from rich.table import Table
 
 from ftlog import __version__
 from ftlog.batch import ConvertReport, InputResult, convert, read_trials, walk
-from ftlog.blueprints import BLUEPRINTS
 from ftlog.dataset import Dataset
 from ftlog.errors import FtlogError, OptionsError
 from ftlog.export import FORMATS as EXPORT_FORMATS
@@ -30,7 +29,6 @@ from ftlog.export import export
 from ftlog.info import describe
 from ftlog.meta import MetaSpec, parse_pairs
 from ftlog.pose import parse_hole_pose
-from ftlog.recording import rerun_binary, save_rrd, save_rrds
 from ftlog.schema import UNITS, Trial
 from ftlog.units import parse_unit_map
 
@@ -215,6 +213,8 @@ def convert_command(
     """
     format_, options, spec = _reader_args(kwargs)
     if out.suffix == ".rrd":
+        from ftlog.recording import save_rrds  # noqa: PLC0415 - rerun loads only when needed
+
         trials = _read_all(inputs, format_, options, spec)
         if not trials:
             raise OptionsError("no trials in the inputs")
@@ -244,6 +244,8 @@ def convert_command(
         )
     _print_report(report, verbose=verbose)
     if rrd_dir is not None:
+        from ftlog.recording import save_rrd  # noqa: PLC0415 - rerun loads only when needed
+
         rrd_dir.mkdir(parents=True, exist_ok=True)
         dataset = Dataset(report.out)
         for row in report.rows():
@@ -523,7 +525,7 @@ def simulate_command(
 @click.option("--bind", default="127.0.0.1", show_default=True, help="Address the web viewer listens on.")
 @click.option("--port", type=click.IntRange(min=1, max=65535), default=9090, show_default=True,
               help="Port of the web viewer page (the data is served on the next port).")  # fmt: skip
-@click.option("--blueprint", default="trial", show_default=True, help="The layout: " + ", ".join(BLUEPRINTS))
+@click.option("--blueprint", default="trial", show_default=True, help="The layout (trial).")
 @_input_options
 def view_command(
     paths: tuple[Path, ...],
@@ -540,6 +542,8 @@ def view_command(
     viewer on --bind (127.0.0.1 unless told) and prints its address.
     """
     format_, options, spec = _reader_args(kwargs)
+    from ftlog.recording import rerun_binary, save_rrd, save_rrds  # noqa: PLC0415 - rerun loads only here
+
     recordings = [p for p in paths if p.suffix == ".rrd"]
     others = [p for p in paths if p.suffix != ".rrd"]
     trials = _read_all(others, format_, options, spec) if others else []
