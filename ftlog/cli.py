@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -578,14 +579,15 @@ def view_command(
 
 def _run_viewer(command: list[str]) -> int:
     """Run the viewer until it ends or the user stops it; it never outlives ftlog."""
-    viewer = subprocess.Popen(command)  # noqa: S603 - our own viewer binary
+    viewer = subprocess.Popen(command, start_new_session=True)  # noqa: S603 - our own viewer binary
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))  # a stopped ftlog stops its viewer too
     try:
         return viewer.wait()
     except KeyboardInterrupt:
         return 0
     finally:
         if viewer.poll() is None:
-            viewer.terminate()
+            os.killpg(viewer.pid, signal.SIGTERM)
             viewer.wait(timeout=10)
 
 

@@ -267,7 +267,19 @@ def save_rrds(trials: Sequence[Trial], path: Path, *, blueprint: str = "trial") 
 
 
 def rerun_binary() -> str:
-    """Return the `rerun` command of the installed rerun-sdk."""
+    """Return the `rerun` binary of the installed rerun-sdk.
+
+    The bundled binary itself, not the `rerun` script in bin/, which runs it as a child: a
+    child that would outlive a viewer stopped by ftlog.
+    """
+    try:
+        import rerun_cli  # noqa: PLC0415 - only to find where it lies
+
+        bundled = Path(rerun_cli.__file__).with_name("rerun")
+        if bundled.exists():
+            return str(bundled)
+    except ImportError:
+        pass
     beside = Path(sys.executable).with_name("rerun")
     found = str(beside) if beside.exists() else shutil.which("rerun")
     if found is None:
