@@ -156,7 +156,8 @@ def simulate_command(
 @click.option("--bind", default="127.0.0.1", show_default=True, help="Address the web viewer listens on.")
 @click.option("--port", type=click.IntRange(min=1, max=65535), default=9090, show_default=True,
               help="Port of the web viewer page (the data is served on the next port).")  # fmt: skip
-@click.option("--blueprint", default="trial", show_default=True, help="The layout (trial).")
+@click.option("--blueprint", default="trial", show_default=True,
+              help="trial: one recording per trial; overview: one recording comparing them all.")  # fmt: skip
 @_input_options
 def view_command(
     paths: tuple[Path, ...],
@@ -173,19 +174,36 @@ def view_command(
     viewer on --bind (127.0.0.1 unless told) and prints its address.
     """
     format_, options, spec = _reader_args(kwargs)
-    from ftlog.recording import rerun_binary, save_rrd, save_rrds  # noqa: PLC0415 - rerun loads only here
+    from ftlog.recording import (  # noqa: PLC0415 - rerun loads only here
+        rerun_binary,
+        save_overview,
+        save_rrd,
+        save_rrds,
+    )
 
     recordings = [p for p in paths if p.suffix == ".rrd"]
     others = [p for p in paths if p.suffix != ".rrd"]
     trials = _read_all(others, format_, options, spec) if others else []
+    if blueprint not in ("trial", "overview"):
+        raise OptionsError(f"unknown blueprint {blueprint!r}; known: overview, trial")
+    if blueprint == "overview" and not trials:
+        raise OptionsError("--blueprint overview compares the trials of inputs that are not .rrd files")
     if save is not None:
         if recordings or not trials:
             raise OptionsError("--save writes the trials of inputs that are not .rrd files")
-        save_rrds(trials, save, blueprint=blueprint)
+        if blueprint == "overview":
+            save_overview(trials, save)
+        else:
+            save_rrds(trials, save, blueprint=blueprint)
         console.print(f"{len(trials)} trials written to {save}", markup=False)
         return 0
     folder = Path(tempfile.mkdtemp(prefix="ftlog-view-"))
-    recordings += [save_rrd(t, folder / f"{i:04d}.rrd", blueprint=blueprint) for i, t in enumerate(trials)]
+    if blueprint == "overview":
+        recordings.append(save_overview(trials, folder / "overview.rrd"))
+    else:
+        recordings += [
+            save_rrd(t, folder / f"{i:04d}.rrd", blueprint=blueprint) for i, t in enumerate(trials)
+        ]
     viewer = rerun_binary()
     if not web and (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         return _run_viewer([viewer, *map(str, recordings)])

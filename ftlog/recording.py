@@ -23,11 +23,15 @@ APPLICATION = "ftlog"
 __all__ = [
     "FORCE",
     "META",
+    "OFFSETS",
+    "OVERVIEW",
+    "OVERVIEW_CHANNELS",
     "PHASE_LANE",
     "TORQUE",
     "WORLD",
     "log_trial",
     "rerun_binary",
+    "save_overview",
     "save_rrd",
     "save_rrds",
 ]
@@ -285,3 +289,51 @@ def rerun_binary() -> str:
     if found is None:
         raise OptionsError("the rerun viewer is not installed (pip install rerun-sdk)")
     return found
+
+
+OVERVIEW = "overview"
+OFFSETS = "offsets"
+OVERVIEW_CHANNELS = ("Fx", "Fy", "Mx", "My")
+LABEL_COLORS = [(230, 80, 80), (90, 200, 90), (80, 140, 240), (240, 170, 40), (180, 110, 220), (90, 200, 200)]
+
+
+def _onset(trial: Trial) -> float:
+    """Return the time to align a trial at: its contact onset where known, else its start."""
+    for key in ("contact", "contact_onset", "onset"):
+        if key in trial.meta.phase_boundaries:
+            return float(trial.meta.phase_boundaries[key])
+    if PHASE in trial:
+        touching = np.flatnonzero(np.asarray(trial[PHASE]) > 0)
+        if len(touching):
+            return float(trial[TIME][touching[0]])
+    return 0.0
+
+
+def save_overview(trials: Sequence[Trial], path: Path, *, name: str = "overview") -> Path:
+    """Write one recording that compares trials: channels overlaid per shape, offsets as points."""
+    from ftlog.blueprints.overview import overview_blueprint  # noqa: PLC0415 - blueprints import this module
+
+    shapes = sorted({f"n{t.meta.shape_sides}" if t.meta.shape_sides else "unknown" for t in trials},
+                    key=lambda s: (s == "unknown", int(s[1:]) if s[1:].isdigit() else 0))  # fmt: skip
+    rec = rr.RecordingStream(APPLICATION, recording_id=name)
+    tmp = path.with_name(f".{path.name}.tmp")
+    rec.save(tmp, default_blueprint=overview_blueprint(shapes))
+    labels = sorted({str(t.meta.labels.get("t1", "")) for t in trials})
+    points, colors, texts = [], [], []
+    for trial in trials:
+        shape = f"n{trial.meta.shape_sides}" if trial.meta.shape_sides else "unknown"
+        ns = np.round((np.asarray(trial[TIME]) - _onset(trial)) * 1e9).astype(np.int64)
+        index = [rr.TimeColumn("time", duration=ns.astype("timedelta64[ns]"))]
+        for channel in OVERVIEW_CHANNELS:
+            rec.send_columns(f"{OVERVIEW}/{shape}/{channel}/{trial.meta.id}", indexes=index,
+                             columns=rr.Scalars.columns(scalars=np.asarray(trial[channel])))  # fmt: skip
+        if trial.meta.offset is not None:
+            points.append((trial.meta.offset.x * 1e3, -trial.meta.offset.y * 1e3))  # image y points down
+            label = str(trial.meta.labels.get("t1", ""))
+            colors.append(LABEL_COLORS[labels.index(label) % len(LABEL_COLORS)])
+            texts.append(f"{trial.meta.id} {label}".strip())
+    if points:
+        rec.log(OFFSETS, rr.Points2D(points, colors=colors, labels=texts, radii=0.15), static=True)
+    rec.disconnect()
+    tmp.replace(path)
+    return path

@@ -129,3 +129,24 @@ def test_log_trial_into_a_recording_of_ones_own(tmp_path):
     (entry,) = RrdReader(tmp_path / "mine.rrd").recordings()
     assert entry.application_id == "my_notebook"
     assert len(frame(tmp_path / "mine.rrd", "/ft/**")) == len(trial)
+
+
+def test_dataset_overview(cli, tmp_path):
+    run = cli("view", SAMPLES, "--blueprint", "overview", "--save", tmp_path / "overview.rrd")
+    assert run.code == 0, run.err
+    reader = RrdReader(tmp_path / "overview.rrd")
+    (recording,) = reader.recordings()
+    assert recording.recording_id == "overview"
+    assert len(reader.blueprints()) == 1
+    df = frame(tmp_path / "overview.rrd")
+    square = [c for c in df.columns if c.startswith("/overview/n4/Fx/")]
+    assert len(square) == 3  # the square pegs of the samples: two CSVs and the ROS 1 bag
+    offsets = (
+        RrdReader(tmp_path / "overview.rrd")
+        .stream()
+        .collect()
+        .reader(index=None, contents="/offsets")
+        .to_pandas()
+    )
+    (points,) = offsets["/offsets:Points2D:positions"].to_numpy()
+    assert len(points) == 8  # every sample with a known offset
