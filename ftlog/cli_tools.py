@@ -152,6 +152,8 @@ def simulate_command(
 @click.argument("paths", nargs=-1, required=True, type=click.Path(exists=True, path_type=Path))
 @click.option("--save", type=click.Path(dir_okay=False, path_type=Path),
               help="Write the recording to this .rrd (one trial) instead of viewing it.")  # fmt: skip
+@click.option("--save-blueprint", type=click.Path(dir_okay=False, path_type=Path),
+              help="Write the layout alone as a Rerun blueprint file (.rbl) and stop.")  # fmt: skip
 @click.option("--web", is_flag=True, help="Serve the web viewer (the default where there is no display).")
 @click.option("--bind", default="127.0.0.1", show_default=True, help="Address the web viewer listens on.")
 @click.option("--port", type=click.IntRange(min=1, max=65535), default=9090, show_default=True,
@@ -162,6 +164,7 @@ def simulate_command(
 def view_command(
     paths: tuple[Path, ...],
     save: Path | None,
+    save_blueprint: Path | None,
     web: bool,
     bind: str,
     port: int,
@@ -175,6 +178,8 @@ def view_command(
     """
     format_, options, spec = _reader_args(kwargs)
     from ftlog.recording import (  # noqa: PLC0415 - rerun loads only here
+        APPLICATION,
+        overview_of,
         rerun_binary,
         save_overview,
         save_rrd,
@@ -186,6 +191,14 @@ def view_command(
     trials = _read_all(others, format_, options, spec) if others else []
     if blueprint not in ("trial", "overview"):
         raise OptionsError(f"unknown blueprint {blueprint!r}; known: overview, trial")
+    if save_blueprint is not None:
+        from ftlog.blueprints import get  # noqa: PLC0415 - rerun loads only here
+
+        first = trials[0] if trials else None
+        layout = get("trial", first) if blueprint == "trial" else overview_of(trials)
+        layout.save(APPLICATION, save_blueprint)
+        console.print(f"the {blueprint} layout written to {save_blueprint}", markup=False)
+        return 0
     if blueprint == "overview" and not trials:
         raise OptionsError("--blueprint overview compares the trials of inputs that are not .rrd files")
     if save is not None:

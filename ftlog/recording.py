@@ -21,6 +21,7 @@ from ftlog.sim.scene import SceneParams, peg_outline, wall_boxes
 
 APPLICATION = "ftlog"
 __all__ = [
+    "APPLICATION",
     "FORCE",
     "META",
     "OFFSETS",
@@ -30,6 +31,7 @@ __all__ = [
     "TORQUE",
     "WORLD",
     "log_trial",
+    "overview_of",
     "rerun_binary",
     "save_overview",
     "save_rrd",
@@ -309,15 +311,21 @@ def _onset(trial: Trial) -> float:
     return 0.0
 
 
-def save_overview(trials: Sequence[Trial], path: Path, *, name: str = "overview") -> Path:
-    """Write one recording that compares trials: channels overlaid per shape, offsets as points."""
+def overview_of(trials: Sequence[Trial]) -> Any:  # noqa: ANN401 - an rrb.Blueprint
+    """Return the overview layout for some trials (one tab per shape among them)."""
     from ftlog.blueprints.overview import overview_blueprint  # noqa: PLC0415 - blueprints import this module
 
-    shapes = sorted({f"n{t.meta.shape_sides}" if t.meta.shape_sides else "unknown" for t in trials},
-                    key=lambda s: (s == "unknown", int(s[1:]) if s[1:].isdigit() else 0))  # fmt: skip
+    shapes = {f"n{t.meta.shape_sides}" if t.meta.shape_sides else "unknown" for t in trials}
+    return overview_blueprint(
+        sorted(shapes, key=lambda s: (s == "unknown", int(s[1:]) if s[1:].isdigit() else 0))
+    )
+
+
+def save_overview(trials: Sequence[Trial], path: Path, *, name: str = "overview") -> Path:
+    """Write one recording that compares trials: channels overlaid per shape, offsets as points."""
     rec = rr.RecordingStream(APPLICATION, recording_id=name)
     tmp = path.with_name(f".{path.name}.tmp")
-    rec.save(tmp, default_blueprint=overview_blueprint(shapes))
+    rec.save(tmp, default_blueprint=overview_of(trials))
     labels = sorted({str(t.meta.labels.get("t1", "")) for t in trials})
     points, colors, texts = [], [], []
     for trial in trials:

@@ -150,3 +150,15 @@ def test_dataset_overview(cli, tmp_path):
     )
     (points,) = offsets["/offsets:Points2D:positions"].to_numpy()
     assert len(points) == 8  # every sample with a known offset
+
+
+def test_layouts_saved_as_blueprint_files(cli, tmp_path):
+    run = cli("view", SAMPLES / "paper", "--save-blueprint", tmp_path / "trial.rbl")
+    assert run.code == 0, run.err
+    run = cli("view", SAMPLES, "--blueprint", "overview", "--save-blueprint", tmp_path / "overview.rbl")
+    assert run.code == 0, run.err
+    for name in ("trial.rbl", "overview.rbl"):
+        reader = RrdReader(tmp_path / name)
+        assert reader.recordings() == []
+        (blueprint,) = reader.blueprints()
+        assert blueprint.application_id == "ftlog"
