@@ -1,4 +1,4 @@
-"""The `ftlog` commands beyond convert and info: export, simulate, view (registered on the same app)."""
+"""The `ftlog` commands beyond convert and info: export, simulate, view, replay (on the same app)."""
 
 from __future__ import annotations
 
@@ -250,3 +250,30 @@ def _run_viewer(command: list[str]) -> int:
         if viewer.poll() is None:
             os.killpg(viewer.pid, signal.SIGTERM)
             viewer.wait(timeout=10)
+
+
+@app.command("replay")
+@click.argument("path", type=click.Path(exists=True, path_type=Path))
+@click.option("-o", "--out", required=True, type=click.Path(dir_okay=False, path_type=Path),
+              help="The .rrd to write (one trial) or a folder (one .rrd per trial).")  # fmt: skip
+@_input_options
+def replay_command(path: Path, out: Path, **kwargs: Any) -> int:  # noqa: ANN401
+    """Replay recorded trials in MuJoCo: their x, y, yaw drive the peg, z pushes with 30 N live.
+
+    The recording shows the recorded trial (pose, peg and hole in 3D) with the simulated F/T
+    beside the recorded F/T, and their difference as series. The pose must be relative to the hole.
+    """
+    from ftlog.recording import save_replay  # noqa: PLC0415 - rerun and mujoco load only here
+    from ftlog.sim.replay import replay  # noqa: PLC0415
+
+    format_, options, spec = _reader_args(kwargs)
+    trials = _read_all([path], format_, options, spec)
+    if out.suffix != ".rrd":
+        out.mkdir(parents=True, exist_ok=True)
+    elif len(trials) != 1:
+        raise OptionsError(f"{len(trials)} trials: give a folder to -o for one .rrd each")
+    for trial in trials:
+        target = out if out.suffix == ".rrd" else out / f"{trial.meta.id}-replay.rrd"
+        save_replay(trial, replay(trial), target)
+        console.print(f"{trial.meta.id}: replayed into {target}", markup=False)
+    return 0

@@ -28,12 +28,17 @@ __all__ = [
     "OVERVIEW",
     "OVERVIEW_CHANNELS",
     "PHASE_LANE",
+    "SIM_DIFF_FORCE",
+    "SIM_DIFF_TORQUE",
+    "SIM_FORCE",
+    "SIM_TORQUE",
     "TORQUE",
     "WORLD",
     "log_trial",
     "overview_of",
     "rerun_binary",
     "save_overview",
+    "save_replay",
     "save_rrd",
     "save_rrds",
 ]
@@ -342,6 +347,38 @@ def save_overview(trials: Sequence[Trial], path: Path, *, name: str = "overview"
             texts.append(f"{trial.meta.id} {label}".strip())
     if points:
         rec.log(OFFSETS, rr.Points2D(points, colors=colors, labels=texts, radii=0.15), static=True)
+    rec.disconnect()
+    tmp.replace(path)
+    return path
+
+
+SIM_FORCE = "sim/force"
+SIM_TORQUE = "sim/torque"
+SIM_DIFF_FORCE = "sim/difference/force"
+SIM_DIFF_TORQUE = "sim/difference/torque"
+
+
+def save_replay(recorded: Trial, simulated: Trial, path: Path) -> Path:
+    """Write a recorded trial with its simulated replay beside it, and their difference."""
+    from ftlog.blueprints.sim import sim_blueprint  # noqa: PLC0415 - blueprints import this module
+
+    rec = rr.RecordingStream(APPLICATION, recording_id=f"{recorded.meta.id}-replay")
+    tmp = path.with_name(f".{path.name}.tmp")
+    rec.save(tmp, default_blueprint=sim_blueprint())
+    log_trial(recorded, rec)
+    n = min(len(recorded), len(simulated))
+    times = _time_columns(recorded, np.arange(n))
+    ours, theirs = simulated.wrench[:n], recorded.wrench[:n]
+    styles = {
+        SIM_FORCE: (["sim Fx", "sim Fy", "sim Fz"], FORCE_COLORS, ours[:, :3]),
+        SIM_TORQUE: (["sim Mx", "sim My", "sim Mz"], TORQUE_COLORS, ours[:, 3:]),
+        SIM_DIFF_FORCE: (["dFx", "dFy", "dFz"], FORCE_COLORS, ours[:, :3] - theirs[:, :3]),
+        SIM_DIFF_TORQUE: (["dMx", "dMy", "dMz"], TORQUE_COLORS, ours[:, 3:] - theirs[:, 3:]),
+    }
+    for entity, (names, colors, values) in styles.items():
+        dashed = [tuple(int(c * 0.6) for c in color) for color in colors]
+        rec.log(entity, rr.SeriesLines(names=names, colors=dashed, widths=1.0), static=True)
+        rec.send_columns(entity, indexes=times, columns=rr.Scalars.columns(scalars=values))
     rec.disconnect()
     tmp.replace(path)
     return path

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -53,8 +54,13 @@ def simulate(
     scene: SceneParams | None = None,
     protocol: Protocol | None = None,
     trial_id: str | None = None,
+    follow: Callable[[float], tuple[float, float, float]] | None = None,
 ) -> Trial:
-    """Run one trial: the peg `offset` (x m, y m, angle rad) from the hole; return it with ground truth."""
+    """Run one trial: the peg `offset` (x m, y m, angle rad) from the hole; return it with ground truth.
+
+    With `follow`, the x, y and yaw set points follow `follow(t)` after the tare (a replay of a
+    recorded pose); z is always the admittance push.
+    """
     scene = scene or SceneParams()
     protocol = protocol or Protocol()
     model = mujoco.MjModel.from_xml_string(build_xml(scene))
@@ -80,6 +86,8 @@ def simulate(
             fz = data.sensordata[2] - tare[2]
             z_set += dt * (-protocol.push - fz) / protocol.damping
             data.ctrl[2] = z_set
+            if follow is not None:
+                data.ctrl[0], data.ctrl[1], data.ctrl[3] = follow((step - settle_steps) * dt)
             if (step - settle_steps) % every == 0:
                 record.t.append((step - settle_steps) * dt)
                 record.wrench.append(data.sensordata[:6] - tare)

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from ftlog.converters import read
 
+from ftlog.errors import OptionsError
 from ftlog.export import export
 from ftlog.sim import Protocol, SceneParams, simulate
 
@@ -69,3 +70,32 @@ def test_a_chamfer_guides_a_peg_that_lands_on_it():
     assert plain.meta.user["entered_hole"] is False
     assert chamfered.meta.user["entered_hole"] is True
     assert chamfered.meta.user["scene"]["chamfer"] == 0.001
+
+
+def test_hybrid_replay_of_a_recorded_trial(tmp_path, cli):
+    from rerun.chunk import RrdReader
+
+    from ftlog.sim.replay import replay
+
+    recorded = simulate((0.003, 0.0, 0.0), protocol=Protocol(duration=1.5, seed=2))
+    again = replay(recorded)
+    assert len(again) == len(recorded)
+    assert again.meta.user["replay_of"] == recorded.meta.id
+    assert steady(again)[2] == pytest.approx(-30.0, abs=1.0)
+    assert np.sign(steady(again)[4]) == np.sign(steady(recorded)[4]) == 1  # +x offset: +My, as recorded
+    (bag,) = export([recorded], tmp_path / "bag", "rosbag1")
+    run = cli("replay", bag, "-o", tmp_path / "replay.rrd")
+    assert run.code == 0, run.err
+    df = (
+        RrdReader(tmp_path / "replay.rrd").stream().collect().reader(index="time", contents="/**").to_pandas()
+    )
+    assert {
+        "/ft/force:Scalars:scalars",
+        "/sim/force:Scalars:scalars",
+        "/sim/difference/force:Scalars:scalars",
+    } <= set(df.columns)
+    simulated = np.stack(df["/sim/force:Scalars:scalars"].dropna().to_numpy())
+    assert len(simulated) == len(recorded)
+    no_pose = recorded.with_columns(Px=np.full(len(recorded), np.nan))
+    with pytest.raises(OptionsError, match="no pose"):
+        replay(no_pose)
