@@ -582,13 +582,19 @@ class _Builder:
         """Return (trial value, its rows) per trial; rows None means every row."""
         if self.plan.trial is None:
             return [(None, None)]
-        values = self.table.column(self.plan.trial).cast(pa.string()).to_numpy(zero_copy_only=False)
-        known = np.array([v is not None and v != "" for v in values], dtype=bool)
-        order: dict[str, list[int]] = {}
-        for i in np.flatnonzero(known):
-            order.setdefault(str(values[i]), []).append(int(i))
+        column = self.table.column(self.plan.trial).cast(pa.string())
+        filled = pc.fill_null(pc.not_equal(column, ""), fill_value=False)
+        known = np.asarray(filled.to_numpy(zero_copy_only=False), dtype=bool)
         self.no_trial = int((~known).sum())
-        return [(k, np.array(v, dtype=np.int64)) for k, v in order.items()]
+        rows = np.flatnonzero(known)
+        names, first, which = np.unique(
+            np.asarray(column.to_numpy(zero_copy_only=False)[rows], dtype=str),
+            return_index=True,
+            return_inverse=True,
+        )
+        by_trial = np.argsort(which, kind="stable")  # rows grouped by trial, in file order within each
+        groups = np.split(rows[by_trial], np.cumsum(np.bincount(which, minlength=len(names)))[:-1])
+        return [(str(names[k]), groups[k]) for k in np.argsort(first)]  # trials in order of first appearance
 
     def _trial(
         self,

@@ -57,7 +57,22 @@ class Recording(Protocol):
         ...
 
 
-class RosbagsRecording:
+class _OneEncoding:
+    """What the recordings whose messages share one encoding and one typestore have in common."""
+
+    encoding: str
+    fielddefs: dict[str, Any]
+
+    def leaves(self, msgtype: str) -> tuple[list[Leaf], bool]:
+        """Return the fields of a message type and whether its shape is fixed (KeyError: unknown)."""
+        return leaves(self.fielddefs, msgtype)
+
+    def encoding_of(self, msgtype: str) -> str:  # noqa: ARG002 - one encoding for the whole file
+        """Return how messages of `msgtype` are serialized."""
+        return self.encoding
+
+
+class RosbagsRecording(_OneEncoding):
     """Any file rosbags' AnyReader opens: ROS 1 bags, ROS 2 bags, ROS MCAP files."""
 
     def __init__(self, path: Path) -> None:
@@ -105,20 +120,12 @@ class RosbagsRecording:
         ]
         return min(firsts, default=NO_TIME)
 
-    def leaves(self, msgtype: str) -> tuple[list[Leaf], bool]:
-        """Return the fields of a message type and whether its shape is fixed (KeyError: unknown)."""
-        return leaves(self.fielddefs, msgtype)
-
-    def encoding_of(self, msgtype: str) -> str:  # noqa: ARG002 - one encoding for the whole file
-        """Return how messages of `msgtype` are serialized."""
-        return self.encoding
-
     def close(self) -> None:
         """Release the file."""
         self.reader.close()
 
 
-class Ros1BulkRecording:
+class Ros1BulkRecording(_OneEncoding):
     """An indexed ROS 1 bag read chunk by chunk with numpy (see ros1bulk)."""
 
     encoding = "ros1"
@@ -164,14 +171,6 @@ class Ros1BulkRecording:
                 log = self.bag.messages_of_chunk(chunk_pos, counts, ids).log_ns
                 return int(log.min()) if len(log) else NO_TIME
         return NO_TIME
-
-    def leaves(self, msgtype: str) -> tuple[list[Leaf], bool]:
-        """Return the fields of a message type and whether its shape is fixed (KeyError: unknown)."""
-        return leaves(self.fielddefs, msgtype)
-
-    def encoding_of(self, msgtype: str) -> str:  # noqa: ARG002 - one encoding for the whole file
-        """Return how messages of `msgtype` are serialized."""
-        return self.encoding
 
     def close(self) -> None:
         """Release the file."""

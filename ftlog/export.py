@@ -132,6 +132,16 @@ def _typestore(*, ros1: bool) -> Any:  # noqa: ANN401 - a rosbags Typestore
     return store
 
 
+def _write_messages(writer: Any, store: Any, trial: Trial, *, ros1: bool) -> None:  # noqa: ANN401 - rosbags
+    """Write the messages of a trial through a rosbags writer, one connection per topic."""
+    serialize = store.serialize_ros1 if ros1 else store.serialize_cdr
+    connections: dict[str, Any] = {}
+    for topic, msgtype, log, message in _messages(trial, store, ros1=ros1):
+        if topic not in connections:
+            connections[topic] = writer.add_connection(topic, msgtype, typestore=store)
+        writer.write(connections[topic], log, serialize(message, msgtype))
+
+
 def write_rosbag1(trial: Trial, path: Path) -> None:
     """Write a ROS 1 bag (lz4 chunks): WrenchStamped, PoseStamped and /tf of the peg."""
     from rosbags.rosbag1 import Writer  # noqa: PLC0415
@@ -140,11 +150,7 @@ def write_rosbag1(trial: Trial, path: Path) -> None:
     writer = Writer(path)
     writer.set_compression(Writer.CompressionFormat.LZ4)
     with writer:
-        connections: dict[str, Any] = {}
-        for topic, msgtype, log, message in _messages(trial, store, ros1=True):
-            if topic not in connections:
-                connections[topic] = writer.add_connection(topic, msgtype, typestore=store)
-            writer.write(connections[topic], log, store.serialize_ros1(message, msgtype))
+        _write_messages(writer, store, trial, ros1=True)
 
 
 def write_rosbag2(trial: Trial, path: Path, *, storage: str = "mcap") -> None:
@@ -154,11 +160,7 @@ def write_rosbag2(trial: Trial, path: Path, *, storage: str = "mcap") -> None:
     store = _typestore(ros1=False)
     plugin = StoragePlugin.SQLITE3 if storage == "sqlite3" else StoragePlugin.MCAP
     with Writer(path, version=8, storage_plugin=plugin) as writer:
-        connections: dict[str, Any] = {}
-        for topic, msgtype, log, message in _messages(trial, store, ros1=False):
-            if topic not in connections:
-                connections[topic] = writer.add_connection(topic, msgtype, typestore=store)
-            writer.write(connections[topic], log, store.serialize_cdr(message, msgtype))
+        _write_messages(writer, store, trial, ros1=False)
 
 
 def write_mcap(trial: Trial, path: Path) -> None:

@@ -8,7 +8,8 @@ import shutil
 import subprocess
 import sys
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -238,18 +239,28 @@ def log_trial(trial: Trial, recording: rr.RecordingStream | None = None) -> rr.R
     return rec
 
 
+@contextmanager
+def _recording_file(path: Path, recording_id: str, blueprint: Any) -> Iterator[rr.RecordingStream]:  # noqa: ANN401
+    """Yield a recording that streams to a temporary sibling of `path`, renamed to it when done."""
+    if path.suffix != ".rrd":
+        raise OptionsError(f"{path}: a Rerun recording must end in .rrd")
+    rec = rr.RecordingStream(APPLICATION, recording_id=recording_id)
+    tmp = path.with_name(f".{path.name}.tmp")
+    rec.save(tmp, default_blueprint=blueprint)
+    try:
+        yield rec
+        rec.disconnect()
+        tmp.replace(path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
 def save_rrd(trial: Trial, path: Path, *, blueprint: str = "trial") -> Path:
     """Write one trial as an .rrd recording with its default blueprint, atomically."""
     from ftlog.blueprints import get  # noqa: PLC0415 - blueprints import this module's constants
 
-    if path.suffix != ".rrd":
-        raise OptionsError(f"{path}: a Rerun recording must end in .rrd")
-    rec = rr.RecordingStream(APPLICATION, recording_id=trial.meta.id)
-    tmp = path.with_name(f".{path.name}.tmp")
-    rec.save(tmp, default_blueprint=get(blueprint, trial))
-    log_trial(trial, rec)
-    rec.disconnect()
-    tmp.replace(path)
+    with _recording_file(path, trial.meta.id, get(blueprint, trial)) as rec:
+        log_trial(trial, rec)
     return path
 
 
@@ -328,27 +339,23 @@ def overview_of(trials: Sequence[Trial]) -> Any:  # noqa: ANN401 - an rrb.Bluepr
 
 def save_overview(trials: Sequence[Trial], path: Path, *, name: str = "overview") -> Path:
     """Write one recording that compares trials: channels overlaid per shape, offsets as points."""
-    rec = rr.RecordingStream(APPLICATION, recording_id=name)
-    tmp = path.with_name(f".{path.name}.tmp")
-    rec.save(tmp, default_blueprint=overview_of(trials))
-    labels = sorted({str(t.meta.labels.get("t1", "")) for t in trials})
-    points, colors, texts = [], [], []
-    for trial in trials:
-        shape = f"n{trial.meta.shape_sides}" if trial.meta.shape_sides else "unknown"
-        ns = np.round((np.asarray(trial[TIME]) - _onset(trial)) * 1e9).astype(np.int64)
-        index = [rr.TimeColumn("time", duration=ns.astype("timedelta64[ns]"))]
-        for channel in OVERVIEW_CHANNELS:
-            rec.send_columns(f"{OVERVIEW}/{shape}/{channel}/{trial.meta.id}", indexes=index,
-                             columns=rr.Scalars.columns(scalars=np.asarray(trial[channel])))  # fmt: skip
-        if trial.meta.offset is not None:
-            points.append((trial.meta.offset.x * 1e3, -trial.meta.offset.y * 1e3))  # image y points down
-            label = str(trial.meta.labels.get("t1", ""))
-            colors.append(LABEL_COLORS[labels.index(label) % len(LABEL_COLORS)])
-            texts.append(f"{trial.meta.id} {label}".strip())
-    if points:
-        rec.log(OFFSETS, rr.Points2D(points, colors=colors, labels=texts, radii=0.15), static=True)
-    rec.disconnect()
-    tmp.replace(path)
+    with _recording_file(path, name, overview_of(trials)) as rec:
+        labels = sorted({str(t.meta.labels.get("t1", "")) for t in trials})
+        points, colors, texts = [], [], []
+        for trial in trials:
+            shape = f"n{trial.meta.shape_sides}" if trial.meta.shape_sides else "unknown"
+            ns = np.round((np.asarray(trial[TIME]) - _onset(trial)) * 1e9).astype(np.int64)
+            index = [rr.TimeColumn("time", duration=ns.astype("timedelta64[ns]"))]
+            for channel in OVERVIEW_CHANNELS:
+                rec.send_columns(f"{OVERVIEW}/{shape}/{channel}/{trial.meta.id}", indexes=index,
+                                 columns=rr.Scalars.columns(scalars=np.asarray(trial[channel])))  # fmt: skip
+            if trial.meta.offset is not None:
+                points.append((trial.meta.offset.x * 1e3, -trial.meta.offset.y * 1e3))  # image y points down
+                label = str(trial.meta.labels.get("t1", ""))
+                colors.append(LABEL_COLORS[labels.index(label) % len(LABEL_COLORS)])
+                texts.append(f"{trial.meta.id} {label}".strip())
+        if points:
+            rec.log(OFFSETS, rr.Points2D(points, colors=colors, labels=texts, radii=0.15), static=True)
     return path
 
 
@@ -362,23 +369,19 @@ def save_replay(recorded: Trial, simulated: Trial, path: Path) -> Path:
     """Write a recorded trial with its simulated replay beside it, and their difference."""
     from ftlog.blueprints.sim import sim_blueprint  # noqa: PLC0415 - blueprints import this module
 
-    rec = rr.RecordingStream(APPLICATION, recording_id=f"{recorded.meta.id}-replay")
-    tmp = path.with_name(f".{path.name}.tmp")
-    rec.save(tmp, default_blueprint=sim_blueprint())
-    log_trial(recorded, rec)
-    n = min(len(recorded), len(simulated))
-    times = _time_columns(recorded, np.arange(n))
-    ours, theirs = simulated.wrench[:n], recorded.wrench[:n]
-    styles = {
-        SIM_FORCE: (["sim Fx", "sim Fy", "sim Fz"], FORCE_COLORS, ours[:, :3]),
-        SIM_TORQUE: (["sim Mx", "sim My", "sim Mz"], TORQUE_COLORS, ours[:, 3:]),
-        SIM_DIFF_FORCE: (["dFx", "dFy", "dFz"], FORCE_COLORS, ours[:, :3] - theirs[:, :3]),
-        SIM_DIFF_TORQUE: (["dMx", "dMy", "dMz"], TORQUE_COLORS, ours[:, 3:] - theirs[:, 3:]),
-    }
-    for entity, (names, colors, values) in styles.items():
-        dashed = [tuple(int(c * 0.6) for c in color) for color in colors]
-        rec.log(entity, rr.SeriesLines(names=names, colors=dashed, widths=1.0), static=True)
-        rec.send_columns(entity, indexes=times, columns=rr.Scalars.columns(scalars=values))
-    rec.disconnect()
-    tmp.replace(path)
+    with _recording_file(path, f"{recorded.meta.id}-replay", sim_blueprint()) as rec:
+        log_trial(recorded, rec)
+        n = min(len(recorded), len(simulated))
+        times = _time_columns(recorded, np.arange(n))
+        ours, theirs = simulated.wrench[:n], recorded.wrench[:n]
+        styles = {
+            SIM_FORCE: (["sim Fx", "sim Fy", "sim Fz"], FORCE_COLORS, ours[:, :3]),
+            SIM_TORQUE: (["sim Mx", "sim My", "sim Mz"], TORQUE_COLORS, ours[:, 3:]),
+            SIM_DIFF_FORCE: (["dFx", "dFy", "dFz"], FORCE_COLORS, ours[:, :3] - theirs[:, :3]),
+            SIM_DIFF_TORQUE: (["dMx", "dMy", "dMz"], TORQUE_COLORS, ours[:, 3:] - theirs[:, 3:]),
+        }
+        for entity, (names, colors, values) in styles.items():
+            dashed = [tuple(int(c * 0.6) for c in color) for color in colors]
+            rec.log(entity, rr.SeriesLines(names=names, colors=dashed, widths=1.0), static=True)
+            rec.send_columns(entity, indexes=times, columns=rr.Scalars.columns(scalars=values))
     return path

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 
 from ftlog.schema import Counts, Offset, Source, Trial, TrialMeta
 
@@ -11,6 +12,15 @@ RATE = 100.0  # Hz
 NOISE = (0.5, 0.03)  # FT-150 noise: N, N·m (taken as 3 sigma)
 RESOLUTION = (0.2, 0.02)  # FT-150 resolution: N, N·m
 START_NS = 1_528_000_000_000_000_000  # an absolute start time (2018), for stamp_ns
+
+
+def ft150(wrench: npt.NDArray[np.float64], rng: np.random.Generator) -> npt.NDArray[np.float64]:
+    """Return an (N, 6) wrench as the FT-150 reads it: its noise (as 3 sigma), then its resolution."""
+    sigma = np.array([NOISE[0]] * 3 + [NOISE[1]] * 3) / 3.0
+    resolution = np.array([RESOLUTION[0]] * 3 + [RESOLUTION[1]] * 3)
+    noisy = wrench + rng.normal(0.0, 1.0, wrench.shape) * sigma
+    read: npt.NDArray[np.float64] = np.round(noisy / resolution) * resolution + 0.0  # + 0.0: no -0.0
+    return read
 
 
 def make_trial(
@@ -51,10 +61,7 @@ def make_trial(
     mz = -0.05 * angle / np.deg2rad(10.0) * step
     wrench = np.column_stack([fx, fy, fz, mx, my, mz]) + 0.0
     if noise:
-        sigma = np.array([NOISE[0]] * 3 + [NOISE[1]] * 3) / 3.0
-        wrench += rng.normal(0.0, 1.0, wrench.shape) * sigma
-        resolution = np.array([RESOLUTION[0]] * 3 + [RESOLUTION[1]] * 3)
-        wrench = np.round(wrench / resolution) * resolution + 0.0  # no negative zeros
+        wrench = ft150(wrench, rng)
     height = np.where(touching, 0.0, approach_speed * (tc - t))
     settle = tc + settle_tau * np.log(1.0 / 0.02)
     columns = {

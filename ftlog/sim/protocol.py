@@ -11,7 +11,7 @@ import numpy as np
 
 from ftlog.schema import Counts, Offset, Source, Trial, TrialMeta
 from ftlog.sim.scene import SceneParams, build_xml, peg_bottom
-from ftlog.synthetic import NOISE, RESOLUTION, START_NS
+from ftlog.synthetic import START_NS, ft150
 
 Array = np.ndarray[Any, Any]
 
@@ -138,14 +138,7 @@ def _trial(
     t = np.array(record.t)
     clean = np.array(record.wrench)
     pose = np.array(record.pose)
-    wrench = clean.copy()
-    if protocol.noise:
-        rng = np.random.default_rng(protocol.seed)
-        sigma = np.array([NOISE[0]] * 3 + [NOISE[1]] * 3) / 3.0
-        resolution = np.array([RESOLUTION[0]] * 3 + [RESOLUTION[1]] * 3)
-        wrench = (
-            np.round((wrench + rng.normal(0.0, 1.0, wrench.shape) * sigma) / resolution) * resolution + 0.0
-        )
+    wrench = ft150(clean, np.random.default_rng(protocol.seed)) if protocol.noise else clean
     n = len(t)
     settling = _settling(t, clean[:, 2], protocol.push, contact_time)
     entered = bool(pose[-1, 2] < -scene.depth / 2)
