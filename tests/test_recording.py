@@ -74,7 +74,9 @@ def test_convert_to_rrd_and_view_save(cli, tmp_path):
     assert len(frame(tmp_path / "one.rrd", "/ft/**")) == 400
     run = cli("convert", SAMPLES / "paper", "-o", tmp_path / "ds", "--rrd", tmp_path / "rrd")
     assert run.code == 0, run.err
-    assert len(list((tmp_path / "rrd").glob("*.rrd"))) == 5
+    written = sorted((tmp_path / "rrd").glob("*.rrd"))
+    assert [RrdReader(p).recordings()[0].recording_id for p in written] == [p.stem for p in written]
+    assert [len(frame(p, "/ft/**")) for p in written] == [800] * 5
     run = cli("view", bag, "--save", tmp_path / "view.rrd")
     assert run.code == 0, run.err
     assert RrdReader(tmp_path / "view.rrd").recordings()[0].recording_id == "sim-n4-x+3.0-y+0.0-a+0-s0"
