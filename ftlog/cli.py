@@ -242,7 +242,7 @@ def convert_command(
         rrd_dir.mkdir(parents=True, exist_ok=True)
         dataset = Dataset(report.out)
         for row in report.rows():
-            save_rrd(dataset[row["id"]], rrd_dir / (Path(row["file"]).stem + ".rrd"))
+            save_rrd(dataset[row["id"]], rrd_dir / (str(row["id"]).replace("/", "_") + ".rrd"))
         console.print(f"{len(report.rows())} Rerun recordings written to {rrd_dir}", markup=False)
     return 0 if report.ok else 1
 
