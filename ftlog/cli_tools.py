@@ -30,11 +30,12 @@ from ftlog.export import export
     "fmt",
     required=True,
     type=click.Choice(list(EXPORT_FORMATS)),
-    help="csv (the paper's layout, mm and degrees), rosbag1, rosbag2 (MCAP storage), rosbag2-sqlite3, mcap.",
+    help="csv (the paper's layout, mm and degrees), rosbag1, rosbag2 (MCAP storage), rosbag2-sqlite3, mcap, "
+    "rrd (a Rerun recording with the trial layout).",
 )
 @_input_options
 def export_command(path: Path, out: Path, fmt: str, **kwargs: Any) -> int:  # noqa: ANN401
-    """Write the trials of a dataset or any input as CSV, ROS 1 bags, ROS 2 bags or MCAP files.
+    """Write the trials of a dataset or any input as CSV, ROS 1 or 2 bags, MCAP or Rerun files.
 
     Topics: /ft_sensor/wrench (WrenchStamped), /peg_pose (PoseStamped, relative to the hole) and
     /tf (child frame 'peg'); one file or bag per trial.
@@ -76,6 +77,8 @@ def export_command(path: Path, out: Path, fmt: str, **kwargs: Any) -> int:  # no
 @click.option("--friction", type=float, default=0.3, show_default=True, help="Sliding friction (PLA on PLA).")
 @click.option("--grasp-stiffness", type=float, default=20.0, show_default=True,
               help="Grasp hinge stiffness, N·m/rad: lower tilts the peg more at contact.")  # fmt: skip
+@click.option("--noslip", type=click.IntRange(min=0), default=0, show_default=True,
+              help="MuJoCo no-slip iterations: stop a peg on an edge creeping (steadier, slower).")  # fmt: skip
 @click.option("--to", "formats", multiple=True, type=click.Choice(list(EXPORT_FORMATS)),
               help="Also write the trials in this format, under OUT/FORMAT/ (repeatable).")  # fmt: skip
 @click.option("-j", "--jobs", type=click.IntRange(min=1), default=None, help="Grid: worker processes.")
@@ -96,6 +99,7 @@ def simulate_command(
     chamfer: float,
     friction: float,
     grasp_stiffness: float,
+    noslip: int,
     formats: tuple[str, ...],
     jobs: int | None,
 ) -> int:
@@ -121,6 +125,7 @@ def simulate_command(
         chamfer=chamfer / 1e3,
         friction=friction,
         grasp_stiffness=grasp_stiffness,
+        noslip=noslip,
     )
     protocol = Protocol(duration=duration, noise=not no_noise, seed=seed)
     if grid:

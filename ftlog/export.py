@@ -1,4 +1,4 @@
-"""Trials written back out as other tools read them: the paper's CSV, ROS 1 bags, ROS 2 bags and MCAP."""
+"""Trials written back out as other tools read them: the paper's CSV, ROS 1/2 bags, MCAP and Rerun .rrd."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ from ftlog.schema import POSE, STAMP, TIME, Trial
 WRENCH_TOPIC = "/ft_sensor/wrench"
 POSE_TOPIC = "/peg_pose"
 TF_TOPIC = "/tf"
-FORMATS = ("csv", "rosbag1", "rosbag2", "rosbag2-sqlite3", "mcap")
+FORMATS = ("csv", "rosbag1", "rosbag2", "rosbag2-sqlite3", "mcap", "rrd")
 WRENCH_TYPE = "geometry_msgs/msg/WrenchStamped"
 POSE_TYPE = "geometry_msgs/msg/PoseStamped"
 TF_TYPE = "tf2_msgs/msg/TFMessage"
@@ -42,6 +42,10 @@ def export(trials: Sequence[Trial], out: Path, fmt: str) -> list[Path]:
         elif fmt == "mcap":
             path = out / f"{name}.mcap"
             _atomic(path, lambda p, t=trial: write_mcap(t, p))
+        elif fmt == "rrd":
+            from ftlog.recording import save_rrd  # noqa: PLC0415 - rerun loads only here (atomic itself)
+
+            path = save_rrd(trial, out / f"{name}.rrd")
         else:
             path = out / name
             storage = "sqlite3" if fmt == "rosbag2-sqlite3" else "mcap"

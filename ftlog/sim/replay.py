@@ -41,6 +41,13 @@ def replay(trial: Trial, *, scene: SceneParams | None = None, protocol: Protocol
         shape_sides=trial.meta.shape_sides or 4,
         clearance=trial.meta.clearance if trial.meta.clearance is not None else SceneParams.clearance,
     )
+    reach = params.size / 2 + params.clearance / 2 + params.wall  # the block around the hole
+    farthest = float(np.max(np.hypot(x, y)))
+    if farthest > reach:
+        raise OptionsError(
+            f"{trial.meta.id}: the pose goes {farthest:.3f} m from the hole, past the scene's "
+            f"{reach:.3f} m; replay needs the pose relative to the hole (--hole-pose X,Y,Z,YAW or --hole-frame)"
+        )
     duration = float(t[-1] - t[0]) + 1.0 / (trial.meta.sample_rate or 100.0)
     run = replace(protocol or Protocol(noise=False), duration=duration, rate=trial.meta.sample_rate or 100.0)
     simulated = simulate((x[0], y[0], yaw[0]), scene=params, protocol=run, trial_id=f"{trial.meta.id}-replay",

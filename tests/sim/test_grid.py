@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 from ftlog.converters import read
+from rerun.chunk import RrdReader
 
 from ftlog.dataset import Dataset
 from ftlog.sim import Protocol
@@ -32,7 +33,7 @@ def test_grid_runs_in_parallel_and_resumes(tmp_path):
 
 def test_simulate_command(cli, tmp_path):
     run = cli("simulate", "--shape", "6", "--offset", "1.5,-3", "--angle", "5", "--duration", "0.5",
-              "-o", tmp_path / "ds", "--to", "rosbag1")  # fmt: skip
+              "--noslip", "3", "-o", tmp_path / "ds", "--to", "rosbag1", "--to", "rrd")  # fmt: skip
     assert run.code == 0, run.err
     assert "1 trials simulated" in run.out
     (trial,) = Dataset(tmp_path / "ds")
@@ -40,4 +41,9 @@ def test_simulate_command(cli, tmp_path):
     assert trial.meta.offset.y == pytest.approx(-0.003)
     (bag,) = read(tmp_path / "ds" / "rosbag1" / "sim-n6-x+1.5-y-3.0-a+5-s0.bag")
     assert np.array_equal(bag.wrench, trial.wrench)
+    assert trial.meta.user["scene"]["noslip"] == 3
+    rrd = tmp_path / "ds" / "rrd" / "sim-n6-x+1.5-y-3.0-a+5-s0.rrd"
+    df = RrdReader(rrd).stream().collect().reader(index="sample", contents="/ft/**").to_pandas()
+    forces = np.stack(df["/ft/force:Scalars:scalars"].dropna().to_numpy())
+    assert np.array_equal(forces, trial.wrench[:, :3].astype(forces.dtype))
     assert cli("simulate", "--offset", "1.5", "-o", tmp_path / "x").code == 2
