@@ -2,23 +2,31 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import rerun.blueprint as rrb
 
 from ftlog.errors import OptionsError
 from ftlog.schema import Trial
 
+from .overview import overview_blueprint, shapes_of
+from .sim import sim_blueprint
 from .trial import trial_blueprint
 
-BLUEPRINTS: dict[str, Callable[[Trial | None], rrb.Blueprint]] = {"trial": trial_blueprint}
+# Each layout is fitted to the trials it shows: the trial layout to the first (one recording
+# each), the overview to all of them (one recording comparing them), sim to a replay.
+BLUEPRINTS: dict[str, Callable[[Sequence[Trial]], rrb.Blueprint]] = {
+    "trial": lambda trials: trial_blueprint(trials[0] if trials else None),
+    "overview": lambda trials: overview_blueprint(shapes_of(trials)),
+    "sim": lambda _trials: sim_blueprint(),
+}
 
 
-def get(name: str, trial: Trial | None = None) -> rrb.Blueprint:
-    """Return the blueprint called `name`, fitted to `trial` when given."""
+def get(name: str, trials: Sequence[Trial] = ()) -> rrb.Blueprint:
+    """Return the blueprint called `name`, fitted to `trials` when given."""
     if name not in BLUEPRINTS:
         raise OptionsError(f"unknown blueprint {name!r}; known: {', '.join(sorted(BLUEPRINTS))}")
-    return BLUEPRINTS[name](trial)
+    return BLUEPRINTS[name](trials)
 
 
-__all__ = ["BLUEPRINTS", "get", "trial_blueprint"]
+__all__ = ["BLUEPRINTS", "get", "overview_blueprint", "sim_blueprint", "trial_blueprint"]

@@ -7,6 +7,18 @@ from collections.abc import Sequence
 import rerun.blueprint as rrb
 
 from ftlog.recording import OFFSETS, OVERVIEW, OVERVIEW_CHANNELS
+from ftlog.schema import Trial
+
+
+def shape_key(trial: Trial) -> str:
+    """Return the name of a trial's shape group: n4, n200, or unknown."""
+    return f"n{trial.meta.shape_sides}" if trial.meta.shape_sides else "unknown"
+
+
+def shapes_of(trials: Sequence[Trial]) -> list[str]:
+    """Return the shape groups among trials, by number of sides, unknown last."""
+    shapes = {shape_key(t) for t in trials}
+    return sorted(shapes, key=lambda s: (s == "unknown", int(s[1:]) if s[1:].isdigit() else 0))
 
 
 def overview_blueprint(shapes: Sequence[str]) -> rrb.Blueprint:

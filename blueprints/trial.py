@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import rerun.blueprint as rrb
 
-from ftlog.recording import FORCE, META, PHASE_LANE, TORQUE, WORLD
+from ftlog.recording import CONFIDENCE, FORCE, LABELS, META, PHASE_LANE, PREDICTIONS, TORQUE, WORLD
 from ftlog.schema import PHASE, Trial
 
 
@@ -14,18 +14,18 @@ def trial_blueprint(trial: Trial | None = None) -> rrb.Blueprint:
         rrb.TimeSeriesView(origin=FORCE, name="Force (N)"),
         rrb.TimeSeriesView(origin=TORQUE, name="Torque (N·m)"),
     ]
-    has_states = trial is None or PHASE in trial or bool(trial.meta.labels)
+    has_states = trial is None or PHASE in trial or bool(trial.meta.labels) or bool(trial.meta.predictions)
     if has_states:
-        series.append(
-            rrb.StateTimelineView(
-                origin="/", contents=[PHASE_LANE, "labels/**", "predictions/**"], name="Phases and labels"
-            )
-        )
+        lanes = [PHASE_LANE, f"{LABELS}/**", f"{PREDICTIONS}/**"]
+        name = "Phases, labels and predictions"
+        series.append(rrb.StateTimelineView(origin="/", contents=lanes, name=name))
+    if trial is None or trial.meta.predictions:
+        series.append(rrb.TimeSeriesView(origin=CONFIDENCE, name="Prediction confidence"))
     right: list[rrb.View] = []
     if trial is None or trial.has_pose:
         right.append(rrb.Spatial3DView(origin=WORLD, name="Peg and hole"))
     right.append(rrb.TextDocumentView(origin=META, name="Trial"))
-    left = rrb.Vertical(*series, row_shares=[3, 3, 1][: len(series)])
+    left = rrb.Vertical(*series, row_shares=[3, 3, 1.2, 1][: len(series)])
     return rrb.Blueprint(
         rrb.Horizontal(left, rrb.Vertical(*right, row_shares=[3, 2][: len(right)]), column_shares=[3, 2]),
         rrb.TimePanel(state="collapsed"),

@@ -78,7 +78,7 @@ def export_command(path: Path, out: Path, fmt: str, **kwargs: Any) -> int:  # no
 @click.option("--grasp-stiffness", type=float, default=20.0, show_default=True,
               help="Grasp hinge stiffness, N·m/rad: lower tilts the peg more at contact.")  # fmt: skip
 @click.option("--noslip", type=click.IntRange(min=0), default=0, show_default=True,
-              help="MuJoCo no-slip iterations: stop a peg on an edge creeping (steadier, slower).")  # fmt: skip
+              help="MuJoCo no-slip iterations: a peg on an edge stops creeping (slower).")  # fmt: skip
 @click.option("--to", "formats", multiple=True, type=click.Choice(list(EXPORT_FORMATS)),
               help="Also write the trials in this format, under OUT/FORMAT/ (repeatable).")  # fmt: skip
 @click.option("-j", "--jobs", type=click.IntRange(min=1), default=None, help="Grid: worker processes.")
@@ -163,8 +163,10 @@ def simulate_command(
 @click.option("--bind", default="127.0.0.1", show_default=True, help="Address the web viewer listens on.")
 @click.option("--port", type=click.IntRange(min=1, max=65535), default=9090, show_default=True,
               help="Port of the web viewer page (the data is served on the next port).")  # fmt: skip
-@click.option("--blueprint", default="trial", show_default=True,
-              help="trial: one recording per trial; overview: one recording comparing them all.")  # fmt: skip
+@click.option("--blueprint", type=click.Choice(["trial", "overview", "sim"]), default=None,
+              help="The layout: trial (the default; one recording per trial), overview (one recording "
+              "comparing them all), sim (recorded against simulated F/T, as replay writes). Given with "
+              ".rrd files, it replaces their own layout.")  # fmt: skip
 @_input_options
 def view_command(
     paths: tuple[Path, ...],
@@ -173,7 +175,7 @@ def view_command(
     web: bool,
     bind: str,
     port: int,
-    blueprint: str,
+    blueprint: str | None,
     **kwargs: Any,  # noqa: ANN401 - the shared input options
 ) -> int:
     """Look at trials in Rerun: .rrd files as they are, anything else converted on the fly.
@@ -182,46 +184,36 @@ def view_command(
     viewer on --bind (127.0.0.1 unless told) and prints its address.
     """
     format_, options, spec = _reader_args(kwargs)
-    from ftlog.recording import (  # noqa: PLC0415 - rerun loads only here
-        APPLICATION,
-        overview_of,
-        rerun_binary,
-        save_overview,
-        save_rrd,
-        save_rrds,
-    )
+    from ftlog.blueprints import get  # noqa: PLC0415 - rerun loads only here
+    from ftlog.recording import APPLICATION, rerun_binary, save_overview, save_rrd, save_rrds  # noqa: PLC0415
 
     recordings = [p for p in paths if p.suffix == ".rrd"]
     others = [p for p in paths if p.suffix != ".rrd"]
     trials = _read_all(others, format_, options, spec) if others else []
-    if blueprint not in ("trial", "overview"):
-        raise OptionsError(f"unknown blueprint {blueprint!r}; known: overview, trial")
+    layout = blueprint or "trial"
     if save_blueprint is not None:
-        from ftlog.blueprints import get  # noqa: PLC0415 - rerun loads only here
-
-        first = trials[0] if trials else None
-        layout = get("trial", first) if blueprint == "trial" else overview_of(trials)
-        layout.save(APPLICATION, save_blueprint)
-        console.print(f"the {blueprint} layout written to {save_blueprint}", markup=False)
+        get(layout, trials).save(APPLICATION, save_blueprint)
+        console.print(f"the {layout} layout written to {save_blueprint}", markup=False)
         return 0
-    if blueprint == "overview" and not trials:
+    if layout == "overview" and not trials:
         raise OptionsError("--blueprint overview compares the trials of inputs that are not .rrd files")
     if save is not None:
         if recordings or not trials:
             raise OptionsError("--save writes the trials of inputs that are not .rrd files")
-        if blueprint == "overview":
+        if layout == "overview":
             save_overview(trials, save)
         else:
-            save_rrds(trials, save, blueprint=blueprint)
+            save_rrds(trials, save, blueprint=layout)
         console.print(f"{len(trials)} trials written to {save}", markup=False)
         return 0
     folder = Path(tempfile.mkdtemp(prefix="ftlog-view-"))
-    if blueprint == "overview":
+    if layout == "overview":
         recordings.append(save_overview(trials, folder / "overview.rrd"))
     else:
-        recordings += [
-            save_rrd(t, folder / f"{i:04d}.rrd", blueprint=blueprint) for i, t in enumerate(trials)
-        ]
+        recordings += [save_rrd(t, folder / f"{i:04d}.rrd", blueprint=layout) for i, t in enumerate(trials)]
+        if blueprint is not None and len(recordings) > len(trials):  # .rrd files take the chosen layout
+            get(layout, trials).save(APPLICATION, folder / "layout.rbl")
+            recordings.append(folder / "layout.rbl")
     viewer = rerun_binary()
     if not web and (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         return _run_viewer([viewer, *map(str, recordings)])

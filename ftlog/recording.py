@@ -23,12 +23,15 @@ from ftlog.sim.scene import SceneParams, peg_outline, wall_boxes
 APPLICATION = "ftlog"
 __all__ = [
     "APPLICATION",
+    "CONFIDENCE",
     "FORCE",
+    "LABELS",
     "META",
     "OFFSETS",
     "OVERVIEW",
     "OVERVIEW_CHANNELS",
     "PHASE_LANE",
+    "PREDICTIONS",
     "SIM_DIFF_FORCE",
     "SIM_DIFF_TORQUE",
     "SIM_FORCE",
@@ -36,7 +39,6 @@ __all__ = [
     "TORQUE",
     "WORLD",
     "log_trial",
-    "overview_of",
     "rerun_binary",
     "save_overview",
     "save_replay",
@@ -55,6 +57,7 @@ WRENCH_ARROW = "world/peg/wrench"
 PHASE_LANE = "phase"
 LABELS = "labels"
 PREDICTIONS = "predictions"
+CONFIDENCE = "confidence"
 META = "meta"
 # Distinct colours that read on the viewer's dark background: x red, y green, z blue, lighter for moments.
 FORCE_COLORS = [(230, 80, 80), (90, 200, 90), (80, 140, 240)]
@@ -187,6 +190,19 @@ def _log_states(rec: rr.RecordingStream, trial: Trial) -> None:
             indexes=_time_columns(trial, first),
             columns=rr.StateChange.columns(state=[str(value)]),
         )
+    for task, predictions in sorted(trial.meta.predictions.items()):
+        if not predictions:
+            continue
+        # Each prediction lands on the first sample at or after its time (its window's end).
+        when = np.array([float(p.get("time", trial[TIME][0])) for p in predictions])
+        rows = np.minimum(np.searchsorted(np.asarray(trial[TIME]), when), len(trial) - 1)
+        index = _time_columns(trial, rows)
+        states = [str(p["label"]) for p in predictions]
+        rec.send_columns(f"{PREDICTIONS}/{task}", indexes=index, columns=rr.StateChange.columns(state=states))
+        confidence = [float(p.get("confidence", np.nan)) for p in predictions]
+        rec.log(f"{CONFIDENCE}/{task}", rr.SeriesPoints(names=[task], marker_sizes=4.0), static=True)
+        scalars = rr.Scalars.columns(scalars=confidence)
+        rec.send_columns(f"{CONFIDENCE}/{task}", indexes=index, columns=scalars)
 
 
 def _offset_text(offset: Offset | None) -> str:
@@ -211,6 +227,14 @@ def _markdown(trial: Trial) -> str:
     lines += [f"- **{k}**: {v}" for k, v in facts.items()]
     if meta.labels:
         lines += ["", "## Labels", *[f"- **{k}**: {v}" for k, v in meta.labels.items()]]
+    if meta.predictions:
+        lines += ["", "## Predictions"]
+        for task, made in meta.predictions.items():
+            last = made[-1] if made else {}
+            confidence = float(last.get("confidence", float("nan")))
+            model = last.get("model", "model")
+            label = last.get("label", "-")
+            lines.append(f"- **{task}**: {label} ({confidence:.2f}, {model}; {len(made)} made)")
     counts = meta.counts
     lines += ["", "## Counts", f"- read: {counts.read}"]
     lines += [f"- written: {counts.written}, merged: {counts.merged}", f"- dropped: {counts.dropped or 0}"]
@@ -259,7 +283,7 @@ def save_rrd(trial: Trial, path: Path, *, blueprint: str = "trial") -> Path:
     """Write one trial as an .rrd recording with its default blueprint, atomically."""
     from ftlog.blueprints import get  # noqa: PLC0415 - blueprints import this module's constants
 
-    with _recording_file(path, trial.meta.id, get(blueprint, trial)) as rec:
+    with _recording_file(path, trial.meta.id, get(blueprint, [trial])) as rec:
         log_trial(trial, rec)
     return path
 
@@ -327,23 +351,16 @@ def _onset(trial: Trial) -> float:
     return 0.0
 
 
-def overview_of(trials: Sequence[Trial]) -> Any:  # noqa: ANN401 - an rrb.Blueprint
-    """Return the overview layout for some trials (one tab per shape among them)."""
-    from ftlog.blueprints.overview import overview_blueprint  # noqa: PLC0415 - blueprints import this module
-
-    shapes = {f"n{t.meta.shape_sides}" if t.meta.shape_sides else "unknown" for t in trials}
-    return overview_blueprint(
-        sorted(shapes, key=lambda s: (s == "unknown", int(s[1:]) if s[1:].isdigit() else 0))
-    )
-
-
 def save_overview(trials: Sequence[Trial], path: Path, *, name: str = "overview") -> Path:
     """Write one recording that compares trials: channels overlaid per shape, offsets as points."""
-    with _recording_file(path, name, overview_of(trials)) as rec:
+    from ftlog.blueprints import get  # noqa: PLC0415 - blueprints import this module
+    from ftlog.blueprints.overview import shape_key  # noqa: PLC0415
+
+    with _recording_file(path, name, get("overview", trials)) as rec:
         labels = sorted({str(t.meta.labels.get("t1", "")) for t in trials})
         points, colors, texts = [], [], []
         for trial in trials:
-            shape = f"n{trial.meta.shape_sides}" if trial.meta.shape_sides else "unknown"
+            shape = shape_key(trial)
             ns = np.round((np.asarray(trial[TIME]) - _onset(trial)) * 1e9).astype(np.int64)
             index = [rr.TimeColumn("time", duration=ns.astype("timedelta64[ns]"))]
             for channel in OVERVIEW_CHANNELS:
@@ -367,9 +384,9 @@ SIM_DIFF_TORQUE = "sim/difference/torque"
 
 def save_replay(recorded: Trial, simulated: Trial, path: Path) -> Path:
     """Write a recorded trial with its simulated replay beside it, and their difference."""
-    from ftlog.blueprints.sim import sim_blueprint  # noqa: PLC0415 - blueprints import this module
+    from ftlog.blueprints import get  # noqa: PLC0415 - blueprints import this module
 
-    with _recording_file(path, f"{recorded.meta.id}-replay", sim_blueprint()) as rec:
+    with _recording_file(path, f"{recorded.meta.id}-replay", get("sim", [recorded])) as rec:
         log_trial(recorded, rec)
         n = min(len(recorded), len(simulated))
         times = _time_columns(recorded, np.arange(n))

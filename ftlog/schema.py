@@ -101,6 +101,8 @@ class TrialMeta:
     counts: Counts = field(default_factory=Counts)
     phase_boundaries: dict[str, float] = field(default_factory=dict)
     labels: dict[str, Any] = field(default_factory=dict)
+    # Classifier outputs per task, in time order: {"t1": [{"time", "label", "confidence", "model"}, …]}
+    predictions: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
     user: dict[str, Any] = field(default_factory=dict)
     schema_version: int = SCHEMA_VERSION
 

@@ -28,6 +28,10 @@ def test_trial_with_pose_phases_and_labels(tmp_path):
     phase[60:90], phase[90:] = 1, 2
     trial = trial.with_columns(phase=phase)
     trial.meta.labels["t1"] = "move left"
+    trial.meta.predictions["t1"] = [
+        {"time": 0.5, "label": "move right", "confidence": 0.55, "model": "mlp"},
+        {"time": 1.504, "label": "move left", "confidence": 0.9, "model": "mlp"},
+    ]
     path = save_rrd(trial, tmp_path / "t.rrd")
     reader = RrdReader(path)
     (recording,) = reader.recordings()
@@ -54,6 +58,11 @@ def test_trial_with_pose_phases_and_labels(tmp_path):
     assert set(expected) <= set(everything.columns)
     states = everything["/phase:StateChange:state"].dropna()
     assert [s[0] for s in states] == ["0", "1", "2"]  # one row per change
+    lanes = ["time", "/predictions/t1:StateChange:state", "/confidence/t1:Scalars:scalars"]
+    predicted = everything[lanes].dropna()
+    assert [s[0] for s in predicted["/predictions/t1:StateChange:state"]] == ["move right", "move left"]
+    assert [float(c[0]) for c in predicted["/confidence/t1:Scalars:scalars"]] == [0.55, 0.9]
+    assert list(predicted["time"].dt.total_seconds()) == [0.5, 1.51]  # on the first sample at or after
     peg = np.stack([row[0] for row in everything["/world/peg:Transform3D:translation"].dropna()])
     assert np.allclose(peg[:, 0], 0.003)  # stored as float32 by Rerun
 

@@ -46,7 +46,8 @@ def replay(trial: Trial, *, scene: SceneParams | None = None, protocol: Protocol
     if farthest > reach:
         raise OptionsError(
             f"{trial.meta.id}: the pose goes {farthest:.3f} m from the hole, past the scene's "
-            f"{reach:.3f} m; replay needs the pose relative to the hole (--hole-pose X,Y,Z,YAW or --hole-frame)"
+            f"{reach:.3f} m; replay needs the pose relative to the hole "
+            "(--hole-pose X,Y,Z,YAW or --hole-frame)"
         )
     duration = float(t[-1] - t[0]) + 1.0 / (trial.meta.sample_rate or 100.0)
     run = replace(protocol or Protocol(noise=False), duration=duration, rate=trial.meta.sample_rate or 100.0)

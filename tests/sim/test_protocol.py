@@ -104,5 +104,6 @@ def test_hybrid_replay_of_a_recorded_trial(tmp_path, cli):
 def test_replay_refuses_a_real_pose_that_is_not_relative_to_a_hole(realdata, cli, tmp_path):
     run = cli("replay", realdata / "ros1" / "Test_metal_1.bag", "-o", tmp_path / "replay.rrd")
     assert run.code != 0
-    assert "0.241 m from the hole" in run.err and "--hole-pose" in run.err
+    assert "0.241 m from the hole" in run.err
+    assert "--hole-pose" in run.err
     assert not (tmp_path / "replay.rrd").exists()
