@@ -8,26 +8,43 @@ from ftlog.recording import CONFIDENCE, FORCE, LABELS, META, PHASE_LANE, PREDICT
 from ftlog.schema import PHASE, Trial
 
 
+def _lane_count(trial: Trial | None) -> int:
+    """Return how many state lanes a trial has (room for four when the trial is not known)."""
+    if trial is None:
+        return 4
+    return int(PHASE in trial) + len(trial.meta.labels) + len(trial.meta.predictions)
+
+
 def trial_blueprint(trial: Trial | None = None) -> rrb.Blueprint:
     """Return the layout of one trial; views for what the trial lacks (pose, phases) are left out."""
-    series: list[rrb.View] = [
+    left: list[rrb.View] = [
         rrb.TimeSeriesView(origin=FORCE, name="Force (N)"),
         rrb.TimeSeriesView(origin=TORQUE, name="Torque (N·m)"),
     ]
-    has_states = trial is None or PHASE in trial or bool(trial.meta.labels) or bool(trial.meta.predictions)
-    if has_states:
-        lanes = [PHASE_LANE, f"{LABELS}/**", f"{PREDICTIONS}/**"]
+    left_shares = [3.0, 3.0]
+    lanes = _lane_count(trial)
+    if lanes:
+        contents = [PHASE_LANE, f"{LABELS}/**", f"{PREDICTIONS}/**"]
         name = "Phases, labels and predictions"
-        series.append(rrb.StateTimelineView(origin="/", contents=lanes, name=name))
-    if trial is None or trial.meta.predictions:
-        series.append(rrb.TimeSeriesView(origin=CONFIDENCE, name="Prediction confidence"))
+        left.append(rrb.StateTimelineView(origin="/", contents=contents, name=name))
+        left_shares.append(max(1.2, 0.6 * lanes))  # every lane readable without scrolling
     right: list[rrb.View] = []
+    right_shares: list[float] = []
     if trial is None or trial.has_pose:
         right.append(rrb.Spatial3DView(origin=WORLD, name="Peg and hole"))
+        right_shares.append(3.0)
+    if trial is None or trial.meta.predictions:
+        axis = rrb.ScalarAxis(range=(0.0, 1.05), zoom_lock=True)
+        right.append(rrb.TimeSeriesView(origin=CONFIDENCE, name="Prediction confidence", axis_y=axis))
+        right_shares.append(1.3)
     right.append(rrb.TextDocumentView(origin=META, name="Trial"))
-    left = rrb.Vertical(*series, row_shares=[3, 3, 1.2, 1][: len(series)])
+    right_shares.append(2.0)
     return rrb.Blueprint(
-        rrb.Horizontal(left, rrb.Vertical(*right, row_shares=[3, 2][: len(right)]), column_shares=[3, 2]),
+        rrb.Horizontal(
+            rrb.Vertical(*left, row_shares=left_shares),
+            rrb.Vertical(*right, row_shares=right_shares),
+            column_shares=[3, 2],
+        ),
         rrb.TimePanel(state="collapsed"),
         collapse_panels=True,
     )

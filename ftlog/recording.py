@@ -199,10 +199,13 @@ def _log_states(rec: rr.RecordingStream, trial: Trial) -> None:
         index = _time_columns(trial, rows)
         states = [str(p["label"]) for p in predictions]
         rec.send_columns(f"{PREDICTIONS}/{task}", indexes=index, columns=rr.StateChange.columns(state=states))
-        confidence = [float(p.get("confidence", np.nan)) for p in predictions]
-        rec.log(f"{CONFIDENCE}/{task}", rr.SeriesPoints(names=[task], marker_sizes=4.0), static=True)
-        scalars = rr.Scalars.columns(scalars=confidence)
-        rec.send_columns(f"{CONFIDENCE}/{task}", indexes=index, columns=scalars)
+        # The confidence holds until the next prediction (or the trial's end): a staircase.
+        confidence = np.array([float(p.get("confidence", np.nan)) for p in predictions])
+        ends = np.maximum(np.r_[rows[1:] - 1, len(trial) - 1], rows)
+        steps = np.column_stack([rows, ends]).ravel()
+        rec.log(f"{CONFIDENCE}/{task}", rr.SeriesLines(names=[task], widths=2.0), static=True)
+        scalars = rr.Scalars.columns(scalars=np.repeat(confidence, 2))
+        rec.send_columns(f"{CONFIDENCE}/{task}", indexes=_time_columns(trial, steps), columns=scalars)
 
 
 def _offset_text(offset: Offset | None) -> str:
