@@ -10,7 +10,7 @@ from ftlog.export import FORMATS, export
 from ftlog.synthetic import make_trial
 
 
-@pytest.mark.parametrize("fmt", FORMATS)
+@pytest.mark.parametrize("fmt", [f for f in FORMATS if f != "rrd"])  # .rrd: read back in test_recording
 def test_round_trip_through_every_format(tmp_path, fmt):
     trial = make_trial(shape_sides=5, offset=(0.003, -0.0015, 0.2), seed=4, duration=2.0)
     (path,) = export([trial], tmp_path / "out", fmt)

@@ -173,3 +173,11 @@ def test_layouts_saved_as_blueprint_files(cli, tmp_path):
         assert reader.recordings() == []
         (blueprint,) = reader.blueprints()
         assert blueprint.application_id == "ftlog"
+
+
+def test_export_to_rrd(cli, tmp_path):
+    run = cli("export", SAMPLES / "paper", "--to", "rrd", "-o", tmp_path / "rrd")
+    assert run.code == 0, run.err
+    written = sorted((tmp_path / "rrd").glob("*.rrd"))
+    assert len(written) == 5
+    assert [len(frame(p, "/ft/**")) for p in written] == [800] * 5
