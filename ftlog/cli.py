@@ -413,5 +413,5 @@ def run() -> None:
 
 __all__ = ["app", "main", "run"]
 
-# The other commands live in their own module; importing it registers them on `app`.
-from ftlog import cli_tools  # noqa: E402, F401
+# The other commands live in their own modules; importing them registers them on `app`.
+from ftlog import cli_segment, cli_tools  # noqa: E402, F401

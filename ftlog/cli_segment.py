@@ -1,0 +1,223 @@
+"""The `ftlog segment` command: batch phase segmentation with a CI gate (checks, baseline, JUnit)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import click
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from ftlog.cli import _input_options, _reader_args, app, console, err
+from ftlog.dataset import Dataset
+from ftlog.errors import OptionsError
+from ftlog.gate import check, compare, read_table, write_junit, write_table
+from ftlog.meta import parse_pairs
+from ftlog.schema import Trial
+from ftlog.segment import METHODS, STATUSES
+from ftlog.segment_batch import Settings, UnitResult, run, units_of
+from ftlog.units import parse_quantity
+
+TABLE_LIMIT = 40  # rows printed before the table is cut to the trials with problems
+
+
+def _params(pairs: tuple[str, ...]) -> dict[str, Any]:
+    """Parse --param KEY=VALUE,… into numbers (or booleans)."""
+    params: dict[str, Any] = {}
+    for key, value in parse_pairs(pairs, "--param").items():
+        text = str(value).strip().lower()
+        if text in ("true", "false"):
+            params[key] = text == "true"
+            continue
+        try:
+            params[key] = int(text) if text.lstrip("+-").isdigit() else float(text)
+        except ValueError:
+            raise OptionsError(f"--param {key}={value}: the value must be a number") from None
+    return params
+
+
+@app.command("segment")
+@click.argument("inputs", nargs=-1, required=True, type=click.Path(exists=True, path_type=Path))
+@click.option(
+    "--method",
+    type=click.Choice(list(METHODS)),
+    default="threshold",
+    show_default=True,
+    help="threshold: noise floor, hysteresis, rolling spread and slope; ruptures: change points.",
+)
+@click.option(
+    "--param",
+    "param_pairs",
+    multiple=True,
+    metavar="KEY=VALUE,…",
+    help="A segmenter parameter, e.g. --param k_on=8,settle_band=0.5 (see the README).",
+)
+@click.option("--tare", is_flag=True, help="Subtract the pre-contact mean force (for untared data).")
+@click.option(
+    "--out",
+    "table",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Write the phases of every trial to this .csv, .json or .parquet table.",
+)
+@click.option(
+    "--dataset",
+    "dataset_out",
+    type=click.Path(file_okay=False, path_type=Path),
+    help="Write the segmented trials (phase column, boundaries) into this dataset folder.",
+)
+@click.option(
+    "--rrd",
+    "rrd_dir",
+    type=click.Path(file_okay=False, path_type=Path),
+    help="Write each segmented trial as a Rerun recording DIR/ID.rrd (with the phase lane).",
+)
+@click.option("--align", is_flag=True, help="Re-time the written trials so that t = 0 at contact onset.")
+@click.option(
+    "--check",
+    "do_check",
+    is_flag=True,
+    help="Exit 1 if a trial has no contact, never settles, phases out of order or low confidence.",
+)
+@click.option(
+    "--min-confidence",
+    type=click.FloatRange(0, 1),
+    default=0.5,
+    show_default=True,
+    help="The confidence under which --check fails a trial.",
+)
+@click.option(
+    "--baseline",
+    type=click.Path(exists=True, dir_okay=False, path_type=Path),
+    help="A phase table (from --out) to compare with: exit 1 on drift beyond --tolerance.",
+)
+@click.option(
+    "--tolerance",
+    default="0.02s",
+    show_default=True,
+    metavar="TIME",
+    help="Largest boundary drift from --baseline (s unless given: 20ms).",
+)
+@click.option(
+    "--junit",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Write a JUnit XML report, one test case per trial.",
+)
+@click.option(
+    "-j", "--jobs", type=click.IntRange(min=1), default=None, help="Worker processes (default: one per core)."
+)
+@click.option("-v", "--verbose", is_flag=True, help="Print every trial, not only those with problems.")
+@_input_options
+def segment_command(
+    inputs: tuple[Path, ...],
+    method: str,
+    param_pairs: tuple[str, ...],
+    tare: bool,
+    table: Path | None,
+    dataset_out: Path | None,
+    rrd_dir: Path | None,
+    align: bool,
+    do_check: bool,
+    min_confidence: float,
+    baseline: Path | None,
+    tolerance: str,
+    junit: Path | None,
+    jobs: int | None,
+    verbose: bool,
+    **kwargs: Any,  # noqa: ANN401 - the shared input options
+) -> int:
+    """Find the contact phases (non-contact, transient, steady) of every trial, from F/T alone.
+
+    Inputs are dataset folders, files or folders of files; they are segmented in parallel and
+    reported in input order. --check, --baseline and --junit make it a CI gate.
+    """
+    format_, options, spec = _reader_args(kwargs)
+    params = {**_params(param_pairs), **({"tare": True} if tare else {})}
+    try:
+        tol = parse_quantity(tolerance, "time")
+    except Exception as exc:  # noqa: BLE001 - any parse failure is a bad option value
+        raise OptionsError(f"--tolerance {tolerance!r}: {exc}") from None
+    base = read_table(baseline) if baseline is not None else None
+    for path in (table, junit):
+        if path is not None and path.exists() and path.is_dir():
+            raise OptionsError(f"{path} is a folder; give a file name")
+    units, skipped = units_of(inputs, format_=format_, options=options, meta=spec)
+    if not units:
+        raise OptionsError(
+            "no inputs to segment" + (f" ({len(skipped)} files passed over)" if skipped else "")
+        )
+    keep = dataset_out is not None or rrd_dir is not None
+    settings = Settings(method=method, params=params, keep=keep, align=align)
+    from ftlog.segment import segmenter  # noqa: PLC0415
+
+    segmenter(method, **params)  # refuse unknown parameters before any worker starts
+    progress = Progress(
+        TextColumn("segmenting"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=err,
+        transient=True,
+        disable=not err.is_terminal,
+    )
+    with progress:
+        task = progress.add_task("segmenting", total=len(units))
+        workers = jobs or min(len(units), os.cpu_count() or 1)
+        advance = lambda _: progress.update(task, advance=1)  # noqa: E731
+        results: list[UnitResult] = list(run(units, settings, jobs=workers, on_done=advance))
+    rows = [row for r in results for row in r.rows]
+    failed = [r for r in results if r.error]
+    for r in failed:
+        err.print(f"ftlog: error: {str(r.error).splitlines()[0]}", markup=False)
+    verdicts = []
+    for row in rows:
+        problems = check(row, min_confidence=min_confidence) if do_check else []
+        if base is not None:
+            problems += compare(row, base.get(str(row["trial"])), tolerance=tol)
+        verdicts.append((row, problems))
+    missing = sorted(set(base) - {str(r["trial"]) for r in rows}) if base is not None else []
+    new = sorted({str(r["trial"]) for r in rows} - set(base)) if base is not None else []
+    if table is not None:
+        write_table(rows, table)
+    trials: list[Trial] = [t for r in results for t in r.trials]
+    if dataset_out is not None:
+        Dataset.create(dataset_out).write(trials)
+    if rrd_dir is not None:
+        from ftlog.recording import save_rrd  # noqa: PLC0415 - rerun loads only when needed
+
+        rrd_dir.mkdir(parents=True, exist_ok=True)
+        for trial in trials:
+            save_rrd(trial, rrd_dir / (trial.meta.id.replace("/", "_") + ".rrd"))
+    if junit is not None:
+        write_junit(verdicts, junit, name="ftlog segment")
+    _print_summary(verdicts, verbose=verbose)
+    for trial_id in missing:
+        err.print(f"ftlog: error: {trial_id}: in the baseline but not among the inputs", markup=False)
+    if new:
+        console.print(f"note: {len(new)} trials not in the baseline: {', '.join(new[:5])}", markup=False)
+    if table is not None:
+        console.print(f"phases of {len(rows)} trials written to {table}", markup=False)
+    if dataset_out is not None:
+        console.print(f"{len(trials)} segmented trials written to {dataset_out}", markup=False)
+    if rrd_dir is not None:
+        console.print(f"{len(trials)} Rerun recordings written to {rrd_dir}", markup=False)
+    bad = sum(1 for _, problems in verdicts if problems)
+    return 1 if failed or bad or missing else 0
+
+
+def _print_summary(verdicts: list[tuple[dict[str, Any], list[str]]], *, verbose: bool) -> None:
+    """Print a table of the trials (only those with problems when there are many) and the counts."""
+    shown = [v for v in verdicts if verbose or len(verdicts) <= TABLE_LIMIT or v[1]]
+    table = Table("trial", "status", "contact s", "settled s", "loss s", "confidence", "problems")
+    for row, problems in shown:
+        cells = [f"{row[k]:.3f}" if row[k] is not None else "-" for k in ("contact", "settled", "loss")]
+        table.add_row(
+            str(row["trial"]), row["status"], *cells, f"{row['confidence']:.2f}", "; ".join(problems)
+        )
+    if shown:
+        console.print(table)
+    counts = {s: sum(1 for row, _ in verdicts if row["status"] == s) for s in STATUSES}
+    summary = ", ".join(f"{n} {s}" for s, n in counts.items() if n)
+    bad = sum(1 for _, problems in verdicts if problems)
+    console.print(f"{len(verdicts)} trials: {summary}; {bad} with problems", markup=False)

@@ -1,0 +1,137 @@
+"""The CI gate of segmentation: phase tables on disk, checks, drift against a baseline, JUnit reports."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from collections.abc import Mapping, Sequence
+from itertools import pairwise
+from pathlib import Path
+from typing import Any
+from xml.etree import ElementTree as ET
+
+import pandas as pd
+
+from ftlog.errors import OptionsError
+from ftlog.segment import BOUNDARIES, OK
+
+TABLE_SUFFIXES = (".csv", ".json", ".parquet")
+COLUMNS = ("trial", "method", "status", *BOUNDARIES, "confidence", "noise")
+
+
+def _atomic_target(path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, name = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    os.close(handle)
+    return Path(name)
+
+
+def write_table(rows: Sequence[Mapping[str, Any]], path: Path) -> Path:
+    """Write segmentation rows as CSV, JSON (a list of objects) or Parquet, by the suffix; atomically."""
+    if path.suffix not in TABLE_SUFFIXES:
+        raise OptionsError(f"{path}: the phase table must end in {', '.join(TABLE_SUFFIXES)}")
+    frame = pd.DataFrame(list(rows), columns=list(COLUMNS))
+    tmp = _atomic_target(path)
+    try:
+        if path.suffix == ".csv":
+            frame.to_csv(tmp, index=False)
+        elif path.suffix == ".json":
+            records = frame.astype(object).where(frame.notna(), None).to_dict("records")
+            tmp.write_text(json.dumps(records, indent=1))
+        else:
+            frame.to_parquet(tmp, index=False)
+        tmp.replace(path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path
+
+
+def read_table(path: Path) -> dict[str, dict[str, Any]]:
+    """Read a phase table written by `write_table` (or by hand: trial, contact, settled, loss)."""
+    if path.suffix not in TABLE_SUFFIXES:
+        raise OptionsError(f"{path}: a baseline must be a .csv, .json or .parquet phase table")
+    try:
+        if path.suffix == ".csv":
+            frame = pd.read_csv(path)
+        elif path.suffix == ".json":
+            frame = pd.DataFrame(json.loads(path.read_text()))
+        else:
+            frame = pd.read_parquet(path)
+    except (OSError, ValueError) as exc:
+        raise OptionsError(f"{path}: cannot read the baseline ({exc})") from None
+    if "trial" not in frame.columns:
+        raise OptionsError(
+            f"{path}: the baseline has no 'trial' column (columns: {', '.join(frame.columns)})"
+        )
+    table: dict[str, dict[str, Any]] = {}
+    for record in frame.to_dict("records"):
+        row = {str(k): (None if isinstance(v, float) and math.isnan(v) else v) for k, v in record.items()}
+        table[str(row["trial"])] = row
+    return table
+
+
+def check(row: Mapping[str, Any], *, min_confidence: float) -> list[str]:
+    """Return what is wrong with one trial's phases: no contact, phases out of order, low confidence."""
+    problems = []
+    if row["status"] != OK:
+        problems.append(f"status {row['status']}")
+    times = [row[name] for name in BOUNDARIES if row.get(name) is not None]
+    if any(b <= a for a, b in pairwise(times)):
+        found = ", ".join(f"{name} {row[name]:.3f} s" for name in BOUNDARIES if row.get(name) is not None)
+        problems.append(f"phases out of order ({found})")
+    if row["confidence"] < min_confidence:
+        problems.append(f"confidence {row['confidence']:.2f} < {min_confidence:.2f}")
+    return problems
+
+
+def compare(row: Mapping[str, Any], base: Mapping[str, Any] | None, *, tolerance: float) -> list[str]:
+    """Return how a trial's boundaries drifted from its baseline row, beyond `tolerance` seconds."""
+    if base is None:
+        return []
+    problems = []
+    if "status" in base and base["status"] is not None and base["status"] != row["status"]:
+        problems.append(f"status {row['status']}, baseline {base['status']}")
+    for name in BOUNDARIES:
+        now, then = row.get(name), base.get(name)
+        if now is None and then is None:
+            continue
+        if now is None or then is None:
+            problems.append(f"{name} {_fmt(now)}, baseline {_fmt(then)}")
+        elif abs(now - float(then)) > tolerance:
+            problems.append(
+                f"{name} drifted {now - float(then):+.3f} s ({float(then):.3f} -> {now:.3f} s; "
+                f"tolerance {tolerance:.3f} s)"
+            )
+    return problems
+
+
+def _fmt(value: float | None) -> str:
+    return "none" if value is None else f"{value:.3f} s"
+
+
+def write_junit(results: Sequence[tuple[Mapping[str, Any], list[str]]], path: Path, *, name: str) -> Path:
+    """Write one JUnit test case per trial (a failure lists its problems), atomically."""
+    failures = sum(1 for _, problems in results if problems)
+    suite = ET.Element("testsuite", name=name, tests=str(len(results)), failures=str(failures), errors="0")
+    for row, problems in results:
+        case = ET.SubElement(suite, "testcase", classname=name, name=str(row["trial"]))
+        boundaries = ", ".join(f"{k}={_fmt(row.get(k))}" for k in BOUNDARIES)
+        ET.SubElement(
+            case, "system-out"
+        ).text = f"{row['status']}; {boundaries}; confidence {row['confidence']:.2f}"
+        if problems:
+            ET.SubElement(case, "failure", message="; ".join(problems)).text = "\n".join(problems)
+    tmp = _atomic_target(path)
+    try:
+        root = ET.Element("testsuites")
+        root.append(suite)
+        ET.ElementTree(root).write(tmp, encoding="utf-8", xml_declaration=True)
+        tmp.replace(path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path
+
+
+__all__ = ["TABLE_SUFFIXES", "check", "compare", "read_table", "write_junit", "write_table"]

@@ -1,0 +1,122 @@
+"""Batch segmentation: inputs split into units of work, segmented in parallel processes, in input order."""
+
+from __future__ import annotations
+
+import traceback
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ftlog.batch import pair_pose_files, read_trials, walk
+from ftlog.dataset import Dataset, read_trial
+from ftlog.errors import FtlogError
+from ftlog.meta import MetaSpec
+from ftlog.schema import Trial
+from ftlog.segment import align, apply, segmenter
+
+
+@dataclass(frozen=True)
+class Unit:
+    """One thing a worker reads: a trial file of a dataset, or an input file or bag."""
+
+    path: Path
+    in_dataset: bool
+    format: str | None = None
+    options: Mapping[str, Any] = field(default_factory=dict)
+    meta: MetaSpec | None = None
+
+
+@dataclass(frozen=True)
+class Settings:
+    """How to segment, and what to keep of the segmented trials."""
+
+    method: str = "threshold"
+    params: Mapping[str, Any] = field(default_factory=dict)
+    keep: bool = False  # return the segmented trials (to write them)
+    align: bool = False
+
+
+@dataclass
+class UnitResult:
+    """What came of one unit: a table row per trial (and the trials when kept), or an error."""
+
+    path: str
+    rows: list[dict[str, Any]] = field(default_factory=list)
+    trials: list[Trial] = field(default_factory=list)
+    error: str | None = None
+
+
+def units_of(
+    paths: Iterable[Path], *, format_: str | None = None, options: Mapping[str, Any] | None = None,
+    meta: MetaSpec | None = None,
+) -> tuple[list[Unit], list[str]]:  # fmt: skip
+    """Return the units of some inputs (datasets split per trial), and what was passed over."""
+    units: list[Unit] = []
+    skipped: list[str] = []
+    for path in paths:
+        if Dataset.is_dataset(path):
+            files = Dataset(path).index().column("file").to_pylist()
+            units += [Unit(path / str(f), in_dataset=True) for f in files]
+            continue
+        found, passed = walk([path])
+        skipped += passed
+        given = dict(options or {})
+        pairs: dict[Path, Path] = {}
+        if given.get("pose_file") is None and format_ in (None, "csv"):  # as convert pairs them
+            found, pairs = pair_pose_files(found)
+        for one in found:
+            with_pose = {**given, "pose_file": pairs[one]} if one in pairs else given
+            units.append(Unit(one, in_dataset=False, format=format_, options=with_pose, meta=meta))
+    return units, skipped
+
+
+def segment_unit(unit: Unit, settings: Settings) -> UnitResult:
+    """Read and segment one unit; never raises (errors are reported in the result)."""
+    result = UnitResult(path=str(unit.path))
+    try:
+        if unit.in_dataset:
+            trials = [read_trial(unit.path)]
+        else:
+            trials = read_trials(unit.path, format=unit.format, options=unit.options, meta=unit.meta)
+        method = segmenter(settings.method, **settings.params)
+        for trial in trials:
+            found = method.fit(trial).predict()
+            result.rows.append(found.row())
+            if settings.keep:
+                done = apply(trial, found, params=method.params())
+                result.trials.append(align(done) if settings.align and found.contact is not None else done)
+    except FtlogError as exc:
+        result.error = str(exc)
+    except Exception as exc:  # noqa: BLE001 - a bug on one input must not stop the batch
+        result.error = f"internal error on {unit.path}: {type(exc).__name__}: {exc}\n{traceback.format_exc()}"
+    return result
+
+
+def _one(args: tuple[Unit, Settings]) -> UnitResult:
+    return segment_unit(*args)
+
+
+def run(
+    units: Sequence[Unit], settings: Settings, *, jobs: int | None = None,
+    on_done: Callable[[UnitResult], None] | None = None,
+) -> Iterator[UnitResult]:  # fmt: skip
+    """Yield the result of every unit, in unit order; with jobs > 1 in that many processes."""
+    work = [(unit, settings) for unit in units]
+    if (jobs or 1) <= 1 or len(units) <= 1:
+        results: Iterable[UnitResult] = map(_one, work)
+        for result in results:
+            if on_done:
+                on_done(result)
+            yield result
+        return
+    chunk = max(1, len(work) // (8 * (jobs or 1)))
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        for result in pool.map(_one, work, chunksize=chunk):
+            if on_done:
+                on_done(result)
+            yield result
+
+
+__all__ = ["Settings", "Unit", "UnitResult", "run", "segment_unit", "units_of"]
