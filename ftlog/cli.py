@@ -414,4 +414,4 @@ def run() -> None:
 __all__ = ["app", "main", "run"]
 
 # The other commands live in their own modules; importing them registers them on `app`.
-from ftlog import cli_segment, cli_tools  # noqa: E402, F401
+from ftlog import cli_learn, cli_segment, cli_tools  # noqa: E402, F401

@@ -1,0 +1,248 @@
+"""The paper's eight classifiers as scikit-learn Pipelines; training, safe model files, predictions."""
+
+from __future__ import annotations
+
+import importlib
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from sklearn.discriminant_analysis import LinearDiscriminantAnalysis, QuadraticDiscriminantAnalysis
+from sklearn.ensemble import AdaBoostClassifier, RandomForestClassifier
+from sklearn.exceptions import ConvergenceWarning
+from sklearn.naive_bayes import GaussianNB
+from sklearn.neural_network import MLPClassifier
+from sklearn.pipeline import Pipeline
+from sklearn.svm import SVC
+from sklearn.tree import DecisionTreeClassifier
+
+from ftlog import __version__
+from ftlog.errors import OptionsError
+from ftlog.features import ChannelMaxAbs, FeatureParams, feature_matrix
+from ftlog.labels import TASKS, label_trial
+from ftlog.schema import Trial
+
+SEED = 0
+MODEL_SUFFIX = ".skops"
+
+
+def _classifiers() -> dict[str, Callable[[], Any]]:
+    return {
+        "svm": lambda: SVC(kernel="linear", probability=True, random_state=SEED),
+        "dt": lambda: DecisionTreeClassifier(random_state=SEED),
+        "rndf": lambda: RandomForestClassifier(random_state=SEED),
+        "ada": lambda: AdaBoostClassifier(random_state=SEED),
+        "gaus": GaussianNB,
+        "lda": LinearDiscriminantAnalysis,
+        "qda": lambda: QuadraticDiscriminantAnalysis(reg_param=1e-3),
+        "mlp": lambda: MLPClassifier(
+            hidden_layer_sizes=(100, 50), solver="lbfgs", activation="relu", max_iter=2000, random_state=SEED
+        ),
+    }
+
+
+MODELS = tuple(_classifiers())
+PAPER_NAMES = {
+    "svm": "SVM",
+    "dt": "DT",
+    "rndf": "RNDF",
+    "ada": "ADA",
+    "gaus": "GAUS",
+    "lda": "LDA",
+    "qda": "QDA",
+    "mlp": "MLP",
+}
+
+
+def pipeline(model: str, params: FeatureParams) -> Pipeline:
+    """Return the pipeline of `model`: the channel scaling of Eq. 1, then the classifier."""
+    makers = _classifiers()
+    if model not in makers:
+        raise OptionsError(f"unknown model {model!r}; known: {', '.join(MODELS)}")
+    return Pipeline([("scale", ChannelMaxAbs(frames=params.frames)), ("classify", makers[model]())])
+
+
+def targets(trials: Sequence[Trial], task: str) -> np.ndarray[Any, Any]:
+    """Return the labels of `task` for trials (labelled from their pose when they lack it)."""
+    if task not in TASKS:
+        raise OptionsError(f"unknown task {task!r}; known: {', '.join(TASKS)}")
+    values = []
+    for trial in trials:
+        labels = trial.meta.labels if task in trial.meta.labels else label_trial(trial).meta.labels
+        if task not in labels:
+            raise OptionsError(f"{trial.meta.id}: no {task} label (it needs the shape and clearance)")
+        values.append(str(labels[task]))
+    return np.array(values)
+
+
+def fit(estimator: Pipeline, x: np.ndarray[Any, Any], y: np.ndarray[Any, Any]) -> Pipeline:
+    """Fit quietly: lbfgs and QDA warnings on small datasets are expected, not news."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        warnings.filterwarnings("ignore", message="Variables are collinear")
+        return estimator.fit(x, y)
+
+
+@dataclass
+class Model:
+    """A trained classifier with what it was trained on: task, features, classes, data size."""
+
+    task: str
+    model: str
+    params: FeatureParams
+    pipeline: Pipeline
+    classes: list[str]
+    trained_on: int
+    rate: float | None = None  # Hz of the training trials: the features count samples
+    ftlog_version: str = __version__
+
+    def check(self, trial: Trial) -> None:
+        """Refuse a trial whose sample rate differs from the training data's (its frames would differ)."""
+        rate = trial.meta.sample_rate
+        if self.rate is not None and rate is not None and abs(rate - self.rate) > 0.02 * self.rate:
+            raise OptionsError(
+                f"{trial.meta.id}: sampled at {rate:g} Hz, but the model was trained on {self.rate:g} Hz "
+                f"trials (its features count samples: d={self.params.d}, l={self.params.l}, "
+                f"u={self.params.u}); "
+                "resample the trial or train a model at its rate"
+            )
+
+    def predict(self, trials: Sequence[Trial]) -> list[tuple[str, float]]:
+        """Return the predicted label and its probability for each trial."""
+        for trial in trials:
+            self.check(trial)
+        x = feature_matrix(trials, self.params)
+        probabilities = self.pipeline.predict_proba(x)
+        best = probabilities.argmax(axis=1)
+        classes = self.pipeline.classes_
+        return [(str(classes[k]), float(p[k])) for k, p in zip(best, probabilities, strict=True)]
+
+
+def train(
+    trials: Sequence[Trial], *, task: str, model: str = "mlp", params: FeatureParams | None = None
+) -> Model:
+    """Train `model` for `task` on all of `trials`."""
+    features = params or FeatureParams()
+    x = feature_matrix(trials, features)
+    y = targets(trials, task)
+    if len(set(y)) < 2:
+        raise OptionsError(f"all {len(y)} trials have the {task} label {y[0]!r}: nothing to learn")
+    fitted = fit(pipeline(model, features), x, y)
+    classes = sorted({str(v) for v in y})
+    rates = [t.meta.sample_rate for t in trials if t.meta.sample_rate]
+    rate = float(np.median(rates)) if rates else None
+    return Model(
+        task=task,
+        model=model,
+        params=features,
+        pipeline=fitted,
+        classes=classes,
+        trained_on=len(y),
+        rate=rate,
+    )
+
+
+def predict(model: Model, trials: Sequence[Trial]) -> list[Trial]:
+    """Return the trials with the model's prediction added to `meta.predictions` (at the window's end)."""
+    out = []
+    for trial, (label, confidence) in zip(trials, model.predict(trials), strict=True):
+        first = 0
+        if model.params.relative_to == "contact":
+            onset = trial.meta.phase_boundaries.get("contact", 0.0)
+            first = int(np.searchsorted(np.asarray(trial["t"]), onset))
+        end = min(first + model.params.l + model.params.frames * model.params.d - 1, len(trial) - 1)
+        made = {
+            "time": float(trial["t"][end]),
+            "label": label,
+            "confidence": confidence,
+            "model": f"{model.model} ({model.task})",
+        }
+        before = trial.meta.predictions.get(model.task, [])
+        predictions = {**trial.meta.predictions, model.task: [*before, made]}
+        out.append(trial.with_meta(replace(trial.meta, predictions=predictions)))
+    return out
+
+
+def save_model(model: Model, path: Path) -> Path:
+    """Write a model as a skops file (no pickle): the pipeline and what it was trained with."""
+    import skops.io as sio  # noqa: PLC0415 - only to save and load models
+
+    if path.suffix != MODEL_SUFFIX:
+        raise OptionsError(f"{path}: a model file must end in {MODEL_SUFFIX}")
+    state = {
+        "task": model.task,
+        "model": model.model,
+        "params": model.params.to_dict(),
+        "pipeline": model.pipeline,
+        "classes": list(model.classes),
+        "trained_on": model.trained_on,
+        "rate": model.rate,
+        "ftlog_version": model.ftlog_version,
+    }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    try:
+        sio.dump(state, tmp)
+        tmp.replace(path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path
+
+
+# Classes of scikit-learn and numpy, and ftlog's scaler: never a function (eval, os.system, …).
+TRUSTED_PREFIXES = ("sklearn.", "numpy.", "ftlog.features.ChannelMaxAbs")
+
+
+def _is_class(name: str) -> bool:
+    """Return True when a dotted name resolves to a class (not a function or anything else)."""
+    module, _, attr = name.rpartition(".")
+    try:
+        found = getattr(importlib.import_module(module), attr)
+    except (ImportError, AttributeError, ValueError):
+        return False
+    return isinstance(found, type)
+
+
+def load_model(path: Path) -> Model:
+    """Read a model file, constructing only scikit-learn, numpy and ftlog feature types."""
+    import skops.io as sio  # noqa: PLC0415
+
+    try:
+        untrusted = sio.get_untrusted_types(file=path)
+    except Exception as exc:  # noqa: BLE001 - any unreadable file is the same error to the user
+        raise OptionsError(f"{path}: not an ftlog model file ({type(exc).__name__}: {exc})") from None
+    strangers = [t for t in untrusted if not (t.startswith(TRUSTED_PREFIXES) and _is_class(t))]
+    if strangers:
+        named = ", ".join(strangers[:3])
+        raise OptionsError(f"{path}: the model file holds types ftlog does not trust: {named}")
+    state = sio.load(path, trusted=untrusted)
+    try:
+        params = FeatureParams(**{**state["params"], "channels": tuple(state["params"]["channels"])})
+        return Model(
+            task=state["task"],
+            model=state["model"],
+            params=params,
+            pipeline=state["pipeline"],
+            classes=list(state["classes"]),
+            trained_on=int(state["trained_on"]),
+            rate=state.get("rate"),
+            ftlog_version=str(state.get("ftlog_version", "")),
+        )
+    except (KeyError, TypeError) as exc:
+        raise OptionsError(f"{path}: not an ftlog model file (missing {exc})") from None
+
+
+__all__ = [
+    "MODELS",
+    "PAPER_NAMES",
+    "Model",
+    "load_model",
+    "pipeline",
+    "predict",
+    "save_model",
+    "targets",
+    "train",
+]

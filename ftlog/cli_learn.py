@@ -1,0 +1,262 @@
+"""The learning commands: `ftlog label`, `ftlog train`, `ftlog predict`, `ftlog experiment paper`."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import click
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from ftlog.cli import _input_options, _read_all, _reader_args, app, console, err
+from ftlog.dataset import Dataset
+from ftlog.errors import OptionsError
+from ftlog.features import DEFAULT_CHANNELS, FeatureParams
+from ftlog.labels import TASKS, label_trial
+
+CHANNELS_HELP = f"F/T channels of the features, comma-separated (default {','.join(DEFAULT_CHANNELS)})."
+
+
+def _feature_options(command: Any) -> Any:  # noqa: ANN401 - a click command
+    """Add the options that choose the features (d, l, u, channels, window origin)."""
+    for option in reversed(
+        [
+            click.option(
+                "-d",
+                "frame",
+                type=click.IntRange(min=1),
+                default=50,
+                show_default=True,
+                help="Samples per frame (each frame is averaged).",
+            ),
+            click.option(
+                "-l",
+                "lower",
+                type=click.IntRange(min=0),
+                default=200,
+                show_default=True,
+                help="Index of the first sample of the window.",
+            ),
+            click.option(
+                "-u",
+                "upper",
+                type=click.IntRange(min=0),
+                default=1000,
+                show_default=True,
+                help="Index of the last sample of the window.",
+            ),
+            click.option(
+                "--channels", default=",".join(DEFAULT_CHANNELS), show_default=True, help=CHANNELS_HELP
+            ),
+            click.option(
+                "--relative-to",
+                type=click.Choice(["start", "contact"]),
+                default="start",
+                show_default=True,
+                help="Count sample indices from the trial's start or its contact onset.",
+            ),
+        ]
+    ):
+        command = option(command)
+    return command
+
+
+def _features(frame: int, lower: int, upper: int, channels: str, relative_to: str) -> FeatureParams:
+    names = tuple(c.strip() for c in channels.split(",") if c.strip())
+    return FeatureParams(d=frame, l=lower, u=upper, channels=names, relative_to=relative_to)
+
+
+def _theta(theta_l: float | None) -> float | None:
+    return None if theta_l is None else math.radians(theta_l)
+
+
+@app.command("label")
+@click.argument("dataset", type=click.Path(exists=True, file_okay=False, path_type=Path))
+@click.option(
+    "--theta-l",
+    type=float,
+    default=None,
+    help="T2's angle limit in degrees (default: from each trial's shape and clearance).",
+)
+def label_command(dataset: Path, theta_l: float | None) -> int:
+    """Label the trials of a dataset in place: T1 and T2 from the pose at contact, and the shape."""
+    if not Dataset.is_dataset(dataset):
+        raise OptionsError(f"{dataset} is not an ftlog dataset (convert the recordings first)")
+    ds = Dataset(dataset)
+    labelled = [label_trial(t, theta_l=_theta(theta_l)) for t in ds]
+    ds.write(labelled)
+    counts: dict[str, dict[str, int]] = {}
+    for trial in labelled:
+        for task, value in trial.meta.labels.items():
+            counts.setdefault(task, {}).setdefault(str(value), 0)
+            counts[task][str(value)] += 1
+    for task in TASKS:
+        if task in counts:
+            shown = ", ".join(f"{v} {n}" for v, n in sorted(counts[task].items()))
+            console.print(f"{task}: {shown}", markup=False)
+    console.print(f"{len(labelled)} trials labelled in {dataset}", markup=False)
+    return 0
+
+
+@app.command("train")
+@click.argument("path", type=click.Path(exists=True, path_type=Path))
+@click.option(
+    "--task", type=click.Choice(list(TASKS)), required=True, help="t1 (move), t2 (rotate) or shape."
+)
+@click.option(
+    "--model",
+    default="mlp",
+    show_default=True,
+    type=click.Choice(["svm", "dt", "rndf", "ada", "gaus", "lda", "qda", "mlp"]),
+    help="One of the paper's eight classifiers.",
+)
+@click.option(
+    "-o",
+    "--out",
+    required=True,
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="The model file to write (.skops).",
+)
+@_feature_options
+@_input_options
+def train_command(
+    path: Path,
+    task: str,
+    model: str,
+    out: Path,
+    frame: int,
+    lower: int,
+    upper: int,
+    channels: str,
+    relative_to: str,
+    **kwargs: Any,  # noqa: ANN401
+) -> int:
+    """Train a classifier on every trial of a dataset or input (labelled from the pose if need be)."""
+    from ftlog.classify import save_model, train  # noqa: PLC0415 - scikit-learn loads only here
+
+    params = _features(frame, lower, upper, channels, relative_to)
+    format_, options, spec = _reader_args(kwargs)
+    trials = _read_all([path], format_, options, spec)
+    fitted = train(trials, task=task, model=model, params=params)
+    save_model(fitted, out)
+    console.print(
+        f"{model} for {task} trained on {fitted.trained_on} trials ({', '.join(fitted.classes)}); "
+        f"written to {out}",
+        markup=False,
+    )
+    return 0
+
+
+@app.command("predict")
+@click.argument("model_file", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.argument("path", type=click.Path(exists=True, path_type=Path))
+@click.option(
+    "--dataset",
+    "dataset_out",
+    type=click.Path(file_okay=False, path_type=Path),
+    help="Write the trials with their predictions into this dataset folder.",
+)
+@click.option(
+    "--rrd",
+    "rrd_dir",
+    type=click.Path(file_okay=False, path_type=Path),
+    help="Write each trial as DIR/ID.rrd with its prediction lane.",
+)
+@_input_options
+def predict_command(
+    model_file: Path,
+    path: Path,
+    dataset_out: Path | None,
+    rrd_dir: Path | None,
+    **kwargs: Any,  # noqa: ANN401
+) -> int:
+    """Apply a model to trials: print each prediction with its confidence (and store them)."""
+    from ftlog.classify import load_model, predict  # noqa: PLC0415 - scikit-learn loads only here
+
+    model = load_model(model_file)
+    format_, options, spec = _reader_args(kwargs)
+    trials = predict(model, _read_all([path], format_, options, spec))
+    hits = 0
+    for trial in trials:
+        made = trial.meta.predictions[model.task][-1]
+        truth = trial.meta.labels.get(model.task)
+        hits += truth is not None and str(truth) == made["label"]
+        mark = "" if truth is None else f" (label {truth})"
+        console.print(f"{trial.meta.id}: {made['label']} {made['confidence']:.2f}{mark}", markup=False)
+    labelled = sum(1 for t in trials if model.task in t.meta.labels)
+    if labelled:
+        console.print(f"{hits} of {labelled} labelled trials predicted right", markup=False)
+    if dataset_out is not None:
+        Dataset.create(dataset_out).write(trials)
+    if rrd_dir is not None:
+        from ftlog.recording import save_rrd  # noqa: PLC0415 - rerun loads only here
+
+        rrd_dir.mkdir(parents=True, exist_ok=True)
+        for trial in trials:
+            save_rrd(trial, rrd_dir / (trial.meta.id.replace("/", "_") + ".rrd"))
+    return 0
+
+
+@app.group("experiment")
+def experiment_group() -> None:
+    """Run the paper's analyses on a dataset."""
+
+
+@experiment_group.command("paper")
+@click.argument("path", type=click.Path(exists=True, path_type=Path))
+@click.option(
+    "-o",
+    "--out",
+    required=True,
+    type=click.Path(file_okay=False, path_type=Path),
+    help="The report folder (README.md and tables.csv).",
+)
+@click.option(
+    "--relative-to",
+    type=click.Choice(["start", "contact"]),
+    default="start",
+    show_default=True,
+    help="Count the windows' sample indices from the trial's start or its contact onset.",
+)
+@click.option("--folds", type=click.IntRange(min=2), default=5, show_default=True, help="Stratified k-fold.")
+@click.option("--theta-l", type=float, default=None, help="Relabel T2 with this angle limit, degrees.")
+@_input_options
+def experiment_paper(
+    path: Path,
+    out: Path,
+    relative_to: str,
+    folds: int,
+    theta_l: float | None,
+    **kwargs: Any,  # noqa: ANN401
+) -> int:
+    """Regenerate the paper's Tables 1, 2 and 4, the inputs study and shape recognition.
+
+    Each accuracy is measured on one stratified split and by stratified k-fold, beside the
+    paper's number; the report says which of the paper's findings hold on this data.
+    """
+    from ftlog.experiment import Experiment, plan, prepare, report  # noqa: PLC0415 - scikit-learn
+
+    format_, options, spec = _reader_args(kwargs)
+    trials = prepare(_read_all([path], format_, options, spec), theta_l=_theta(theta_l))
+    exp = Experiment(trials, relative_to=relative_to, folds=folds)
+    steps = plan(exp)
+    progress = Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=err,
+        transient=True,
+        disable=not err.is_terminal,
+    )
+    with progress:
+        task = progress.add_task("experiment", total=len(steps))
+        for step in steps:
+            progress.update(task, description=step[0].split(" (")[0])
+            exp.evaluate(*step)
+            progress.update(task, advance=1)
+    csv, md = report(exp, out)
+    console.print(md.read_text(), markup=False)
+    console.print(f"report written to {md} and {csv}", markup=False)
+    return 0

@@ -1,0 +1,301 @@
+"""The paper's experiment on any dataset: Tables 1, 2 and 4, the inputs study and shape recognition."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from sklearn.model_selection import StratifiedKFold, train_test_split
+
+from ftlog.classify import MODELS, PAPER_NAMES, fit, pipeline, targets
+from ftlog.errors import OptionsError
+from ftlog.features import DEFAULT_CHANNELS, FeatureParams, feature_matrix
+from ftlog.labels import label_trial
+from ftlog.schema import Trial
+
+TEST_SIZE = 0.3  # the paper's test sets look like 158 of ~527 trials per shape
+FOLDS = 5
+SETTINGS_T2 = (
+    (400, 200, 600),
+    (400, 600, 1000),
+    (800, 200, 1000),
+    (50, 200, 600),
+    (50, 600, 1000),
+    (50, 200, 1000),
+)
+PAPER_T1 = {
+    "svm": (62.66, 33.54),
+    "dt": (63.92, 46.52),
+    "rndf": (68.67, 45.57),
+    "ada": (64.87, 44.62),
+    "gaus": (60.76, 40.82),
+    "lda": (63.92, 40.19),
+    "qda": (62.97, 37.97),
+    "mlp": (68.67, 53.16),
+}
+PAPER_T2 = {
+    (400, 200, 600): (69.62, 56.33),
+    (400, 600, 1000): (67.09, 46.52),
+    (800, 200, 1000): (68.67, 53.16),
+    (50, 200, 600): (70.57, 61.39),
+    (50, 600, 1000): (65.51, 45.25),
+    (50, 200, 1000): (72.47, 54.75),
+}
+PAPER_INPUTS = {"Fx Fy Mx My": 70.57, "+ Fz": 69.19, "+ Mz": 70.03}
+PAPER_T4 = {3: (67.09, 67.72), 4: (72.47, 54.75), 5: (72.78, 65.19), 6: (75.00, 65.51), 200: (81.01, 62.66)}
+PAPER_SHAPE = 85.34
+
+
+@dataclass
+class Cell:
+    """One measured accuracy (%) beside the paper's."""
+
+    table: str
+    setting: str
+    model: str
+    task: str
+    split: float | None
+    kfold_mean: float | None
+    kfold_std: float | None
+    paper: float | None
+    trials: int
+    note: str = ""
+
+
+@dataclass
+class Experiment:
+    """The trials (labelled) and how to evaluate: split, folds, window origin."""
+
+    trials: list[Trial]
+    relative_to: str = "start"
+    folds: int = FOLDS
+    test_size: float = TEST_SIZE
+    cells: list[Cell] = field(default_factory=list)
+
+    def of_shape(self, n: int | None) -> list[Trial]:
+        """Return the trials of one shape (all for None)."""
+        return [t for t in self.trials if n is None or t.meta.shape_sides == n]
+
+    def evaluate(
+        self,
+        table: str,
+        setting: str,
+        model: str,
+        task: str,
+        trials: Sequence[Trial],
+        params: FeatureParams,
+        paper: float | None,
+    ) -> Cell:
+        """Measure one accuracy: the single split, and stratified k-fold mean and std."""
+        cell = Cell(table, setting, PAPER_NAMES[model], task, None, None, None, paper, len(trials))
+        usable = [t for t in trials if len(t) >= params.l + params.frames * params.d]
+        if len(usable) < len(trials):
+            cell.note = f"{len(trials) - len(usable)} trials too short left out"
+        if len(usable) < 2 * self.folds:
+            cell.note = f"only {len(usable)} trials"
+            self.cells.append(cell)
+            return cell
+        x = feature_matrix(usable, params)
+        y = targets(usable, task)
+        classes, counts = np.unique(y, return_counts=True)
+        if len(classes) < 2:
+            cell.note = f"one class only ({classes[0]})"
+            self.cells.append(cell)
+            return cell
+        keep = np.isin(y, classes[counts >= self.folds])  # a class needs a member in every fold
+        x, y = x[keep], y[keep]
+        if not keep.all():
+            cell.note = f"{int((~keep).sum())} trials of rare classes left out"
+        x_train, x_test, y_train, y_test = train_test_split(
+            x, y, test_size=self.test_size, random_state=0, stratify=y
+        )
+        cell.split = 100 * float(
+            np.mean(fit(pipeline(model, params), x_train, y_train).predict(x_test) == y_test)
+        )
+        scores = []
+        for train, test in StratifiedKFold(self.folds, shuffle=True, random_state=0).split(x, y):
+            fitted = fit(pipeline(model, params), x[train], y[train])
+            scores.append(100 * float(np.mean(fitted.predict(x[test]) == y[test])))
+        cell.kfold_mean, cell.kfold_std = float(np.mean(scores)), float(np.std(scores))
+        cell.trials = len(y)
+        self.cells.append(cell)
+        return cell
+
+
+def _params(
+    d: int, lo: int, hi: int, relative_to: str, channels: Sequence[str] = DEFAULT_CHANNELS
+) -> FeatureParams:
+    return FeatureParams(d=d, l=lo, u=hi, channels=tuple(channels), relative_to=relative_to)
+
+
+# One measurement: table, setting, model, task, trials, features, the paper's number.
+Step = tuple[str, str, str, str, list[Trial], FeatureParams, float | None]
+
+
+def plan(exp: Experiment) -> list[Step]:
+    """Return every measurement of the paper's experiment (run each with `exp.evaluate(*step)`)."""
+    rel = exp.relative_to
+    square = exp.of_shape(4)
+    steps: list[Step] = []
+    table1 = _params(800, 200, 1000, rel)
+    for model in MODELS:
+        for k, task in enumerate(("t1", "t2")):
+            steps.append(
+                (
+                    "Table 1 (n = 4, d = 800, l = 200, u = 1000)",
+                    "",
+                    model,
+                    task,
+                    square,
+                    table1,
+                    PAPER_T1[model][k],
+                )
+            )
+    for d, lo, hi in SETTINGS_T2:
+        for k, task in enumerate(("t1", "t2")):
+            steps.append(
+                (
+                    "Table 2 (MLP, n = 4)",
+                    f"d={d} l={lo} u={hi}",
+                    "mlp",
+                    task,
+                    square,
+                    _params(d, lo, hi, rel),
+                    PAPER_T2[(d, lo, hi)][k],
+                )
+            )
+    inputs = {
+        "Fx Fy Mx My": DEFAULT_CHANNELS,
+        "+ Fz": (*DEFAULT_CHANNELS, "Fz"),
+        "+ Mz": (*DEFAULT_CHANNELS, "Mz"),
+    }
+    for name, channels in inputs.items():
+        steps.append(
+            (
+                "Inputs (MLP, n = 4, d = 50, l = 200, u = 600, T1)",
+                name,
+                "mlp",
+                "t1",
+                square,
+                _params(50, 200, 600, rel, channels),
+                PAPER_INPUTS[name],
+            )
+        )
+    table4 = _params(50, 200, 1000, rel)
+    for n, paper in PAPER_T4.items():
+        for k, task in enumerate(("t1", "t2")):
+            steps.append(
+                (
+                    "Table 4 (MLP, d = 50, l = 200, u = 1000)",
+                    f"n={n}",
+                    "mlp",
+                    task,
+                    exp.of_shape(n),
+                    table4,
+                    paper[k],
+                )
+            )
+    steps.append(
+        (
+            "Shape recognition (MLP, d = 50, l = 200, u = 1000)",
+            "all shapes",
+            "mlp",
+            "shape",
+            exp.trials,
+            table4,
+            PAPER_SHAPE,
+        )
+    )
+    return steps
+
+
+def _num(value: float | None) -> str:
+    return "-" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{value:.2f}"
+
+
+def findings(cells: Sequence[Cell]) -> list[str]:
+    """Return what holds of the paper's claims on this data, from the measured numbers."""
+    lines = []
+    by = {(c.table.split(" (")[0], c.setting, c.model, c.task): c.kfold_mean for c in cells}
+    t4 = {
+        n: (by.get(("Table 4", f"n={n}", "MLP", "t1")), by.get(("Table 4", f"n={n}", "MLP", "t2")))
+        for n in PAPER_T4
+    }
+    pairs = [(a, b) for a, b in t4.values() if a is not None and b is not None]
+    if pairs:
+        easier = sum(a > b for a, b in pairs)
+        lines.append(
+            f"T1 is easier than T2 (k-fold, MLP) for {easier} of {len(pairs)} shapes (the paper: 5 of 5)."
+        )
+    ones = [(n, a) for n, (a, _) in t4.items() if a is not None]
+    if len(ones) >= 3:
+        rho = pd.Series([a for _, a in ones]).corr(pd.Series([float(n) for n, _ in ones]), method="spearman")
+        lines.append(
+            f"T1 accuracy against n: Spearman rho = {rho:+.2f} (the paper: rises with n, rho = +1.00)."
+        )
+    early, late = (
+        by.get(("Table 2", "d=50 l=200 u=600", "MLP", "t2")),
+        by.get(("Table 2", "d=50 l=600 u=1000", "MLP", "t2")),
+    )
+    if early is not None and late is not None:
+        verdict = (
+            "the earlier window is more informative, as in the paper"
+            if early > late
+            else "unlike the paper, the earlier window is not more informative"
+        )
+        lines.append(f"T2 from samples 200..600: {early:.1f} %, from 600..1000: {late:.1f} % ({verdict}).")
+    return lines
+
+
+def report(exp: Experiment, out: Path) -> tuple[Path, Path]:
+    """Write the cells as report/tables.csv and report/README.md (Markdown beside the paper's numbers)."""
+    out.mkdir(parents=True, exist_ok=True)
+    frame = pd.DataFrame([c.__dict__ for c in exp.cells])
+    csv = out / "tables.csv"
+    frame.to_csv(csv, index=False)
+    lines = [
+        f"# The paper's experiment on {len(exp.trials)} trials",
+        "",
+        (
+            f"Accuracy on the test set, %. `split`: one stratified split ({int(exp.test_size * 100)} % "
+            f"test, seed 0); `k-fold`: stratified {exp.folds}-fold mean ± std; `paper`: the paper's "
+            f"number. Windows counted from the trial's {exp.relative_to}."
+        ),
+        "",
+    ]
+    tables = list(dict.fromkeys(c.table for c in exp.cells))
+    for table in tables:
+        lines += [
+            f"## {table}",
+            "",
+            "| setting | model | task | split | k-fold | paper | trials | note |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for cell in (c for c in exp.cells if c.table == table):
+            kfold = "-" if cell.kfold_mean is None else f"{cell.kfold_mean:.2f} ± {cell.kfold_std or 0:.2f}"
+            lines.append(
+                f"| {cell.setting} | {cell.model} | {cell.task.upper()} | {_num(cell.split)} | {kfold} | "
+                f"{_num(cell.paper)} | {cell.trials} | {cell.note} |"
+            )
+        lines.append("")
+    lines += ["## What holds on this data", "", *[f"- {line}" for line in findings(exp.cells)], ""]
+    md = out / "README.md"
+    md.write_text("\n".join(lines))
+    return csv, md
+
+
+def prepare(trials: Sequence[Trial], *, theta_l: float | None = None) -> list[Trial]:
+    """Return the trials labelled (existing labels kept unless theta_l asks to redo T2)."""
+    if not trials:
+        raise OptionsError("no trials to run the experiment on")
+    return [
+        label_trial(t, theta_l=theta_l) if theta_l is not None or "t1" not in t.meta.labels else t
+        for t in trials
+    ]
+
+
+__all__ = ["Cell", "Experiment", "Step", "findings", "plan", "prepare", "report"]

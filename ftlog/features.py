@@ -1,0 +1,116 @@
+"""The paper's features: frame means of samples l..u of some F/T channels, scaled per channel (Eq. 1)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+from sklearn.base import BaseEstimator, TransformerMixin
+
+from ftlog.errors import OptionsError
+from ftlog.schema import TIME, WRENCH, Trial
+
+Array = np.ndarray[Any, Any]
+DEFAULT_CHANNELS = ("Fx", "Fy", "Mx", "My")
+
+
+@dataclass(frozen=True)
+class FeatureParams:
+    """Which samples and channels make the features.
+
+    Samples with index `l` to `u` (inclusive, counted from the trial's first sample, or from the
+    contact onset when `relative_to` is "contact") are split into m = (u - l + 1) // d frames of
+    `d` samples (a remainder is left out, as (1000 - 200 + 1) / 800 in the paper's Table 1) and
+    each frame is averaged, per channel.
+    """
+
+    d: int = 50
+    l: int = 200  # noqa: E741 - the paper's name
+    u: int = 1000
+    channels: tuple[str, ...] = DEFAULT_CHANNELS
+    relative_to: str = "start"
+
+    def __post_init__(self) -> None:
+        if self.d < 1 or self.l < 0 or self.u < self.l:
+            got = f"d={self.d}, l={self.l}, u={self.u}"
+            raise OptionsError(f"features need d >= 1 and 0 <= l <= u, got {got}")
+        if (self.u - self.l + 1) // self.d < 1:
+            raise OptionsError(f"samples {self.l}..{self.u} hold no frame of d={self.d} samples")
+        unknown = [c for c in self.channels if c not in WRENCH]
+        if unknown or not self.channels:
+            raise OptionsError(f"feature channels must be among {', '.join(WRENCH)}, got {unknown or 'none'}")
+        if self.relative_to not in ("start", "contact"):
+            raise OptionsError(f"relative_to must be start or contact, got {self.relative_to!r}")
+
+    @property
+    def frames(self) -> int:
+        """Return m, the number of frames per channel."""
+        return (self.u - self.l + 1) // self.d
+
+    def names(self) -> list[str]:
+        """Return the feature names: channel and frame, e.g. Fx_0."""
+        return [f"{c}_{k}" for c in self.channels for k in range(self.frames)]
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the parameters as plain data."""
+        data = asdict(self)
+        data["channels"] = list(self.channels)
+        return data
+
+
+def _first_row(trial: Trial, params: FeatureParams) -> int:
+    if params.relative_to == "start":
+        return 0
+    onset = trial.meta.phase_boundaries.get("contact")
+    if onset is None:
+        raise OptionsError(f"{trial.meta.id}: features relative to contact need its onset (ftlog segment)")
+    return int(np.searchsorted(np.asarray(trial[TIME]), onset))
+
+
+def features(trial: Trial, params: FeatureParams) -> Array:
+    """Return one trial's feature vector (channels x frames, channel-major)."""
+    start = _first_row(trial, params) + params.l
+    stop = start + params.frames * params.d
+    if stop > len(trial):
+        raise OptionsError(
+            f"{trial.meta.id}: {len(trial)} samples, but the features need samples {params.l}..{params.u}"
+            + (" after contact" if params.relative_to == "contact" else "")
+        )
+    block = np.column_stack([np.asarray(trial[c])[start:stop] for c in params.channels])
+    frames = block.reshape(params.frames, params.d, len(params.channels)).mean(axis=1)
+    return np.ascontiguousarray(frames.T.ravel())
+
+
+def feature_matrix(trials: Sequence[Trial], params: FeatureParams) -> Array:
+    """Return the features of many trials, one row each."""
+    if not trials:
+        raise OptionsError("no trials to take features from")
+    return np.vstack([features(t, params) for t in trials])
+
+
+class ChannelMaxAbs(TransformerMixin, BaseEstimator):  # type: ignore[misc]
+    """Divide each channel by its largest |value| in the training data (Eq. 1), all its frames alike.
+
+    Fitted on the training split only (it is the first step of every pipeline), so no
+    information from the test split leaks into the scaling.
+    """
+
+    def __init__(self, frames: int = 1) -> None:
+        self.frames = frames
+
+    def fit(self, x: Array, y: Any = None) -> ChannelMaxAbs:  # noqa: ANN401, ARG002 - sklearn's signature
+        """Learn each channel's max |value|."""
+        channels = np.abs(np.asarray(x)).reshape(len(x), -1, self.frames)
+        scale = channels.max(axis=(0, 2))
+        self.scale_ = np.where(scale > 0, scale, 1.0)
+        return self
+
+    def transform(self, x: Array) -> Array:
+        """Scale the features."""
+        data = np.asarray(x, dtype=np.float64).reshape(len(x), -1, self.frames)
+        return (data / self.scale_[None, :, None]).reshape(len(x), -1)
+
+
+__all__ = ["DEFAULT_CHANNELS", "ChannelMaxAbs", "FeatureParams", "feature_matrix", "features"]

@@ -1,0 +1,99 @@
+"""The paper's labels from the pose: T1 (which way to move), T2 (which way to rotate), and the shape."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from ftlog.errors import OptionsError
+from ftlog.schema import Trial
+from ftlog.sim.scene import ROUND_FROM
+
+# Axis conventions (the hole's frame, seen from above): +x is right, +y is up (away from the
+# viewer), z points up out of the plate. A peg at +x is right of the hole, so it must move left.
+T1_CLASSES = ("move left", "move down", "move right", "move up")
+# Rotations about +z: "rotate right" is clockwise seen from above (negative about z), so a peg
+# turned by a positive angle rotates right to align.
+T2_CLASSES = ("rotate right", "don't rotate", "rotate left")
+TASKS = ("t1", "t2", "shape")
+DEFAULT_WIDTH = 0.02  # m across flats, as the simulator's pegs
+
+
+def t1_label(x: float, y: float) -> str:
+    """Return the move that reduces the larger of the x/y errors (x wins a tie, a diagonal)."""
+    if abs(x) >= abs(y):
+        return "move left" if x > 0 else "move right"
+    return "move down" if y > 0 else "move up"
+
+
+def theta_limit(shape_sides: int, clearance: float, width: float = DEFAULT_WIDTH) -> float:
+    """Return the largest peg rotation (rad) that still fits the hole, from the clearance.
+
+    An n-gon of `width` across flats has apothem a = width / 2 and circumradius
+    R = a / cos(pi / n). Turned by theta, its extent along a face normal of the hole is
+    R cos(pi / n - theta); the hole's apothem is (width + clearance) / 2. So
+    theta_l = pi / n - arccos((width + clearance) / width * cos(pi / n)); it is infinite for a
+    round peg (any rotation fits) and for a clearance at least the peg's corners.
+    """
+    if shape_sides >= ROUND_FROM:
+        return math.inf
+    ratio = (width + clearance) / width * math.cos(math.pi / shape_sides)
+    if ratio >= 1.0:
+        return math.inf
+    return math.pi / shape_sides - math.acos(ratio)
+
+
+def t2_label(angle: float, limit: float) -> str:
+    """Return rotate right when angle >= limit, rotate left when angle <= -limit, else don't rotate."""
+    if angle >= limit:
+        return "rotate right"
+    if angle <= -limit:
+        return "rotate left"
+    return "don't rotate"
+
+
+def _pose_at_contact(trial: Trial) -> tuple[float, float, float] | None:
+    """Return x, y, yaw of the peg at contact onset (the first known pose when no onset is known)."""
+    pose = np.column_stack([np.asarray(trial[c]) for c in ("Px", "Py", "Az")])
+    known = np.flatnonzero(np.isfinite(pose).all(axis=1))
+    if not len(known):
+        return None
+    onset = trial.meta.phase_boundaries.get("contact")
+    row = known[0]
+    if onset is not None:
+        after = known[np.asarray(trial["t"])[known] >= onset]
+        row = after[0] if len(after) else known[-1]
+    x, y, yaw = pose[row]
+    return float(x), float(y), float(yaw)
+
+
+def label_trial(trial: Trial, *, theta_l: float | None = None, width: float = DEFAULT_WIDTH) -> Trial:
+    """Return the trial with its t1, t2 and shape labels in the metadata.
+
+    The pose at contact onset decides (the commanded offset when the trial has no pose); the
+    angle limit comes from the shape and clearance unless `theta_l` (rad) is given.
+    """
+    where = _pose_at_contact(trial)
+    if where is None and trial.meta.offset is not None:
+        where = (trial.meta.offset.x, trial.meta.offset.y, trial.meta.offset.angle)
+    if where is None:
+        raise OptionsError(f"{trial.meta.id}: no pose and no offset to label from")
+    labels: dict[str, Any] = dict(trial.meta.labels)
+    labels["t1"] = t1_label(where[0], where[1])
+    n = trial.meta.shape_sides
+    limit = theta_l
+    if limit is None and n is not None:
+        limit = theta_limit(n, trial.meta.clearance if trial.meta.clearance is not None else 0.0005, width)
+    if limit is not None:
+        labels["t2"] = t2_label(where[2], limit)
+    if n is not None:
+        labels["shape"] = str(n)
+    stored = None if limit is None or math.isinf(limit) else limit  # JSON has no infinity
+    user = {**trial.meta.user, "label_pose": list(where), "theta_l": stored}
+    return trial.with_meta(replace(trial.meta, labels=labels, user=user))
+
+
+__all__ = ["T1_CLASSES", "T2_CLASSES", "TASKS", "label_trial", "t1_label", "t2_label", "theta_limit"]
