@@ -31,13 +31,14 @@ MODEL_SUFFIX = ".skops"
 
 def _classifiers() -> dict[str, Callable[[], Any]]:
     return {
-        "svm": lambda: SVC(kernel="linear", probability=True, random_state=SEED),
+        "svm": lambda: SVC(kernel="linear", random_state=SEED),
         "dt": lambda: DecisionTreeClassifier(random_state=SEED),
         "rndf": lambda: RandomForestClassifier(random_state=SEED),
         "ada": lambda: AdaBoostClassifier(random_state=SEED),
         "gaus": GaussianNB,
         "lda": LinearDiscriminantAnalysis,
-        "qda": lambda: QuadraticDiscriminantAnalysis(reg_param=1e-3),
+        # Shrunk covariances: a class may have fewer trials than there are features.
+        "qda": lambda: QuadraticDiscriminantAnalysis(solver="eigen", shrinkage=0.1),
         "mlp": lambda: MLPClassifier(
             hidden_layer_sizes=(100, 50), solver="lbfgs", activation="relu", max_iter=2000, random_state=SEED
         ),
@@ -115,7 +116,14 @@ class Model:
         for trial in trials:
             self.check(trial)
         x = feature_matrix(trials, self.params)
-        probabilities = self.pipeline.predict_proba(x)
+        if hasattr(self.pipeline, "predict_proba"):
+            probabilities = self.pipeline.predict_proba(x)
+        else:  # the linear SVM: a softmax of its decision scores (a score, not a calibrated probability)
+            scores = np.asarray(self.pipeline.decision_function(x)).reshape(len(x), -1)
+            if scores.shape[1] == 1:
+                scores = np.column_stack([-scores[:, 0], scores[:, 0]])
+            exp = np.exp(scores - scores.max(axis=1, keepdims=True))
+            probabilities = exp / exp.sum(axis=1, keepdims=True)
         best = probabilities.argmax(axis=1)
         classes = self.pipeline.classes_
         return [(str(classes[k]), float(p[k])) for k, p in zip(best, probabilities, strict=True)]

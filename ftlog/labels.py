@@ -46,6 +46,15 @@ def theta_limit(shape_sides: int, clearance: float, width: float = DEFAULT_WIDTH
     return math.pi / shape_sides - math.acos(ratio)
 
 
+def symmetric_angle(angle: float, shape_sides: int | None) -> float:
+    """Return the angle an n-gon is off its hole, in (-pi/n, pi/n]: a turn by 2 pi / n changes nothing."""
+    if shape_sides is None or shape_sides >= ROUND_FROM:
+        return angle
+    period = 2 * math.pi / shape_sides
+    reduced = math.remainder(angle, period)
+    return period / 2 if math.isclose(reduced, -period / 2) else reduced
+
+
 def t2_label(angle: float, limit: float) -> str:
     """Return rotate right when angle >= limit, rotate left when angle <= -limit, else don't rotate."""
     if angle >= limit:
@@ -88,7 +97,7 @@ def label_trial(trial: Trial, *, theta_l: float | None = None, width: float = DE
     if limit is None and n is not None:
         limit = theta_limit(n, trial.meta.clearance if trial.meta.clearance is not None else 0.0005, width)
     if limit is not None:
-        labels["t2"] = t2_label(where[2], limit)
+        labels["t2"] = t2_label(symmetric_angle(where[2], n), limit)
     if n is not None:
         labels["shape"] = str(n)
     stored = None if limit is None or math.isinf(limit) else limit  # JSON has no infinity
@@ -96,4 +105,13 @@ def label_trial(trial: Trial, *, theta_l: float | None = None, width: float = DE
     return trial.with_meta(replace(trial.meta, labels=labels, user=user))
 
 
-__all__ = ["T1_CLASSES", "T2_CLASSES", "TASKS", "label_trial", "t1_label", "t2_label", "theta_limit"]
+__all__ = [
+    "T1_CLASSES",
+    "T2_CLASSES",
+    "TASKS",
+    "label_trial",
+    "symmetric_angle",
+    "t1_label",
+    "t2_label",
+    "theta_limit",
+]

@@ -71,6 +71,7 @@ def simulate(
     data.ctrl[:] = [x, y, z0, angle]
     mujoco.mj_forward(model, data)
     peg_geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "peg")
+    peg_body = int(model.geom_bodyid[peg_geom])
     dt = model.opt.timestep
     every = max(1, round(1.0 / (protocol.rate * dt)))
     settle_steps = round(protocol.settle / dt)
@@ -91,7 +92,7 @@ def simulate(
             if (step - settle_steps) % every == 0:
                 record.t.append((step - settle_steps) * dt)
                 record.wrench.append(data.sensordata[:6] - tare)
-                record.pose.append(_pose(data, peg_geom, scene))
+                record.pose.append(_pose(data, peg_geom, peg_body, scene))
         mujoco.mj_step(model, data)
         if contact_time is None and step >= settle_steps and _touching(data, peg_geom):
             contact_time = (step + 1 - settle_steps) * dt
@@ -107,10 +108,14 @@ def _touching(data: mujoco.MjData, peg: int) -> bool:
     return any(peg in (data.contact[i].geom1, data.contact[i].geom2) for i in range(data.ncon))
 
 
-def _pose(data: mujoco.MjData, peg: int, scene: SceneParams) -> Array:
-    """Return Px Py Pz Az of the peg relative to the hole: its bottom centre and its yaw."""
+def _pose(data: mujoco.MjData, peg: int, body: int, scene: SceneParams) -> Array:
+    """Return Px Py Pz Az of the peg relative to the hole: its bottom centre and its yaw.
+
+    The orientation is the peg body's: MuJoCo turns a mesh geom's frame to the mesh's principal
+    axes, which for a symmetric n-gon is an arbitrary turn (90 degrees for n = 3, 5, 6).
+    """
     centre = data.geom_xpos[peg]
-    rotation = data.geom_xmat[peg].reshape(3, 3)
+    rotation = data.xmat[body].reshape(3, 3)
     bottom = centre - rotation[:, 2] * scene.peg_height / 2
     yaw = float(np.arctan2(rotation[1, 0], rotation[0, 0]))
     return np.array([bottom[0], bottom[1], bottom[2], yaw])

@@ -1,0 +1,64 @@
+"""`ftlog label`, `train`, `predict` and `experiment paper` on a small simulated protocol dataset."""
+
+from __future__ import annotations
+
+import math
+
+import pandas as pd
+import pytest
+from rerun.chunk import RrdReader
+
+from ftlog.dataset import Dataset
+from ftlog.sim import Protocol
+from ftlog.sim.grid import grid, run_grid
+
+
+@pytest.fixture(scope="module")
+def protocol_dataset(tmp_path_factory):
+    """Every shape at 3 mm offsets and three angles: 5 x 9 x 3 = 135 trials of 10.1 s."""
+    out = tmp_path_factory.mktemp("grid") / "ds"
+    points = grid(angles=(math.radians(-3), 0.0, math.radians(3)), step=0.003, limit=0.003)
+    run_grid(points, out, protocol=Protocol(duration=10.1), jobs=2)
+    return out
+
+
+def test_label_train_predict(cli, protocol_dataset, tmp_path):
+    run = cli("label", protocol_dataset)
+    assert run.code == 0, run.err
+    assert "t1: move down 15, move left 60, move right 60" in run.out  # x wins the diagonals
+    trial = Dataset(protocol_dataset)["sim-n4-x+3.0-y+0.0-a+3-s0"]
+    assert trial.meta.labels == {"t1": "move left", "t2": "rotate right", "shape": "4"}
+    model = tmp_path / "shape.skops"
+    run = cli("train", protocol_dataset, "--task", "shape", "--model", "rndf", "-o", model, "-d", "100")
+    assert run.code == 0, run.err
+    assert "rndf for shape trained on 135 trials" in run.out
+    run = cli("predict", model, protocol_dataset, "--dataset", tmp_path / "predicted", "--rrd", tmp_path / "rrd")
+    assert run.code == 0, run.err
+    assert "of 135 labelled trials predicted right" in run.out
+    predicted = Dataset(tmp_path / "predicted")["sim-n4-x+3.0-y+0.0-a+3-s0"]
+    (made,) = predicted.meta.predictions["shape"]
+    assert made["model"] == "rndf (shape)"
+    rrd = tmp_path / "rrd" / "sim-n4-x+3.0-y+0.0-a+3-s0.rrd"
+    df = RrdReader(rrd).stream().collect().reader(index="time", contents="/predictions/**").to_pandas()
+    assert [s[0] for s in df["/predictions/shape:StateChange:state"].dropna()] == [made["label"]]
+    assert cli("train", protocol_dataset, "--task", "t1", "-o", tmp_path / "m.pkl").code == 2
+    assert cli("predict", tmp_path / "m.pkl", protocol_dataset).code == 2  # no such model file
+
+
+def test_the_papers_experiment(cli, protocol_dataset, tmp_path):
+    run = cli("experiment", "paper", protocol_dataset, "-o", tmp_path / "report", "--folds", "3")
+    assert run.code == 0, run.err
+    tables = pd.read_csv(tmp_path / "report" / "tables.csv")
+    assert len(tables) == 16 + 12 + 3 + 10 + 1
+    assert set(tables["table"].str.split(" \\(").str[0]) == {"Table 1", "Table 2", "Inputs", "Table 4",
+                                                             "Shape recognition"}  # fmt: skip
+    measured = tables.dropna(subset=["kfold_mean"])
+    assert len(measured) >= 30
+    assert measured["kfold_mean"].between(0, 100).all()
+    mlp = tables[(tables["table"].str.startswith("Table 1")) & (tables["model"] == "MLP")]
+    assert list(mlp["paper"]) == [68.67, 53.16]
+    text = (tmp_path / "report" / "README.md").read_text()
+    assert "## What holds on this data" in text
+    assert "T1 is easier than T2" in text
+    round_t2 = tables[(tables["setting"] == "n=200") & (tables["task"] == "t2")]
+    assert round_t2["note"].iloc[0].startswith("one class only")  # a round peg never needs to rotate
