@@ -6,6 +6,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -16,6 +17,8 @@ from ftlog.errors import OptionsError
 from ftlog.features import DEFAULT_CHANNELS, FeatureParams, feature_matrix
 from ftlog.labels import label_trial
 from ftlog.schema import Trial
+
+Array = np.ndarray[Any, Any]
 
 TEST_SIZE = 0.3  # the paper's test sets look like 158 of ~527 trials per shape
 FOLDS = 5
@@ -66,6 +69,12 @@ class Cell:
     note: str = ""
 
 
+def _score(model: str, params: FeatureParams, x: Array, y: Array, train: Array, test: Array) -> float:
+    """Return the test accuracy (%) of `model` fitted on the train rows."""
+    fitted = fit(pipeline(model, params), x[train], y[train])
+    return 100 * float(np.mean(fitted.predict(x[test]) == y[test]))
+
+
 @dataclass
 class Experiment:
     """The trials (labelled) and how to evaluate: split, folds, window origin."""
@@ -79,6 +88,15 @@ class Experiment:
     def of_shape(self, n: int | None) -> list[Trial]:
         """Return the trials of one shape (all for None)."""
         return [t for t in self.trials if n is None or t.meta.shape_sides == n]
+
+    def _scores(self, model: str, params: FeatureParams, x: Array, y: Array) -> tuple[float, float, float]:
+        """Return the single split's accuracy and the k-fold mean and std (%)."""
+        rows = np.arange(len(y))
+        train, test = train_test_split(rows, test_size=self.test_size, random_state=0, stratify=y)
+        split = _score(model, params, x, y, train, test)
+        folds = StratifiedKFold(self.folds, shuffle=True, random_state=0).split(x, y)
+        scores = [_score(model, params, x, y, a, b) for a, b in folds]
+        return split, float(np.mean(scores)), float(np.std(scores))
 
     def evaluate(
         self,
@@ -110,17 +128,10 @@ class Experiment:
         x, y = x[keep], y[keep]
         if not keep.all():
             cell.note = f"{int((~keep).sum())} trials of rare classes left out"
-        x_train, x_test, y_train, y_test = train_test_split(
-            x, y, test_size=self.test_size, random_state=0, stratify=y
-        )
-        cell.split = 100 * float(
-            np.mean(fit(pipeline(model, params), x_train, y_train).predict(x_test) == y_test)
-        )
-        scores = []
-        for train, test in StratifiedKFold(self.folds, shuffle=True, random_state=0).split(x, y):
-            fitted = fit(pipeline(model, params), x[train], y[train])
-            scores.append(100 * float(np.mean(fitted.predict(x[test]) == y[test])))
-        cell.kfold_mean, cell.kfold_std = float(np.mean(scores)), float(np.std(scores))
+        try:
+            cell.split, cell.kfold_mean, cell.kfold_std = self._scores(model, params, x, y)
+        except (ValueError, np.linalg.LinAlgError) as exc:  # e.g. QDA on a class of too few trials
+            cell.note = f"{PAPER_NAMES[model]} failed: {str(exc).splitlines()[0][:80]}"
         cell.trials = len(y)
         self.cells.append(cell)
         return cell

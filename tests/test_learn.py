@@ -61,7 +61,7 @@ def test_features_are_frame_means_and_the_remainder_is_left_out():
     fine = features(trial, FeatureParams(d=50, l=200, u=1000, channels=("Fz",)))
     assert len(fine) == 16
     assert fine[3] == pytest.approx(np.mean(trial["Fz"][350:400]))
-    with pytest.raises(OptionsError, match="the features need samples 200..1000"):
+    with pytest.raises(OptionsError, match=r"the features need samples 200\.\.1000"):
         features(make_trial(seed=2, duration=5.0), params)
     with pytest.raises(OptionsError, match="channels must be among"):
         FeatureParams(channels=("Fq",))
@@ -115,7 +115,7 @@ def test_model_files_round_trip_and_refuse_what_they_should(simulated, tmp_path)
     with pytest.raises(OptionsError, match="sampled at 1000 Hz, but the model was trained on 100 Hz"):
         back.predict([fast])
     sio.dump({"task": "t1", "payload": Evil()}, tmp_path / "evil.skops")
-    with pytest.raises(OptionsError, match="types ftlog does not trust: tests.test_learn.Evil"):
+    with pytest.raises(OptionsError, match=r"types ftlog does not trust: tests\.test_learn\.Evil"):
         load_model(tmp_path / "evil.skops")
     (tmp_path / "junk.skops").write_bytes(b"not a zip")
     with pytest.raises(OptionsError, match="not an ftlog model file"):

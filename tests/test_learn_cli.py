@@ -25,20 +25,33 @@ def protocol_dataset(tmp_path_factory):
 def test_label_train_predict(cli, protocol_dataset, tmp_path):
     run = cli("label", protocol_dataset)
     assert run.code == 0, run.err
-    assert "t1: move down 15, move left 60, move right 60" in run.out  # x wins the diagonals
-    trial = Dataset(protocol_dataset)["sim-n4-x+3.0-y+0.0-a+3-s0"]
-    assert trial.meta.labels == {"t1": "move left", "t2": "rotate right", "shape": "4"}
+    assert "shape: 200 27, 3 27, 4 27, 5 27, 6 27" in run.out
+    ds = Dataset(protocol_dataset)
+    labels = {i: ds[i].meta.labels for i in ds.ids()}
+
+    def of(prefix: str) -> dict[str, str]:
+        (found,) = [v for k, v in labels.items() if k.startswith(prefix)]
+        return found
+
+    for n in (3, 4, 5, 6):  # every n-gon, whatever its symmetry, at -3, 0 and +3 degrees
+        assert of(f"sim-n{n}-x+3.0-y+0.0-a+3-") == {"t1": "move left", "t2": "rotate right", "shape": str(n)}
+        assert of(f"sim-n{n}-x-3.0-y+3.0-a-3-")["t1"] == "move right"  # a diagonal: x wins
+        assert of(f"sim-n{n}-x+0.0-y+3.0-a-3-")["t2"] == "rotate left"
+        assert of(f"sim-n{n}-x+0.0-y-3.0-a+0-") == {"t1": "move up", "t2": "don't rotate", "shape": str(n)}
+    assert of("sim-n200-x+0.0-y+3.0-a+3-") == {"t1": "move down", "t2": "don't rotate", "shape": "200"}
     model = tmp_path / "shape.skops"
     run = cli("train", protocol_dataset, "--task", "shape", "--model", "rndf", "-o", model, "-d", "100")
     assert run.code == 0, run.err
     assert "rndf for shape trained on 135 trials" in run.out
-    run = cli("predict", model, protocol_dataset, "--dataset", tmp_path / "predicted", "--rrd", tmp_path / "rrd")
+    out = ("--dataset", tmp_path / "predicted", "--rrd", tmp_path / "rrd")
+    run = cli("predict", model, protocol_dataset, *out)
     assert run.code == 0, run.err
     assert "of 135 labelled trials predicted right" in run.out
-    predicted = Dataset(tmp_path / "predicted")["sim-n4-x+3.0-y+0.0-a+3-s0"]
+    (name,) = [i for i in labels if i.startswith("sim-n4-x+3.0-y+0.0-a+3-")]
+    predicted = Dataset(tmp_path / "predicted")[name]
     (made,) = predicted.meta.predictions["shape"]
     assert made["model"] == "rndf (shape)"
-    rrd = tmp_path / "rrd" / "sim-n4-x+3.0-y+0.0-a+3-s0.rrd"
+    rrd = tmp_path / "rrd" / f"{name}.rrd"
     df = RrdReader(rrd).stream().collect().reader(index="time", contents="/predictions/**").to_pandas()
     assert [s[0] for s in df["/predictions/shape:StateChange:state"].dropna()] == [made["label"]]
     assert cli("train", protocol_dataset, "--task", "t1", "-o", tmp_path / "m.pkl").code == 2

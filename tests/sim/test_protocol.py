@@ -6,7 +6,7 @@ from ftlog.converters import read
 
 from ftlog.errors import OptionsError
 from ftlog.export import export
-from ftlog.sim import Protocol, SceneParams, simulate
+from ftlog.sim import SHAPES, Protocol, SceneParams, simulate
 
 SHORT = Protocol(duration=1.5, noise=False)
 
@@ -107,3 +107,10 @@ def test_replay_refuses_a_real_pose_that_is_not_relative_to_a_hole(realdata, cli
     assert "0.241 m from the hole" in run.err
     assert "--hole-pose" in run.err
     assert not (tmp_path / "replay.rrd").exists()
+
+
+def test_the_yaw_is_the_pegs_angle_to_the_hole_for_every_shape():
+    for shape in SHAPES:  # a mesh geom's frame is turned by MuJoCo; the body's is not
+        trial = simulate((0.0, 0.0, np.radians(3)), scene=SceneParams(shape_sides=shape),
+                         protocol=Protocol(duration=0.3, noise=False))  # fmt: skip
+        assert np.degrees(trial["Az"][0]) == pytest.approx(3.0, abs=0.05), shape
