@@ -39,8 +39,9 @@ def _classifiers() -> dict[str, Callable[[], Any]]:
         "lda": LinearDiscriminantAnalysis,
         # Shrunk covariances: a class may have fewer trials than there are features.
         "qda": lambda: QuadraticDiscriminantAnalysis(solver="eigen", shrinkage=0.1),
+        # The paper's MLP: scikit-learn's defaults (200 lbfgs iterations) but for the layers.
         "mlp": lambda: MLPClassifier(
-            hidden_layer_sizes=(100, 50), solver="lbfgs", activation="relu", max_iter=2000, random_state=SEED
+            hidden_layer_sizes=(100, 50), solver="lbfgs", activation="relu", random_state=SEED
         ),
     }
 
