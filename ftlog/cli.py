@@ -214,15 +214,7 @@ def convert_command(
         save_rrds(trials, out)
         console.print(f"{len(trials)} trials written to {out}, one recording each", markup=False)
         return 0
-    progress = Progress(
-        TextColumn("{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        console=err,
-        transient=True,
-        disable=not err.is_terminal,
-    )
+    progress = progress_bar()
     with progress:
         task = progress.add_task("converting", total=None)
 
@@ -237,14 +229,18 @@ def convert_command(
         )
     _print_report(report, verbose=verbose)
     if rrd_dir is not None:
-        from ftlog.recording import save_rrd  # noqa: PLC0415 - rerun loads only when needed
+        from ftlog.recording import save_rrd_dir  # noqa: PLC0415 - rerun loads only when needed
 
-        rrd_dir.mkdir(parents=True, exist_ok=True)
         dataset = Dataset(report.out)
-        for row in report.rows():
-            save_rrd(dataset[row["id"]], rrd_dir / (str(row["id"]).replace("/", "_") + ".rrd"))
+        save_rrd_dir((dataset[row["id"]] for row in report.rows()), rrd_dir)
         console.print(f"{len(report.rows())} Rerun recordings written to {rrd_dir}", markup=False)
     return 0 if report.ok else 1
+
+
+def progress_bar() -> Progress:
+    """Return the progress bar of the batch commands (on stderr, only on a terminal)."""
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
+    return Progress(*columns, console=err, transient=True, disable=not err.is_terminal)
 
 
 def _read_all(

@@ -7,9 +7,8 @@ from pathlib import Path
 from typing import Any
 
 import click
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from ftlog.cli import _input_options, _read_all, _reader_args, app, console, err
+from ftlog.cli import _input_options, _read_all, _reader_args, app, console, progress_bar
 from ftlog.dataset import Dataset
 from ftlog.errors import OptionsError
 from ftlog.features import DEFAULT_CHANNELS, FeatureParams
@@ -190,11 +189,9 @@ def predict_command(
     if dataset_out is not None:
         Dataset.create(dataset_out).write(trials)
     if rrd_dir is not None:
-        from ftlog.recording import save_rrd  # noqa: PLC0415 - rerun loads only here
+        from ftlog.recording import save_rrd_dir  # noqa: PLC0415 - rerun loads only here
 
-        rrd_dir.mkdir(parents=True, exist_ok=True)
-        for trial in trials:
-            save_rrd(trial, rrd_dir / (trial.meta.id.replace("/", "_") + ".rrd"))
+        save_rrd_dir(trials, rrd_dir)
     return 0
 
 
@@ -241,15 +238,7 @@ def experiment_paper(
     trials = prepare(_read_all([path], format_, options, spec), theta_l=_theta(theta_l))
     exp = Experiment(trials, relative_to=relative_to, folds=folds)
     steps = plan(exp)
-    progress = Progress(
-        TextColumn("{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        console=err,
-        transient=True,
-        disable=not err.is_terminal,
-    )
+    progress = progress_bar()
     with progress:
         task = progress.add_task("experiment", total=len(steps))
         for step in steps:

@@ -7,10 +7,9 @@ from pathlib import Path
 from typing import Any
 
 import click
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from ftlog.cli import _input_options, _reader_args, app, console, err
+from ftlog.cli import _input_options, _reader_args, app, console, err, progress_bar
 from ftlog.dataset import Dataset
 from ftlog.errors import OptionsError
 from ftlog.gate import check, compare, read_table, write_junit, write_table
@@ -152,15 +151,7 @@ def segment_command(
     from ftlog.segment import segmenter  # noqa: PLC0415
 
     segmenter(method, **params)  # refuse unknown parameters before any worker starts
-    progress = Progress(
-        TextColumn("segmenting"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        console=err,
-        transient=True,
-        disable=not err.is_terminal,
-    )
+    progress = progress_bar()
     with progress:
         task = progress.add_task("segmenting", total=len(units))
         workers = jobs or min(len(units), os.cpu_count() or 1)
@@ -184,11 +175,9 @@ def segment_command(
     if dataset_out is not None:
         Dataset.create(dataset_out).write(trials)
     if rrd_dir is not None:
-        from ftlog.recording import save_rrd  # noqa: PLC0415 - rerun loads only when needed
+        from ftlog.recording import save_rrd_dir  # noqa: PLC0415 - rerun loads only when needed
 
-        rrd_dir.mkdir(parents=True, exist_ok=True)
-        for trial in trials:
-            save_rrd(trial, rrd_dir / (trial.meta.id.replace("/", "_") + ".rrd"))
+        save_rrd_dir(trials, rrd_dir)
     if junit is not None:
         write_junit(verdicts, junit, name="ftlog segment")
     _print_summary(verdicts, verbose=verbose)

@@ -13,9 +13,8 @@ from typing import Any
 
 import click
 import numpy as np
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from ftlog.cli import _input_options, _read_all, _reader_args, app, console, err
+from ftlog.cli import _input_options, _read_all, _reader_args, app, console, progress_bar
 from ftlog.dataset import Dataset
 from ftlog.errors import OptionsError
 from ftlog.export import FORMATS as EXPORT_FORMATS
@@ -132,8 +131,7 @@ def simulate_command(
         points = make_grid(shape_list, angle_list, step=step / 1e3, limit=limit / 1e3, seed=seed)
     else:
         points = [GridPoint(shape, x, y, float(np.radians(angle)), seed)]
-    progress = Progress(TextColumn("simulating"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                        console=err, transient=True, disable=not err.is_terminal)  # fmt: skip
+    progress = progress_bar()
     with progress:
         task = progress.add_task("simulating", total=None)
         made, skipped = run_grid(

@@ -8,7 +8,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -43,6 +43,7 @@ __all__ = [
     "save_overview",
     "save_replay",
     "save_rrd",
+    "save_rrd_dir",
     "save_rrds",
 ]
 
@@ -289,6 +290,12 @@ def save_rrd(trial: Trial, path: Path, *, blueprint: str = "trial") -> Path:
     with _recording_file(path, trial.meta.id, get(blueprint, [trial])) as rec:
         log_trial(trial, rec)
     return path
+
+
+def save_rrd_dir(trials: Iterable[Trial], folder: Path) -> list[Path]:
+    """Write each trial as `folder/ID.rrd` (the folder is made); return the paths."""
+    folder.mkdir(parents=True, exist_ok=True)
+    return [save_rrd(t, folder / (t.meta.id.replace("/", "_") + ".rrd")) for t in trials]
 
 
 def save_rrds(trials: Sequence[Trial], path: Path, *, blueprint: str = "trial") -> Path:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field, replace
-from typing import Any, Protocol
+from typing import Any, Protocol, Self
 
 import numpy as np
 
@@ -131,8 +131,56 @@ def _rolling(values: Array, window: int) -> tuple[Array, Array]:
     return std, slope
 
 
+class _Fitted:
+    """fit/predict/params shared by the segmenters (dataclasses whose fields are the parameters)."""
+
+    name: str
+    _result: Segmentation | None = None
+
+    def fit(self, trial: Trial) -> Self:
+        """Segment `trial`; `predict` returns the result."""
+        self._result = self._segment(trial)
+        return self
+
+    def predict(self) -> Segmentation:
+        """Return the segmentation of the trial given to `fit`."""
+        if self._result is None:
+            raise OptionsError("fit a trial before predict")
+        return self._result
+
+    def params(self) -> dict[str, Any]:
+        """Return the parameters as plain data."""
+        return {k: v for k, v in asdict(self).items() if k != "name"}  # type: ignore[call-overload]
+
+    def _segment(self, trial: Trial) -> Segmentation:
+        raise NotImplementedError
+
+    def _start(
+        self, trial: Trial, *, baseline: float, start_force: float, tare: bool, noise: float
+    ) -> tuple[Array, Array, float, float, dict[str, Any], Segmentation | None]:
+        """Return t, the deviation, its rest and noise, the result's fields, and a contact at the start."""
+        t, dev, rows, bias = _deviation(trial, baseline, start_force, tare)
+        rest, floor = _floor(dev, rows, noise)
+        phase = np.zeros(len(t), dtype=np.int8)
+        tared = None if bias is None else [float(b) for b in bias]
+        common: dict[str, Any] = {
+            "trial_id": trial.meta.id,
+            "method": self.name,
+            "noise": floor,
+            "phase": phase,
+            "tare": tared,
+        }
+        head = _head_force(trial)
+        if tare or head <= start_force:
+            return t, dev, rest, floor, common, None
+        phase[:] = 1
+        pressed = Segmentation(status=CONTACT_AT_START, contact=float(t[0]), settled=None, loss=None,
+                               confidence=min(1.0, head / (2 * start_force)), **common)  # fmt: skip
+        return t, dev, rest, floor, common, pressed
+
+
 @dataclass
-class ThresholdSegmenter:
+class ThresholdSegmenter(_Fitted):
     """Thresholds with hysteresis on the force deviation, and settling from a rolling spread and slope.
 
     - The first `baseline` s before the force moves (see `_deviation`) are free of contact: their
@@ -164,42 +212,21 @@ class ThresholdSegmenter:
     noise: float = 0.5
     tare: bool = False
     name: str = "threshold"
-    _result: Segmentation | None = field(default=None, init=False, repr=False)
-
-    def fit(self, trial: Trial) -> ThresholdSegmenter:
-        """Segment `trial`; `predict` returns the result."""
-        self._result = self._segment(trial)
-        return self
-
-    def predict(self) -> Segmentation:
-        """Return the segmentation of the trial given to `fit`."""
-        if self._result is None:
-            raise OptionsError("fit a trial before predict")
-        return self._result
-
-    def params(self) -> dict[str, Any]:
-        """Return the parameters as plain data."""
-        return {k: v for k, v in asdict(self).items() if not k.startswith("_") and k != "name"}
 
     def _samples(self, seconds: float, dt: float) -> int:
         return max(1, round(seconds / dt))
 
     def _segment(self, trial: Trial) -> Segmentation:
-        t, dev, rows, bias = _deviation(trial, self.baseline, self.start_force, self.tare)
+        t, dev, rest, noise, result, pressed = self._start(
+            trial, baseline=self.baseline, start_force=self.start_force, tare=self.tare, noise=self.noise
+        )
+        if pressed is not None:
+            return pressed
         n = len(t)
         dt = float(np.median(np.diff(t))) if n > 1 else 0.01
-        rest, noise = _floor(dev, rows, self.noise)
-        phase = np.zeros(n, dtype=np.int8)
-        tared = None if bias is None else [float(b) for b in bias]
-        result: dict[str, Any] = {"trial_id": trial.meta.id, "method": self.name, "noise": noise,
-                                  "phase": phase, "tare": tared}  # fmt: skip
+        phase = result["phase"]
         on = rest + max(self.k_on * noise, self.min_force)
         off = rest + max(self.k_off * noise, self.min_force / 2)
-        head = _head_force(trial)
-        if not self.tare and head > self.start_force:
-            phase[:] = 1
-            return Segmentation(status=CONTACT_AT_START, contact=float(t[0]), settled=None, loss=None,
-                                confidence=min(1.0, head / (2 * self.start_force)), **result)  # fmt: skip
         first = _runs_start(dev > on, self._samples(self.hold_on, dt))
         if first is None:
             margin = (on - float(dev.max())) / max(on - rest, 1e-9)
@@ -247,7 +274,7 @@ class ThresholdSegmenter:
 
 
 @dataclass
-class RupturesSegmenter:
+class RupturesSegmenter(_Fitted):
     """The baseline: change points of the force deviation by ruptures (Pelt search, l2 cost).
 
     The penalty is `penalty` x noise^2 x log(n); the onset is the first segment whose mean is
@@ -269,38 +296,17 @@ class RupturesSegmenter:
     noise: float = 0.5
     tare: bool = False
     name: str = "ruptures"
-    _result: Segmentation | None = field(default=None, init=False, repr=False)
-
-    def fit(self, trial: Trial) -> RupturesSegmenter:
-        """Segment `trial`; `predict` returns the result."""
-        self._result = self._segment(trial)
-        return self
-
-    def predict(self) -> Segmentation:
-        """Return the segmentation of the trial given to `fit`."""
-        if self._result is None:
-            raise OptionsError("fit a trial before predict")
-        return self._result
-
-    def params(self) -> dict[str, Any]:
-        """Return the parameters as plain data."""
-        return {k: v for k, v in asdict(self).items() if not k.startswith("_") and k != "name"}
 
     def _segment(self, trial: Trial) -> Segmentation:
         import ruptures  # noqa: PLC0415 - the baseline only
 
-        t, dev, rows, bias = _deviation(trial, self.baseline, self.start_force, self.tare)
+        t, dev, rest, noise, result, pressed = self._start(
+            trial, baseline=self.baseline, start_force=self.start_force, tare=self.tare, noise=self.noise
+        )
+        if pressed is not None:
+            return pressed
         n = len(t)
-        rest, noise = _floor(dev, rows, self.noise)
-        phase = np.zeros(n, dtype=np.int8)
-        tared = None if bias is None else [float(b) for b in bias]
-        result: dict[str, Any] = {"trial_id": trial.meta.id, "method": self.name, "noise": noise,
-                                  "phase": phase, "tare": tared}  # fmt: skip
-        head = _head_force(trial)
-        if not self.tare and head > self.start_force:
-            phase[:] = 1
-            return Segmentation(status=CONTACT_AT_START, contact=float(t[0]), settled=None, loss=None,
-                                confidence=min(1.0, head / (2 * self.start_force)), **result)  # fmt: skip
+        phase = result["phase"]
         # KernelCPD with a linear kernel is Pelt's penalized search with the l2 cost, in C.
         algo = ruptures.KernelCPD(kernel="linear", min_size=self.min_size, jump=self.jump).fit(dev)
         ends = algo.predict(pen=self.penalty * noise**2 * math.log(max(n, 2)))
