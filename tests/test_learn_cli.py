@@ -75,3 +75,28 @@ def test_the_papers_experiment(cli, protocol_dataset, tmp_path):
     assert "T1 is easier than T2" in text
     round_t2 = tables[(tables["setting"] == "n=200") & (tables["task"] == "t2")]
     assert round_t2["note"].iloc[0].startswith("one class only")  # a round peg never needs to rotate
+
+
+def test_the_policy_inserts_where_random_moves_do_not(cli, protocol_dataset, tmp_path):
+    model = tmp_path / "t1.skops"
+    assert (
+        cli("train", protocol_dataset, "--task", "t1", "-o", model, "-d", "20", "-l", "20", "-u", "219").code
+        == 0
+    )
+    run = cli("policy", model, "--shape", "4", "--episodes", "4", "--rrd", tmp_path / "episodes")
+    assert run.code == 0, run.err
+    assert "n = 4, mlp (t1): 4 episodes," in run.out
+    learned = float(run.out.split("episodes, ")[1].split(" %")[0])
+    random = cli("policy", "--shape", "4", "--episodes", "4", "--max-actions", "8")
+    assert float(random.out.split("episodes, ")[1].split(" %")[0]) < learned
+    path = tmp_path / "episodes" / "policy-n4-s0.rrd"
+    df = RrdReader(path).stream().collect().reader(index="step", contents="/policy/**").to_pandas()
+    moves = [s[0] for s in df["/policy/t1:StateChange:state"].dropna()]
+    assert moves
+    assert set(moves) <= {"move left", "move right", "move up", "move down"}
+    t2 = tmp_path / "t2.skops"
+    assert (
+        cli("train", protocol_dataset, "--task", "t2", "-o", t2, "-d", "20", "-l", "20", "-u", "219").code
+        == 0
+    )
+    assert cli("policy", t2, "--shape", "4", "--episodes", "1").code == 2  # a t2 model where t1 belongs

@@ -1,0 +1,255 @@
+"""The learned classifiers as a controller in MuJoCo: push, read F/T, move or turn as predicted, repeat."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ftlog.classify import Model
+from ftlog.errors import OptionsError
+from ftlog.schema import Trial
+from ftlog.sim.protocol import Protocol, simulate
+from ftlog.sim.scene import SceneParams
+
+# T1 actions as unit moves in the hole's frame (+x right, +y up); T2 as turns (+: counter-clockwise).
+MOVES = {"move left": (-1.0, 0.0), "move right": (1.0, 0.0), "move down": (0.0, -1.0), "move up": (0.0, 1.0)}
+TURNS = {"rotate right": -1.0, "rotate left": 1.0, "don't rotate": 0.0}
+
+
+@dataclass(frozen=True)
+class PolicyParams:
+    """How the robot experiment is run.
+
+    Each episode starts `start_offset` m off the hole in a random direction (seeded) at `angle`
+    rad. An action holds `force` N sideways (T1) or `torque` N·m about z (T2) for `action_time` s
+    under admittance (`damping` N·s/m, `turn_damping` N·m·s/rad): the peg moves force / damping x
+    action_time (0.5 mm by default) or turns torque / turn_damping x action_time (0.5 degrees).
+    An episode ends when a push enters the hole, or after `max_actions`.
+    """
+
+    start_offset: float = 0.002
+    angle: float = 0.0
+    force: float = 20.0
+    torque: float = 1.0
+    damping: float = 1500.0
+    turn_damping: float = 4.3
+    action_time: float = 0.0375
+    max_actions: int = 30
+
+    @property
+    def move(self) -> float:
+        """Return how far one T1 action moves the peg, m."""
+        return self.force / self.damping * self.action_time
+
+    @property
+    def turn(self) -> float:
+        """Return how far one T2 action turns the peg, rad."""
+        return self.torque / self.turn_damping * self.action_time
+
+
+@dataclass
+class Step:
+    """One push of an episode: where the peg was, what the classifiers said, what was done."""
+
+    x: float
+    y: float
+    angle: float
+    t1: str | None = None
+    t1_confidence: float | None = None
+    t2: str | None = None
+    t2_confidence: float | None = None
+    entered: bool = False
+
+
+@dataclass
+class Episode:
+    """One run of the policy from a seeded start."""
+
+    shape: int
+    seed: int
+    steps: list[Step] = field(default_factory=list)
+    pushes: list[Trial] = field(default_factory=list, repr=False)
+
+    @property
+    def last(self) -> Trial | None:
+        """Return the last push."""
+        return self.pushes[-1] if self.pushes else None
+
+    @property
+    def inserted(self) -> bool:
+        """Return True when the last push entered the hole."""
+        return bool(self.steps) and self.steps[-1].entered
+
+    @property
+    def actions(self) -> int:
+        """Return the number of actions taken (the pushes before the one that entered)."""
+        return len(self.steps) - 1 if self.inserted else len(self.steps)
+
+
+def _push_duration(models: list[Model]) -> float:
+    """Return how long a push must last for every model's feature window (s)."""
+    seconds = []
+    for model in models:
+        if model.params.relative_to != "start":
+            raise OptionsError(
+                "the policy needs models with windows counted from the start (--relative-to start)"
+            )
+        samples = model.params.l + model.params.frames * model.params.d
+        seconds.append(samples / (model.rate or 100.0))
+    return max(seconds) + 0.02
+
+
+def run_episode(
+    t1: Model | None,
+    t2: Model | None,
+    *,
+    shape: int,
+    seed: int,
+    params: PolicyParams | None = None,
+    scene: SceneParams | None = None,
+) -> Episode:
+    """Run one episode: push, predict from the F/T, act, until the peg enters or actions run out.
+
+    With no t1 model the moves are drawn at random (seeded): the anchor a learned policy is
+    compared against.
+    """
+    policy = params or PolicyParams()
+    if (t1 is not None and t1.task != "t1") or (t2 is not None and t2.task != "t2"):
+        raise OptionsError("the policy takes a t1 model and optionally a t2 model (--task t1, --task t2)")
+    world = scene or SceneParams(shape_sides=shape)
+    models = [m for m in (t1, t2) if m is not None]
+    duration = _push_duration(models) if models else 2.0
+    rng = np.random.default_rng(seed)
+    direction = rng.uniform(0.0, 2 * math.pi)
+    x, y = policy.start_offset * math.cos(direction), policy.start_offset * math.sin(direction)
+    angle = policy.angle
+    episode = Episode(shape=shape, seed=seed)
+    for k in range(policy.max_actions + 1):
+        protocol = Protocol(duration=duration, seed=seed * 1000 + k)
+        trial = simulate(
+            (x, y, angle), scene=world, protocol=protocol, trial_id=f"policy-n{shape}-s{seed}-{k}"
+        )
+        step = Step(x, y, angle, entered=bool(trial.meta.user["entered_hole"]))
+        episode.steps.append(step)
+        episode.pushes.append(trial)
+        if step.entered or k == policy.max_actions:
+            break
+        if t1 is None:
+            step.t1, step.t1_confidence = str(rng.choice(list(MOVES))), 0.25
+        else:
+            step.t1, step.t1_confidence = t1.predict([trial])[0]
+        dx, dy = MOVES[step.t1]
+        x, y = x + dx * policy.move, y + dy * policy.move
+        if t2 is not None:
+            step.t2, step.t2_confidence = t2.predict([trial])[0]
+            angle += TURNS.get(step.t2, 0.0) * policy.turn
+    return episode
+
+
+def summary(episodes: list[Episode]) -> list[dict[str, Any]]:
+    """Return per shape: episodes, success rate (%) and mean actions of the successful ones."""
+    rows = []
+    for shape in sorted({e.shape for e in episodes}):
+        mine = [e for e in episodes if e.shape == shape]
+        done = [e for e in mine if e.inserted]
+        rows.append(
+            {
+                "shape": shape,
+                "episodes": len(mine),
+                "success": 100.0 * len(done) / len(mine),
+                "mean_actions": float(np.mean([e.actions for e in done])) if done else None,
+            }
+        )
+    return rows
+
+
+def _at(seconds: np.ndarray[Any, Any]) -> Any:  # noqa: ANN401 - a rerun TimeColumn
+    import rerun as rr  # noqa: PLC0415
+
+    return rr.TimeColumn("time", duration=np.round(np.asarray(seconds) * 1e9).astype("timedelta64[ns]"))
+
+
+def save_episode(episode: Episode, path: Path) -> Path:
+    """Write an episode as a Rerun recording: the peg over the steps, the actions, each push's F/T."""
+    import rerun as rr  # noqa: PLC0415 - rerun loads only here
+    import rerun.blueprint as rrb  # noqa: PLC0415
+
+    from ftlog.recording import (  # noqa: PLC0415
+        FORCE,
+        FORCE_COLORS,
+        TORQUE,
+        TORQUE_COLORS,
+        WORLD,
+        _log_geometry,
+        _recording_file,
+    )
+
+    layout = rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(
+                rrb.TimeSeriesView(origin=FORCE, name="Force of each push (N)"),
+                rrb.StateTimelineView(origin="/policy", name="Actions"),
+                rrb.TimeSeriesView(origin="/confidence", name="Confidence"),
+                row_shares=[3, 1.5, 1.5],
+            ),
+            rrb.Spatial3DView(origin=WORLD, name="Peg and hole, step by step"),
+            column_shares=[3, 2],
+        ),
+        rrb.TimePanel(state="collapsed", timeline="time"),
+        collapse_panels=True,
+    )
+    starts = np.cumsum([0.0] + [float(p["t"][-1]) + 0.5 for p in episode.pushes[:-1]])
+    with _recording_file(path, f"policy-n{episode.shape}-s{episode.seed}", layout) as rec:
+        if episode.last is not None:
+            rec.log(WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+            _log_geometry(rec, episode.last)
+        steps = np.arange(len(episode.steps))
+        where = np.array([(s.x, s.y, 0.0) for s in episode.steps])
+        yaw = np.array([s.angle for s in episode.steps])
+        quats = np.column_stack([np.zeros_like(yaw), np.zeros_like(yaw), np.sin(yaw / 2), np.cos(yaw / 2)])
+        # The peg moves at the start of each push, the classifiers answer at its end.
+        index = [rr.TimeColumn("step", sequence=steps), _at(starts)]
+        rec.send_columns(
+            "world/peg", indexes=index, columns=rr.Transform3D.columns(translation=where, quaternion=quats)
+        )
+        rec.log("world/path", rr.LineStrips3D([where], colors=(240, 200, 80, 255), radii=0.0002), static=True)
+        for task in ("t1", "t2"):
+            made = [
+                (k, getattr(s, task), getattr(s, f"{task}_confidence")) for k, s in enumerate(episode.steps)
+            ]
+            made = [m for m in made if m[1] is not None]
+            if not made:
+                continue
+            ends = [starts[m[0]] + float(episode.pushes[m[0]]["t"][-1]) for m in made]
+            at = [rr.TimeColumn("step", sequence=[m[0] for m in made]), _at(np.array(ends))]
+            rec.send_columns(
+                f"policy/{task}", indexes=at, columns=rr.StateChange.columns(state=[m[1] for m in made])
+            )
+            rec.send_columns(
+                f"confidence/{task}", indexes=at, columns=rr.Scalars.columns(scalars=[m[2] for m in made])
+            )
+        outcome = "entered the hole" if episode.inserted else "did not enter"
+        last = [starts[-1] + float(episode.pushes[-1]["t"][-1])] if episode.pushes else [0.0]
+        rec.send_columns(
+            "policy/outcome",
+            indexes=[rr.TimeColumn("step", sequence=[len(steps) - 1]), _at(np.array(last))],
+            columns=rr.StateChange.columns(state=[outcome]),
+        )
+        rec.log(FORCE, rr.SeriesLines(names=["Fx", "Fy", "Fz"], colors=FORCE_COLORS), static=True)
+        rec.log(TORQUE, rr.SeriesLines(names=["Mx", "My", "Mz"], colors=TORQUE_COLORS), static=True)
+        for k, push in enumerate(episode.pushes):  # one after the other on `time`, each at its step
+            t = np.asarray(push["t"]) + starts[k]
+            at = [
+                rr.TimeColumn("time", duration=np.round(t * 1e9).astype("timedelta64[ns]")),
+                rr.TimeColumn("step", sequence=np.full(len(t), k)),
+            ]
+            rec.send_columns(FORCE, indexes=at, columns=rr.Scalars.columns(scalars=push.wrench[:, :3]))
+            rec.send_columns(TORQUE, indexes=at, columns=rr.Scalars.columns(scalars=push.wrench[:, 3:]))
+    return path
+
+
+__all__ = ["Episode", "PolicyParams", "Step", "run_episode", "save_episode", "summary"]
