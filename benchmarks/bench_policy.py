@@ -35,8 +35,12 @@ def main() -> None:
         anchor = summary([run_episode(None, None, shape=shape, seed=s) for s in seeds])[0]
         for name, row in (("mlp policy", learned), ("random moves", anchor)):
             mean = "-" if row["mean_actions"] is None else f"{row['mean_actions']:.1f}"
-            print(f"n = {shape:3d} {name:12s}: {row['success']:5.1f} % inserted, {mean:>4s} actions on average")
-        print(f"         ({args.episodes} learned episodes in {seconds:.1f} s; trained on {len(mine)} trials)")
+            print(
+                f"n = {shape:3d} {name:12s}: {row['success']:5.1f} % inserted, {mean:>4s} actions on average"
+            )
+        print(
+            f"         ({args.episodes} learned episodes in {seconds:.1f} s; trained on {len(mine)} trials)"
+        )
 
 
 if __name__ == "__main__":
