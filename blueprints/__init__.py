@@ -9,7 +9,7 @@ import rerun.blueprint as rrb
 from ftlog.errors import OptionsError
 from ftlog.schema import Trial
 
-from .overview import overview_blueprint, shapes_of
+from .overview import extent_of, overview_blueprint, shapes_of
 from .sim import sim_blueprint
 from .trial import trial_blueprint
 
@@ -17,7 +17,7 @@ from .trial import trial_blueprint
 # each), the overview to all of them (one recording comparing them), sim to a replay.
 BLUEPRINTS: dict[str, Callable[[Sequence[Trial]], rrb.Blueprint]] = {
     "trial": lambda trials: trial_blueprint(trials[0] if trials else None),
-    "overview": lambda trials: overview_blueprint(shapes_of(trials)),
+    "overview": lambda trials: overview_blueprint(shapes_of(trials), extent_of(trials)),
     "sim": lambda _trials: sim_blueprint(),
 }
 

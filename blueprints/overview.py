@@ -21,7 +21,14 @@ def shapes_of(trials: Sequence[Trial]) -> list[str]:
     return sorted(shapes, key=lambda s: (s == "unknown", int(s[1:]) if s[1:].isdigit() else 0))
 
 
-def overview_blueprint(shapes: Sequence[str]) -> rrb.Blueprint:
+def extent_of(trials: Sequence[Trial]) -> float:
+    """Return the half width (mm) of the offsets plot: the paper's grid, or more for larger offsets."""
+    offsets = [t.meta.offset for t in trials if t.meta.offset is not None]
+    largest = max((max(abs(o.x), abs(o.y)) * 1e3 for o in offsets), default=0.0)
+    return max(10.0, largest + 2.0)
+
+
+def overview_blueprint(shapes: Sequence[str], extent: float = 10.0) -> rrb.Blueprint:
     """Return one tab per shape (a grid of the four channels) and the offsets in the x/y plane."""
     tabs = [
         rrb.Grid(
@@ -36,7 +43,11 @@ def overview_blueprint(shapes: Sequence[str]) -> rrb.Blueprint:
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Tabs(*tabs) if tabs else rrb.TextDocumentView(origin="/", name="no trials"),
-            rrb.Spatial2DView(origin=OFFSETS, name="Offsets (mm), coloured by label"),
+            rrb.Spatial2DView(
+                origin=OFFSETS,
+                name="Offsets (mm), coloured by T1 label",
+                visual_bounds=rrb.VisualBounds2D(x_range=[-extent, extent], y_range=[-extent, extent]),
+            ),
             column_shares=[3, 2],
         ),
         rrb.TimePanel(state="collapsed"),

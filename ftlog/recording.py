@@ -346,6 +346,7 @@ def rerun_binary() -> str:
 OVERVIEW = "overview"
 OFFSETS = "offsets"
 OVERVIEW_CHANNELS = ("Fx", "Fy", "Mx", "My")
+LABELLED_POINTS = 40
 LABEL_COLORS = [(230, 80, 80), (90, 200, 90), (80, 140, 240), (240, 170, 40), (180, 110, 220), (90, 200, 200)]
 
 
@@ -361,13 +362,23 @@ def _onset(trial: Trial) -> float:
     return 0.0
 
 
+def _t1(trial: Trial) -> str:
+    """Return a trial's T1 label: its own, else the one its commanded offset gives."""
+    from ftlog.labels import t1_label  # noqa: PLC0415
+
+    if "t1" in trial.meta.labels:
+        return str(trial.meta.labels["t1"])
+    offset = trial.meta.offset
+    return t1_label(offset.x, offset.y) if offset is not None else ""
+
+
 def save_overview(trials: Sequence[Trial], path: Path, *, name: str = "overview") -> Path:
     """Write one recording that compares trials: channels overlaid per shape, offsets as points."""
     from ftlog.blueprints import get  # noqa: PLC0415 - blueprints import this module
     from ftlog.blueprints.overview import shape_key  # noqa: PLC0415
 
     with _recording_file(path, name, get("overview", trials)) as rec:
-        labels = sorted({str(t.meta.labels.get("t1", "")) for t in trials})
+        labels = sorted({_t1(t) for t in trials})
         points, colors, texts = [], [], []
         for trial in trials:
             shape = shape_key(trial)
@@ -378,11 +389,14 @@ def save_overview(trials: Sequence[Trial], path: Path, *, name: str = "overview"
                                  columns=rr.Scalars.columns(scalars=np.asarray(trial[channel])))  # fmt: skip
             if trial.meta.offset is not None:
                 points.append((trial.meta.offset.x * 1e3, -trial.meta.offset.y * 1e3))  # image y points down
-                label = str(trial.meta.labels.get("t1", ""))
+                label = _t1(trial)
                 colors.append(LABEL_COLORS[labels.index(label) % len(LABEL_COLORS)])
-                texts.append(f"{trial.meta.id} {label}".strip())
+                texts.append(label)  # short: the colour key; the trial ids are in the series views
         if points:
-            rec.log(OFFSETS, rr.Points2D(points, colors=colors, labels=texts, radii=0.15), static=True)
+            # Names beside the points while they are few enough to read; hovering shows them anyway.
+            shown = len(points) <= LABELLED_POINTS
+            rec.log(OFFSETS, rr.Points2D(points, colors=colors, labels=texts, radii=0.25, show_labels=shown),
+                    static=True)  # fmt: skip
     return path
 
 
