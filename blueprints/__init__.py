@@ -10,15 +10,18 @@ from ftlog.errors import OptionsError
 from ftlog.schema import Trial
 
 from .overview import extent_of, overview_blueprint, shapes_of
+from .policy import policy_blueprint
 from .sim import sim_blueprint
 from .trial import trial_blueprint
 
 # Each layout is fitted to the trials it shows: the trial layout to the first (one recording
-# each), the overview to all of them (one recording comparing them), sim to a replay.
+# each), the overview to all of them (one recording comparing them), sim to a replay, policy to
+# a closed-loop episode.
 BLUEPRINTS: dict[str, Callable[[Sequence[Trial]], rrb.Blueprint]] = {
     "trial": lambda trials: trial_blueprint(trials[0] if trials else None),
     "overview": lambda trials: overview_blueprint(shapes_of(trials), extent_of(trials)),
     "sim": lambda _trials: sim_blueprint(),
+    "policy": lambda _trials: policy_blueprint(),
 }
 
 
@@ -29,4 +32,4 @@ def get(name: str, trials: Sequence[Trial] = ()) -> rrb.Blueprint:
     return BLUEPRINTS[name](trials)
 
 
-__all__ = ["BLUEPRINTS", "get", "overview_blueprint", "sim_blueprint", "trial_blueprint"]
+__all__ = ["BLUEPRINTS", "get", "overview_blueprint", "policy_blueprint", "sim_blueprint", "trial_blueprint"]

@@ -38,7 +38,9 @@ __all__ = [
     "SIM_TORQUE",
     "TORQUE",
     "WORLD",
+    "log_geometry",
     "log_trial",
+    "recording_file",
     "rerun_binary",
     "save_overview",
     "save_replay",
@@ -113,7 +115,7 @@ def _prism(outline: Sequence[tuple[float, float]], height: float) -> rr.Mesh3D:
     return rr.Mesh3D(vertex_positions=vertices, triangle_indices=triangles, albedo_factor=(220, 90, 50, 200))
 
 
-def _log_geometry(rec: rr.RecordingStream, trial: Trial) -> None:
+def log_geometry(rec: rr.RecordingStream, trial: Trial) -> None:
     """Log the peg's shape, and the hole where the shape is known (the pose is then hole-relative)."""
     if trial.meta.shape_sides is None:  # unknown peg: a plain cylinder, and no hole to guess at
         rec.log(
@@ -260,7 +262,7 @@ def log_trial(trial: Trial, recording: rr.RecordingStream | None = None) -> rr.R
     rec.send_columns(TORQUE, indexes=times, columns=rr.Scalars.columns(scalars=wrench[:, 3:]))
     if trial.has_pose:
         rec.log(WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        _log_geometry(rec, trial)
+        log_geometry(rec, trial)
         _log_pose(rec, trial)
     _log_states(rec, trial)
     rec.log(META, rr.TextDocument(_markdown(trial), media_type=rr.MediaType.MARKDOWN), static=True)
@@ -268,7 +270,7 @@ def log_trial(trial: Trial, recording: rr.RecordingStream | None = None) -> rr.R
 
 
 @contextmanager
-def _recording_file(path: Path, recording_id: str, blueprint: Any) -> Iterator[rr.RecordingStream]:  # noqa: ANN401
+def recording_file(path: Path, recording_id: str, blueprint: Any) -> Iterator[rr.RecordingStream]:  # noqa: ANN401
     """Yield a recording that streams to a temporary sibling of `path`, renamed to it when done."""
     if path.suffix != ".rrd":
         raise OptionsError(f"{path}: a Rerun recording must end in .rrd")
@@ -287,7 +289,7 @@ def save_rrd(trial: Trial, path: Path, *, blueprint: str = "trial") -> Path:
     """Write one trial as an .rrd recording with its default blueprint, atomically."""
     from ftlog.blueprints import get  # noqa: PLC0415 - blueprints import this module's constants
 
-    with _recording_file(path, trial.meta.id, get(blueprint, [trial])) as rec:
+    with recording_file(path, trial.meta.id, get(blueprint, [trial])) as rec:
         log_trial(trial, rec)
     return path
 
@@ -377,7 +379,7 @@ def save_overview(trials: Sequence[Trial], path: Path, *, name: str = "overview"
     from ftlog.blueprints import get  # noqa: PLC0415 - blueprints import this module
     from ftlog.blueprints.overview import shape_key  # noqa: PLC0415
 
-    with _recording_file(path, name, get("overview", trials)) as rec:
+    with recording_file(path, name, get("overview", trials)) as rec:
         labels = sorted({_t1(t) for t in trials})
         points, colors, texts = [], [], []
         for trial in trials:
@@ -410,7 +412,7 @@ def save_replay(recorded: Trial, simulated: Trial, path: Path) -> Path:
     """Write a recorded trial with its simulated replay beside it, and their difference."""
     from ftlog.blueprints import get  # noqa: PLC0415 - blueprints import this module
 
-    with _recording_file(path, f"{recorded.meta.id}-replay", get("sim", [recorded])) as rec:
+    with recording_file(path, f"{recorded.meta.id}-replay", get("sim", [recorded])) as rec:
         log_trial(recorded, rec)
         n = min(len(recorded), len(simulated))
         times = _time_columns(recorded, np.arange(n))

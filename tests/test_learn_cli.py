@@ -90,6 +90,7 @@ def test_the_policy_inserts_where_random_moves_do_not(cli, protocol_dataset, tmp
     random = cli("policy", "--shape", "4", "--episodes", "4", "--max-actions", "8")
     assert float(random.out.split("episodes, ")[1].split(" %")[0]) < learned
     path = tmp_path / "episodes" / "policy-n4-s0.rrd"
+    assert len(RrdReader(path).blueprints()) == 1
     df = RrdReader(path).stream().collect().reader(index="step", contents="/policy/**").to_pandas()
     moves = [s[0] for s in df["/policy/t1:StateChange:state"].dropna()]
     assert moves

@@ -176,37 +176,24 @@ def _at(seconds: np.ndarray[Any, Any]) -> Any:  # noqa: ANN401 - a rerun TimeCol
 def save_episode(episode: Episode, path: Path) -> Path:
     """Write an episode as a Rerun recording: the peg over the steps, the actions, each push's F/T."""
     import rerun as rr  # noqa: PLC0415 - rerun loads only here
-    import rerun.blueprint as rrb  # noqa: PLC0415
 
+    from ftlog.blueprints import get  # noqa: PLC0415
     from ftlog.recording import (  # noqa: PLC0415
         FORCE,
         FORCE_COLORS,
         TORQUE,
         TORQUE_COLORS,
         WORLD,
-        _log_geometry,
-        _recording_file,
+        log_geometry,
+        recording_file,
     )
 
-    layout = rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Vertical(
-                rrb.TimeSeriesView(origin=FORCE, name="Force of each push (N)"),
-                rrb.StateTimelineView(origin="/policy", name="Actions"),
-                rrb.TimeSeriesView(origin="/confidence", name="Confidence"),
-                row_shares=[3, 1.5, 1.5],
-            ),
-            rrb.Spatial3DView(origin=WORLD, name="Peg and hole, step by step"),
-            column_shares=[3, 2],
-        ),
-        rrb.TimePanel(state="collapsed", timeline="time"),
-        collapse_panels=True,
-    )
+    layout = get("policy")
     starts = np.cumsum([0.0] + [float(p["t"][-1]) + 0.5 for p in episode.pushes[:-1]])
-    with _recording_file(path, f"policy-n{episode.shape}-s{episode.seed}", layout) as rec:
+    with recording_file(path, f"policy-n{episode.shape}-s{episode.seed}", layout) as rec:
         if episode.last is not None:
             rec.log(WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-            _log_geometry(rec, episode.last)
+            log_geometry(rec, episode.last)
         steps = np.arange(len(episode.steps))
         where = np.array([(s.x, s.y, 0.0) for s in episode.steps])
         yaw = np.array([s.angle for s in episode.steps])
