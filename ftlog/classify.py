@@ -20,6 +20,7 @@ from sklearn.svm import SVC
 from sklearn.tree import DecisionTreeClassifier
 
 from ftlog import __version__
+from ftlog.atomic import write_atomically
 from ftlog.errors import OptionsError
 from ftlog.features import ChannelMaxAbs, FeatureParams, feature_matrix
 from ftlog.labels import TASKS, label_trial
@@ -191,13 +192,7 @@ def save_model(model: Model, path: Path) -> Path:
         "rate": model.rate,
         "ftlog_version": model.ftlog_version,
     }
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    try:
-        sio.dump(state, tmp)
-        tmp.replace(path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    write_atomically(path, lambda target: sio.dump(state, target))
     return path
 
 

@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import math
-import shutil
-import tempfile
 from collections.abc import Iterable, Sequence
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ftlog.atomic import write_atomically
 from ftlog.errors import OptionsError
 from ftlog.schema import POSE, STAMP, TIME, Trial
 
@@ -35,13 +35,13 @@ def export(trials: Sequence[Trial], out: Path, fmt: str) -> list[Path]:
         name = trial.meta.id.replace("/", "_")
         if fmt == "csv":
             path = out / f"{name}.csv"
-            _atomic(path, lambda p, t=trial: write_csv(t, p))
+            write_atomically(path, partial(write_csv, trial))
         elif fmt == "rosbag1":
             path = out / f"{name}.bag"
-            _atomic(path, lambda p, t=trial: write_rosbag1(t, p))
+            write_atomically(path, partial(write_rosbag1, trial))
         elif fmt == "mcap":
             path = out / f"{name}.mcap"
-            _atomic(path, lambda p, t=trial: write_mcap(t, p))
+            write_atomically(path, partial(write_mcap, trial))
         elif fmt == "rrd":
             from ftlog.recording import save_rrd  # noqa: PLC0415 - rerun loads only here (atomic itself)
 
@@ -49,22 +49,9 @@ def export(trials: Sequence[Trial], out: Path, fmt: str) -> list[Path]:
         else:
             path = out / name
             storage = "sqlite3" if fmt == "rosbag2-sqlite3" else "mcap"
-            _atomic(path, lambda p, t=trial, s=storage: write_rosbag2(t, p, storage=s))
+            write_atomically(path, partial(write_rosbag2, trial, storage=storage))
         written.append(path)
     return written
-
-
-def _atomic(path: Path, write: Any) -> None:  # noqa: ANN401 - a writer callback
-    """Write into a temporary sibling, then rename: no half-written file or bag under the name."""
-    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=path.parent))
-    target = tmp / path.name
-    try:
-        write(target)
-        if path.is_dir():
-            shutil.rmtree(path)
-        target.replace(path)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
 
 
 def write_csv(trial: Trial, path: Path) -> None:

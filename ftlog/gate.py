@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from itertools import pairwise
 from pathlib import Path
@@ -14,6 +12,7 @@ from xml.etree import ElementTree as ET
 
 import pandas as pd
 
+from ftlog.atomic import write_atomically
 from ftlog.errors import OptionsError
 from ftlog.segment import BOUNDARIES, OK
 
@@ -21,30 +20,22 @@ TABLE_SUFFIXES = (".csv", ".json", ".parquet")
 COLUMNS = ("trial", "method", "status", *BOUNDARIES, "confidence", "noise")
 
 
-def _atomic_target(path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, name = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    os.close(handle)
-    return Path(name)
-
-
 def write_table(rows: Sequence[Mapping[str, Any]], path: Path) -> Path:
     """Write segmentation rows as CSV, JSON (a list of objects) or Parquet, by the suffix; atomically."""
     if path.suffix not in TABLE_SUFFIXES:
         raise OptionsError(f"{path}: the phase table must end in {', '.join(TABLE_SUFFIXES)}")
     frame = pd.DataFrame(list(rows), columns=list(COLUMNS))
-    tmp = _atomic_target(path)
-    try:
+
+    def write(target: Path) -> None:
         if path.suffix == ".csv":
-            frame.to_csv(tmp, index=False)
+            frame.to_csv(target, index=False)
         elif path.suffix == ".json":
             records = frame.astype(object).where(frame.notna(), None).to_dict("records")
-            tmp.write_text(json.dumps(records, indent=1))
+            target.write_text(json.dumps(records, indent=1))
         else:
-            frame.to_parquet(tmp, index=False)
-        tmp.replace(path)
-    finally:
-        tmp.unlink(missing_ok=True)
+            frame.to_parquet(target, index=False)
+
+    write_atomically(path, write)
     return path
 
 
@@ -123,14 +114,11 @@ def write_junit(results: Sequence[tuple[Mapping[str, Any], list[str]]], path: Pa
         ).text = f"{row['status']}; {boundaries}; confidence {row['confidence']:.2f}"
         if problems:
             ET.SubElement(case, "failure", message="; ".join(problems)).text = "\n".join(problems)
-    tmp = _atomic_target(path)
-    try:
-        root = ET.Element("testsuites")
-        root.append(suite)
-        ET.ElementTree(root).write(tmp, encoding="utf-8", xml_declaration=True)
-        tmp.replace(path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    root = ET.Element("testsuites")
+    root.append(suite)
+    write_atomically(
+        path, lambda target: ET.ElementTree(root).write(target, encoding="utf-8", xml_declaration=True)
+    )
     return path
 
 
