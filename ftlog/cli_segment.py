@@ -15,7 +15,7 @@ from ftlog.errors import OptionsError
 from ftlog.gate import check, compare, read_table, write_junit, write_table
 from ftlog.meta import parse_pairs
 from ftlog.schema import Trial
-from ftlog.segment import METHODS, STATUSES
+from ftlog.segment import METHODS, STATUSES, segmenter
 from ftlog.segment_batch import Settings, UnitResult, run, units_of
 from ftlog.units import parse_quantity
 
@@ -148,8 +148,6 @@ def segment_command(
         )
     keep = dataset_out is not None or rrd_dir is not None
     settings = Settings(method=method, params=params, keep=keep, align=align)
-    from ftlog.segment import segmenter  # noqa: PLC0415
-
     segmenter(method, **params)  # refuse unknown parameters before any worker starts
     progress = progress_bar()
     with progress:

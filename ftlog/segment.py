@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field, replace
-from typing import Any, Protocol, Self
+from typing import Any, ClassVar, Protocol, Self
 
 import numpy as np
 
@@ -131,11 +131,23 @@ def _rolling(values: Array, window: int) -> tuple[Array, Array]:
     return std, slope
 
 
+@dataclass
 class _Fitted:
-    """fit/predict/params shared by the segmenters (dataclasses whose fields are the parameters)."""
+    """What both segmenters share: the parameters of rest and noise, fit/predict/params.
 
-    name: str
-    _result: Segmentation | None = None
+    `baseline`, `start_force`, `noise` and `tare` say how the rest level and the noise floor are
+    read (see `_deviation`); `k_on`, `min_force` and `settle_band` are the onset threshold and
+    the steady band, as each method's docstring tells.
+    """
+
+    name: ClassVar[str] = ""
+    baseline: float = 0.3
+    k_on: float = 6.0
+    min_force: float = 0.5
+    settle_band: float = 1.0
+    start_force: float = 5.0
+    noise: float = 0.5
+    tare: bool = False
 
     def fit(self, trial: Trial) -> Self:
         """Segment `trial`; `predict` returns the result."""
@@ -144,23 +156,22 @@ class _Fitted:
 
     def predict(self) -> Segmentation:
         """Return the segmentation of the trial given to `fit`."""
-        if self._result is None:
+        result: Segmentation | None = getattr(self, "_result", None)
+        if result is None:
             raise OptionsError("fit a trial before predict")
-        return self._result
+        return result
 
     def params(self) -> dict[str, Any]:
         """Return the parameters as plain data."""
-        return {k: v for k, v in asdict(self).items() if k != "name"}  # type: ignore[call-overload]
+        return asdict(self)
 
     def _segment(self, trial: Trial) -> Segmentation:
         raise NotImplementedError
 
-    def _start(
-        self, trial: Trial, *, baseline: float, start_force: float, tare: bool, noise: float
-    ) -> tuple[Array, Array, float, float, dict[str, Any], Segmentation | None]:
+    def _start(self, trial: Trial) -> tuple[Array, Array, float, float, dict[str, Any], Segmentation | None]:
         """Return t, the deviation, its rest and noise, the result's fields, and a contact at the start."""
-        t, dev, rows, bias = _deviation(trial, baseline, start_force, tare)
-        rest, floor = _floor(dev, rows, noise)
+        t, dev, rows, bias = _deviation(trial, self.baseline, self.start_force, self.tare)
+        rest, floor = _floor(dev, rows, self.noise)
         phase = np.zeros(len(t), dtype=np.int8)
         tared = None if bias is None else [float(b) for b in bias]
         common: dict[str, Any] = {
@@ -171,11 +182,11 @@ class _Fitted:
             "tare": tared,
         }
         head = _head_force(trial)
-        if tare or head <= start_force:
+        if self.tare or head <= self.start_force:
             return t, dev, rest, floor, common, None
         phase[:] = 1
         pressed = Segmentation(status=CONTACT_AT_START, contact=float(t[0]), settled=None, loss=None,
-                               confidence=min(1.0, head / (2 * start_force)), **common)  # fmt: skip
+                               confidence=min(1.0, head / (2 * self.start_force)), **common)  # fmt: skip
         return t, dev, rest, floor, common, pressed
 
 
@@ -196,30 +207,21 @@ class ThresholdSegmenter(_Fitted):
       (without `tare`, the data is taken as tared, as the paper's is).
     """
 
-    baseline: float = 0.3
-    k_on: float = 6.0
     k_off: float = 3.0
-    min_force: float = 0.5
     hold_on: float = 0.03
     settle_window: float = 0.3
     settle_spread: float = 1.0
     settle_slope: float = 4.0
     settle_hold: float = 0.3
-    settle_band: float = 1.0
     smooth: float = 0.05
     loss_hold: float = 0.1
-    start_force: float = 5.0
-    noise: float = 0.5
-    tare: bool = False
-    name: str = "threshold"
+    name: ClassVar[str] = "threshold"
 
     def _samples(self, seconds: float, dt: float) -> int:
         return max(1, round(seconds / dt))
 
     def _segment(self, trial: Trial) -> Segmentation:
-        t, dev, rest, noise, result, pressed = self._start(
-            trial, baseline=self.baseline, start_force=self.start_force, tare=self.tare, noise=self.noise
-        )
+        t, dev, rest, noise, result, pressed = self._start(trial)
         if pressed is not None:
             return pressed
         n = len(t)
@@ -284,25 +286,16 @@ class RupturesSegmenter(_Fitted):
     at the start are read as ThresholdSegmenter does.
     """
 
-    baseline: float = 0.3
     penalty: float = 8.0
     min_size: int = 3
     jump: int = 1
-    k_on: float = 6.0
-    min_force: float = 0.5
-    settle_band: float = 1.0
     min_steady: float = 0.3
-    start_force: float = 5.0
-    noise: float = 0.5
-    tare: bool = False
-    name: str = "ruptures"
+    name: ClassVar[str] = "ruptures"
 
     def _segment(self, trial: Trial) -> Segmentation:
         import ruptures  # noqa: PLC0415 - the baseline only
 
-        t, dev, rest, noise, result, pressed = self._start(
-            trial, baseline=self.baseline, start_force=self.start_force, tare=self.tare, noise=self.noise
-        )
+        t, dev, rest, noise, result, pressed = self._start(trial)
         if pressed is not None:
             return pressed
         n = len(t)
@@ -351,7 +344,7 @@ def segmenter(method: str = "threshold", **params: Any) -> ThresholdSegmenter | 
     if method not in METHODS:
         raise OptionsError(f"unknown segmentation method {method!r}; known: {', '.join(METHODS)}")
     cls = METHODS[method]
-    known = {k for k in cls.__dataclass_fields__ if not k.startswith("_") and k != "name"}
+    known = set(cls.__dataclass_fields__)
     unknown = sorted(set(params) - known)
     if unknown:
         raise OptionsError(
