@@ -75,6 +75,10 @@ def _score(model: str, params: FeatureParams, x: Array, y: Array, train: Array, 
     return 100 * float(np.mean(fitted.predict(x[test]) == y[test]))
 
 
+# split %, k-fold mean and std %, trials used, note
+Measured = tuple[float | None, float | None, float | None, int, str]
+
+
 @dataclass
 class Experiment:
     """The trials (labelled) and how to evaluate: split, folds, window origin."""
@@ -84,6 +88,8 @@ class Experiment:
     folds: int = FOLDS
     test_size: float = TEST_SIZE
     cells: list[Cell] = field(default_factory=list)
+    _measured: dict[tuple[Any, ...], Measured] = field(default_factory=dict, init=False, repr=False)
+    _matrices: dict[tuple[Any, ...], Array] = field(default_factory=dict, init=False, repr=False)
 
     def of_shape(self, n: int | None) -> list[Trial]:
         """Return the trials of one shape (all for None)."""
@@ -108,33 +114,47 @@ class Experiment:
         params: FeatureParams,
         paper: float | None,
     ) -> Cell:
-        """Measure one accuracy: the single split, and stratified k-fold mean and std."""
-        cell = Cell(table, setting, PAPER_NAMES[model], task, None, None, None, paper, len(trials))
+        """Measure one accuracy: the single split, and stratified k-fold mean and std.
+
+        A measurement the paper repeats in two tables (e.g. Table 2's d=50, l=200, u=1000 and
+        Table 4's n = 4) is made once; so are the features of one set of trials.
+        """
+        key = (tuple(t.meta.id for t in trials), model, task, params)
+        if key not in self._measured:
+            self._measured[key] = self._measure(model, task, trials, params)
+        split, mean, std, used, note = self._measured[key]
+        cell = Cell(table, setting, PAPER_NAMES[model], task, split, mean, std, paper, used, note)
+        self.cells.append(cell)
+        return cell
+
+    def _features(self, trials: Sequence[Trial], params: FeatureParams) -> Array:
+        key = (tuple(t.meta.id for t in trials), params)
+        if key not in self._matrices:
+            self._matrices[key] = feature_matrix(trials, params)
+        return self._matrices[key]
+
+    def _measure(self, model: str, task: str, trials: Sequence[Trial], params: FeatureParams) -> Measured:
+        notes = []
         usable = [t for t in trials if len(t) >= params.l + params.frames * params.d]
         if len(usable) < len(trials):
-            cell.note = f"{len(trials) - len(usable)} trials too short left out"
+            notes.append(f"{len(trials) - len(usable)} trials too short left out")
         if len(usable) < 2 * self.folds:
-            cell.note = f"only {len(usable)} trials"
-            self.cells.append(cell)
-            return cell
-        x = feature_matrix(usable, params)
+            return None, None, None, len(usable), "; ".join([*notes, f"only {len(usable)} trials"])
+        x = self._features(usable, params)
         y = targets(usable, task)
         classes, counts = np.unique(y, return_counts=True)
         if len(classes) < 2:
-            cell.note = f"one class only ({classes[0]})"
-            self.cells.append(cell)
-            return cell
+            return None, None, None, len(y), "; ".join([*notes, f"one class only ({classes[0]})"])
         keep = np.isin(y, classes[counts >= self.folds])  # a class needs a member in every fold
         x, y = x[keep], y[keep]
         if not keep.all():
-            cell.note = f"{int((~keep).sum())} trials of rare classes left out"
+            notes.append(f"{int((~keep).sum())} trials of rare classes left out")
         try:
-            cell.split, cell.kfold_mean, cell.kfold_std = self._scores(model, params, x, y)
+            split, mean, std = self._scores(model, params, x, y)
         except (ValueError, np.linalg.LinAlgError) as exc:  # e.g. QDA on a class of too few trials
-            cell.note = f"{PAPER_NAMES[model]} failed: {str(exc).splitlines()[0][:80]}"
-        cell.trials = len(y)
-        self.cells.append(cell)
-        return cell
+            notes.append(f"{PAPER_NAMES[model]} failed: {str(exc).splitlines()[0][:80]}")
+            return None, None, None, len(y), "; ".join(notes)
+        return split, mean, std, len(y), "; ".join(notes)
 
 
 def _params(

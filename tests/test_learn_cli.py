@@ -9,6 +9,7 @@ import pytest
 from rerun.chunk import RrdReader
 
 from ftlog.dataset import Dataset
+from ftlog.labels import T1_CLASSES
 from ftlog.sim import Protocol
 from ftlog.sim.grid import grid, run_grid
 
@@ -94,7 +95,7 @@ def test_the_policy_inserts_where_random_moves_do_not(cli, protocol_dataset, tmp
     df = RrdReader(path).stream().collect().reader(index="step", contents="/policy/**").to_pandas()
     moves = [s[0] for s in df["/policy/t1:StateChange:state"].dropna()]
     assert moves
-    assert set(moves) <= {"move left", "move right", "move up", "move down"}
+    assert set(moves) <= set(T1_CLASSES)
     t2 = tmp_path / "t2.skops"
     assert (
         cli("train", protocol_dataset, "--task", "t2", "-o", t2, "-d", "20", "-l", "20", "-u", "219").code

@@ -11,13 +11,14 @@ import numpy as np
 
 from ftlog.classify import Model
 from ftlog.errors import OptionsError
+from ftlog.labels import T1_CLASSES, T2_CLASSES
 from ftlog.schema import Trial
 from ftlog.sim.protocol import Protocol, simulate
 from ftlog.sim.scene import SceneParams
 
 # T1 actions as unit moves in the hole's frame (+x right, +y up); T2 as turns (+: counter-clockwise).
-MOVES = {"move left": (-1.0, 0.0), "move right": (1.0, 0.0), "move down": (0.0, -1.0), "move up": (0.0, 1.0)}
-TURNS = {"rotate right": -1.0, "rotate left": 1.0, "don't rotate": 0.0}
+MOVES = dict(zip(T1_CLASSES, ((-1.0, 0.0), (0.0, -1.0), (1.0, 0.0), (0.0, 1.0)), strict=True))
+TURNS = dict(zip(T2_CLASSES, (-1.0, 0.0, 1.0), strict=True))
 
 
 @dataclass(frozen=True)
