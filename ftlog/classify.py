@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib
 import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
@@ -196,33 +195,13 @@ def save_model(model: Model, path: Path) -> Path:
     return path
 
 
-# Classes of scikit-learn and numpy, and ftlog's scaler: never a function (eval, os.system, …).
-TRUSTED_PREFIXES = ("sklearn.", "numpy.", "ftlog.features.ChannelMaxAbs")
-
-
-def _is_class(name: str) -> bool:
-    """Return True when a dotted name resolves to a class (not a function or anything else)."""
-    module, _, attr = name.rpartition(".")
-    try:
-        found = getattr(importlib.import_module(module), attr)
-    except (ImportError, AttributeError, ValueError):
-        return False
-    return isinstance(found, type)
-
-
 def load_model(path: Path) -> Model:
-    """Read a model file, constructing only scikit-learn, numpy and ftlog feature types."""
-    import skops.io as sio  # noqa: PLC0415
+    """Read a model file, constructing only the types ftlog's own pipelines hold (ftlog.modelfile)."""
+    from ftlog.modelfile import load_state  # noqa: PLC0415 - skops loads only here
 
-    try:
-        untrusted = sio.get_untrusted_types(file=path)
-    except Exception as exc:  # noqa: BLE001 - any unreadable file is the same error to the user
-        raise OptionsError(f"{path}: not an ftlog model file ({type(exc).__name__}: {exc})") from None
-    strangers = [t for t in untrusted if not (t.startswith(TRUSTED_PREFIXES) and _is_class(t))]
-    if strangers:
-        named = ", ".join(strangers[:3])
-        raise OptionsError(f"{path}: the model file holds types ftlog does not trust: {named}")
-    state = sio.load(path, trusted=untrusted)
+    state = load_state(Path(path))
+    if not isinstance(state.get("pipeline"), Pipeline):
+        raise OptionsError(f"{path}: not an ftlog model file (no scikit-learn pipeline in it)")
     try:
         params = FeatureParams(**{**state["params"], "channels": tuple(state["params"]["channels"])})
         return Model(

@@ -19,6 +19,7 @@ from ftlog.dataset import Dataset
 from ftlog.errors import OptionsError
 from ftlog.export import FORMATS as EXPORT_FORMATS
 from ftlog.export import export
+from ftlog.names import NameBook
 
 
 @app.command("export")
@@ -267,8 +268,9 @@ def replay_command(path: Path, out: Path, **kwargs: Any) -> int:  # noqa: ANN401
         out.mkdir(parents=True, exist_ok=True)
     elif len(trials) != 1:
         raise OptionsError(f"{len(trials)} trials: give a folder to -o for one .rrd each")
+    names = NameBook()
     for trial in trials:
-        target = out if out.suffix == ".rrd" else out / f"{trial.meta.id}-replay.rrd"
+        target = out if out.suffix == ".rrd" else out / f"{names.name(trial.meta.id)}-replay.rrd"
         save_replay(trial, replay(trial), target)
         console.print(f"{trial.meta.id}: replayed into {target}", markup=False)
     return 0

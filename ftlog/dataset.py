@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
-import re
 import tempfile
 from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
@@ -16,12 +14,12 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ftlog.errors import DatasetError, SchemaError
+from ftlog.names import safe_name
 from ftlog.schema import POSE, Trial, TrialMeta
 
 META_KEY = b"ftlog"
 INDEX = "index.parquet"
 SUFFIX = ".parquet"
-_SAFE = re.compile(r"[A-Za-z0-9._-]+")
 _UMASK = os.umask(0o22)
 os.umask(_UMASK)
 
@@ -48,11 +46,7 @@ INDEX_SCHEMA = pa.schema(
 
 def file_name(trial_id: str) -> str:
     """Return the file name of a trial: its id when that is a safe name, else a slug + hash."""
-    if _SAFE.fullmatch(trial_id) and not trial_id.startswith(".") and trial_id != "index":
-        return trial_id + SUFFIX
-    slug = re.sub(r"[^A-Za-z0-9._-]+", "_", trial_id).strip("._") or "trial"
-    digest = hashlib.sha1(trial_id.encode(), usedforsecurity=False).hexdigest()[:8]
-    return f"{slug}-{digest}{SUFFIX}"
+    return safe_name(trial_id) + SUFFIX
 
 
 def write_atomic(table: pa.Table, path: Path) -> None:
@@ -214,8 +208,14 @@ class Dataset:
         old = self.index().to_pylist()
         new_ids = {row["id"] for row in rows}
         merged = [row for row in old if row["id"] not in new_ids] + list(rows)
+        stale = {str(row["file"]) for row in old if row["id"] in new_ids} - {
+            str(row["file"]) for row in merged
+        }
         merged.sort(key=lambda row: str(row["id"]))
         write_atomic(pa.Table.from_pylist(merged, schema=INDEX_SCHEMA), self.root / INDEX)
+        for name in stale:  # a trial's file under an older naming rule, replaced by the new one
+            if Path(name).name == name and name.endswith(SUFFIX):
+                (self.root / name).unlink(missing_ok=True)
 
     def reindex(self) -> int:
         """Rebuild index.parquet from the trial files' footers; return the number of trials."""

@@ -12,6 +12,7 @@ import numpy as np
 
 from ftlog.atomic import write_atomically
 from ftlog.errors import OptionsError
+from ftlog.names import NameBook
 from ftlog.schema import POSE, STAMP, TIME, Trial
 
 WRENCH_TOPIC = "/ft_sensor/wrench"
@@ -31,8 +32,9 @@ def export(trials: Sequence[Trial], out: Path, fmt: str) -> list[Path]:
         raise OptionsError(f"unknown export format {fmt!r}; known: {', '.join(FORMATS)}")
     out.mkdir(parents=True, exist_ok=True)
     written = []
+    names = NameBook()
     for trial in trials:
-        name = trial.meta.id.replace("/", "_")
+        name = names.name(trial.meta.id)
         if fmt == "csv":
             path = out / f"{name}.csv"
             write_atomically(path, partial(write_csv, trial))

@@ -296,8 +296,11 @@ def save_rrd(trial: Trial, path: Path, *, blueprint: str = "trial") -> Path:
 
 def save_rrd_dir(trials: Iterable[Trial], folder: Path) -> list[Path]:
     """Write each trial as `folder/ID.rrd` (the folder is made); return the paths."""
+    from ftlog.names import NameBook  # noqa: PLC0415
+
     folder.mkdir(parents=True, exist_ok=True)
-    return [save_rrd(t, folder / (t.meta.id.replace("/", "_") + ".rrd")) for t in trials]
+    names = NameBook()
+    return [save_rrd(t, folder / f"{names.name(t.meta.id)}.rrd") for t in trials]
 
 
 def save_rrds(trials: Sequence[Trial], path: Path, *, blueprint: str = "trial") -> Path:

@@ -1,0 +1,119 @@
+"""Model files from strangers: every node of a skops file checked against an explicit allow-list."""
+
+from __future__ import annotations
+
+import importlib
+import json
+import zipfile
+from pathlib import Path
+from typing import Any
+
+from ftlog.errors import OptionsError
+
+# (defining module, class, skops loader): exactly what ftlog's eight pipelines hold when saved,
+# plus the harmless builtin scalars. A name is matched where the class is defined, never where
+# it is merely imported (numpy.distutils.fcompiler.gnu.Popen is subprocess.Popen).
+_BUILTINS = ("str", "int", "float", "bool", "NoneType")
+_NUMPY_SCALARS = ("float64", "float32", "int64", "int32", "int8", "uint8", "bool")
+ALLOWED_TYPES: frozenset[tuple[str, str, str]] = frozenset(
+    {
+        ("builtins", "dict", "DictNode"),
+        ("builtins", "list", "ListNode"),
+        ("builtins", "tuple", "TupleNode"),
+        *(("builtins", name, loader) for name in _BUILTINS for loader in ("JsonNode", "TypeNode")),
+        ("numpy", "ndarray", "NdArrayNode"),
+        *(("numpy", name, "NdArrayNode") for name in _NUMPY_SCALARS),
+        ("numpy.random.mtrand", "RandomState", "RandomStateNode"),
+        ("ftlog.features", "ChannelMaxAbs", "ObjectNode"),
+        ("sklearn.pipeline", "Pipeline", "ObjectNode"),
+        ("sklearn.svm._classes", "SVC", "ObjectNode"),
+        ("sklearn.tree._classes", "DecisionTreeClassifier", "ObjectNode"),
+        ("sklearn.tree._tree", "Tree", "TreeNode"),
+        ("sklearn.ensemble._forest", "RandomForestClassifier", "ObjectNode"),
+        ("sklearn.ensemble._weight_boosting", "AdaBoostClassifier", "ObjectNode"),
+        ("sklearn.naive_bayes", "GaussianNB", "ObjectNode"),
+        ("sklearn.discriminant_analysis", "LinearDiscriminantAnalysis", "ObjectNode"),
+        ("sklearn.discriminant_analysis", "QuadraticDiscriminantAnalysis", "ObjectNode"),
+        ("sklearn.neural_network._multilayer_perceptron", "MLPClassifier", "ObjectNode"),
+        ("sklearn.preprocessing._label", "LabelBinarizer", "ObjectNode"),
+    }
+)
+SCHEMA = "schema.json"
+MAX_UNPACKED = 1 << 30  # bytes a model file may unpack to at the most, whatever it declares
+MAX_RATIO = 20  # and at most this many times its own size (ftlog writes them stored, ratio ~1)
+MAX_NODES = 2_000_000
+
+
+def schema_types(path: Path) -> set[tuple[str, str, str]]:
+    """Return every (module, class, loader) a skops file names, after checking its sizes."""
+    try:
+        with zipfile.ZipFile(path) as archive:
+            unpacked = sum(item.file_size for item in archive.infolist())
+            limit = min(MAX_UNPACKED, max(64 << 20, MAX_RATIO * path.stat().st_size))
+            if unpacked > limit:
+                raise OptionsError(
+                    f"{path}: the model file unpacks to {unpacked:,} bytes, past the {limit:,} ftlog allows "
+                    "for a file of its size; it is not a model ftlog wrote"
+                )
+            schema = json.loads(archive.read(SCHEMA))
+    except (zipfile.BadZipFile, KeyError, ValueError, OSError) as exc:
+        raise OptionsError(f"{path}: not an ftlog model file ({type(exc).__name__}: {exc})") from None
+    found: set[tuple[str, str, str]] = set()
+    stack: list[Any] = [schema]
+    seen = 0
+    while stack:
+        item = stack.pop()
+        seen += 1
+        if seen > MAX_NODES:
+            raise OptionsError(f"{path}: the model file has more than {MAX_NODES:,} nodes")
+        if isinstance(item, dict):
+            if "__class__" in item or "__loader__" in item:
+                found.add(
+                    (str(item.get("__module__")), str(item.get("__class__")), str(item.get("__loader__")))
+                )
+            stack.extend(item.values())
+        elif isinstance(item, list):
+            stack.extend(item)
+    return found
+
+
+def _defined_there(module: str, name: str) -> bool:
+    """Return True when `module.name` is a class defined in `module` itself (imported only if listed)."""
+    if module == "builtins":
+        return True  # builtins are never re-exports, and NoneType has no name there
+    try:
+        found = getattr(importlib.import_module(module), name)
+    except (ImportError, AttributeError):
+        return False
+    return isinstance(found, type) and (found.__module__, found.__qualname__) == (module, name)
+
+
+def refused_types(types: set[tuple[str, str, str]]) -> list[str]:
+    """Return the dotted names among `types` that ftlog will not construct, sorted."""
+    pairs = {(m, c) for m, c, _ in ALLOWED_TYPES}
+    refused = set()
+    for module, name, loader in types:
+        if (module, name, loader) not in ALLOWED_TYPES or not _defined_there(module, name):
+            refused.add(f"{module}.{name}" + (f" as {loader}" if (module, name) in pairs else ""))
+    return sorted(refused)
+
+
+def load_state(path: Path) -> dict[str, Any]:
+    """Read a skops file whose every node is on the allow-list; refuse any other, naming its types."""
+    import skops.io as sio  # noqa: PLC0415 - only to load models
+
+    refused = refused_types(schema_types(path))
+    if refused:
+        named = ", ".join(refused[:3]) + (f" and {len(refused) - 3} more" if len(refused) > 3 else "")
+        raise OptionsError(f"{path}: the model file holds types ftlog does not trust: {named}")
+    trusted = sorted({f"{m}.{c}" for m, c, _ in schema_types(path) if m != "builtins"})
+    try:
+        state = sio.load(path, trusted=trusted)
+    except Exception as exc:  # noqa: BLE001 - whatever skops raises, the file is not one of ours
+        raise OptionsError(f"{path}: not an ftlog model file ({type(exc).__name__}: {exc})") from None
+    if not isinstance(state, dict):
+        raise OptionsError(f"{path}: not an ftlog model file (it holds a {type(state).__name__})")
+    return state
+
+
+__all__ = ["ALLOWED_TYPES", "MAX_UNPACKED", "load_state", "refused_types", "schema_types"]
