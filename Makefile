@@ -23,13 +23,9 @@ lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 
-# mypy sees ftlog.converters and ftlog.blueprints where they install: a tree of links.
+# converters/ and blueprints/ are ftlog.converters and ftlog.blueprints through links in ftlog/.
 typecheck: $(STAMP)
-	rm -rf build/typecheck && mkdir -p build/typecheck/ftlog
-	ln -s $(CURDIR)/ftlog/* build/typecheck/ftlog/
-	ln -s $(CURDIR)/converters build/typecheck/ftlog/converters
-	ln -s $(CURDIR)/blueprints build/typecheck/ftlog/blueprints
-	cd build/typecheck && $(CURDIR)/$(BIN)/mypy --config-file $(CURDIR)/pyproject.toml -p ftlog
+	$(BIN)/mypy -p ftlog
 
 # The browser test drives Debian's chromium through playwright (no browser download).
 browser:

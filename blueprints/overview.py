@@ -6,7 +6,7 @@ from collections.abc import Sequence
 
 import rerun.blueprint as rrb
 
-from ftlog.recording import OFFSETS, OVERVIEW, OVERVIEW_CHANNELS
+from ftlog.entities import OFFSETS, OVERVIEW, OVERVIEW_CHANNELS
 from ftlog.schema import Trial
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import rerun.blueprint as rrb
 
-from ftlog.recording import CONFIDENCE, FORCE, WORLD
+from ftlog.entities import CONFIDENCE, FORCE, WORLD
 
 ACTIONS = "policy"
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import rerun.blueprint as rrb
 
-from ftlog.recording import FORCE, META, SIM_DIFF_FORCE, SIM_DIFF_TORQUE, SIM_FORCE, SIM_TORQUE, TORQUE, WORLD
+from ftlog.entities import FORCE, META, SIM_DIFF_FORCE, SIM_DIFF_TORQUE, SIM_FORCE, SIM_TORQUE, TORQUE, WORLD
 
 
 def sim_blueprint() -> rrb.Blueprint:

@@ -10,30 +10,12 @@ from pathlib import Path
 from typing import Any
 
 from ftlog.errors import FormatError, OptionsError
+from ftlog.options import FLAGS
 from ftlog.schema import Trial
 
 from .base import Converter
 
 ENTRY_POINT_GROUP = "ftlog.converters"
-# Keyword -> the command-line flag that sets it, for messages.
-FLAGS = {
-    "column_map": "--map",
-    "time_col": "--time-col",
-    "rate": "--rate",
-    "units": "--units",
-    "group": "--group",
-    "pose_group": "--pose-group",
-    "pose_file": "--pose-file",
-    "trial_col": "--trial-col",
-    "columns": "--columns",
-    "wrench_topic": "--wrench-topic",
-    "pose_topic": "--pose-topic",
-    "pose_frame": "--pose-frame",
-    "time_source": "--time-source",
-    "split_gap": "--split-gap",
-    "split_topic": "--split-topic",
-    "hole_frame": "--hole-frame",
-}
 
 
 def _builtin() -> list[Converter]:

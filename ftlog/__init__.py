@@ -1,43 +1,62 @@
-"""ftlog: force/torque recordings of robot contact tasks in one schema, for analysis and Rerun."""
+"""ftlog: force/torque recordings of robot contact tasks in one schema, for analysis and Rerun.
+
+Names are imported when first used (PEP 562), so `import ftlog` and the command line start at once.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Iterable
-from pathlib import Path
-from typing import Any
+from importlib import import_module
+from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
 
-from ftlog.batch import ConvertReport, convert, read_trials
-from ftlog.dataset import Dataset
-from ftlog.errors import DatasetError, FormatError, FtlogError, OptionsError, SchemaError
-from ftlog.meta import MetaSpec
-from ftlog.schema import Counts, Offset, Source, Trial, TrialMeta
+if TYPE_CHECKING:
+    from ftlog.api import load, save
+    from ftlog.batch import ConvertReport, convert
+    from ftlog.dataset import Dataset
+    from ftlog.errors import DatasetError, FormatError, FtlogError, OptionsError, SchemaError
+    from ftlog.inputs import read_trials
+    from ftlog.meta import MetaSpec
+    from ftlog.recording import log_trial, save_rrd
+    from ftlog.schema import Counts, Offset, Source, Trial, TrialMeta
+
+# Public name -> the module that defines it.
+_WHERE = {
+    "ConvertReport": "ftlog.batch",
+    "convert": "ftlog.batch",
+    "read_trials": "ftlog.inputs",
+    "Dataset": "ftlog.dataset",
+    "DatasetError": "ftlog.errors",
+    "FormatError": "ftlog.errors",
+    "FtlogError": "ftlog.errors",
+    "OptionsError": "ftlog.errors",
+    "SchemaError": "ftlog.errors",
+    "MetaSpec": "ftlog.meta",
+    "Counts": "ftlog.schema",
+    "Offset": "ftlog.schema",
+    "Source": "ftlog.schema",
+    "Trial": "ftlog.schema",
+    "TrialMeta": "ftlog.schema",
+    "load": "ftlog.api",
+    "save": "ftlog.api",
+    "log_trial": "ftlog.recording",
+    "save_rrd": "ftlog.recording",
+}
 
 
-def load(path: Path | str, **options: Any) -> list[Trial]:  # noqa: ANN401
-    """Load every trial at `path`: a dataset folder, a trial Parquet file, or any input."""
-    path = Path(path)
-    if Dataset.is_dataset(path):
-        return list(Dataset(path))
-    return read_trials(path, format=options.pop("format", None), options=options)
+def __getattr__(name: str) -> Any:  # noqa: ANN401 - whatever the named module defines
+    """Import a public name from its module the first time it is asked for."""
+    where = _WHERE.get(name)
+    if where is None:
+        msg = f"module 'ftlog' has no attribute {name!r}"
+        raise AttributeError(msg)
+    value = getattr(import_module(where), name)
+    globals()[name] = value
+    return value
 
 
-def __getattr__(name: str) -> Any:  # noqa: ANN401 - the lazily imported Rerun functions
-    """Import the Rerun layer only when `ftlog.log_trial` or `ftlog.save_rrd` is asked for."""
-    if name in ("log_trial", "save_rrd"):
-        from ftlog import recording  # noqa: PLC0415 - rerun is slow to import
-
-        return getattr(recording, name)
-    msg = f"module 'ftlog' has no attribute {name!r}"
-    raise AttributeError(msg)
-
-
-def save(trials: Trial | Iterable[Trial], path: Path | str) -> Dataset:
-    """Write one trial or many into the dataset folder `path` (same ids are replaced)."""
-    dataset = Dataset.create(path)
-    dataset.write([trials] if isinstance(trials, Trial) else trials)
-    return dataset
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_WHERE])
 
 
 __all__ = [
@@ -57,5 +76,8 @@ __all__ = [
     "__version__",
     "convert",
     "load",
+    "log_trial",
+    "read_trials",
     "save",
+    "save_rrd",
 ]

@@ -21,9 +21,11 @@ from sklearn.tree import DecisionTreeClassifier
 from ftlog import __version__
 from ftlog.atomic import write_atomically
 from ftlog.errors import OptionsError
-from ftlog.features import ChannelMaxAbs, FeatureParams, feature_matrix
+from ftlog.features import FeatureParams, feature_matrix
 from ftlog.labels import TASKS, label_trial
+from ftlog.scaling import ChannelMaxAbs
 from ftlog.schema import Trial
+from ftlog.vocab import MODELS
 
 SEED = 0
 MODEL_SUFFIX = ".skops"
@@ -46,7 +48,6 @@ def _classifiers() -> dict[str, Callable[[], Any]]:
     }
 
 
-MODELS = tuple(_classifiers())
 PAPER_NAMES = {
     "svm": "SVM",
     "dt": "DT",

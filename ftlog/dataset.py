@@ -83,7 +83,7 @@ def read_meta(path: Path) -> TrialMeta:
 
 def read_trial(path: Path) -> Trial:
     """Read one trial back from its Parquet file."""
-    table = _open(path, pq.read_table)
+    table = _open(path, lambda p: pq.ParquetFile(p).read())
     meta = _meta_of(table.schema, path)
     columns = {name: table.column(name).to_numpy() for name in table.column_names}
     try:
@@ -171,7 +171,7 @@ class Dataset:
             if not self.root.is_dir():
                 raise DatasetError(f"{self.root}: no such dataset folder")
             return INDEX_SCHEMA.empty_table()
-        return _open(path, pq.read_table)
+        return _open(path, lambda p: pq.ParquetFile(p).read())
 
     def ids(self) -> list[str]:
         """Return the trial ids in index order."""
@@ -180,16 +180,22 @@ class Dataset:
     def __len__(self) -> int:
         return int(self.index().num_rows)
 
+    def file_path(self, file: str) -> Path:
+        """Return the path of a trial file the index names; refuse a name that leaves the folder."""
+        if Path(file).name != file or file in {"", ".", "..", INDEX} or not file.endswith(SUFFIX):
+            raise DatasetError(f"{self.root}: the index names {file!r}, not a trial file inside the dataset")
+        return self.root / file
+
     def __iter__(self) -> Iterator[Trial]:
         for file in self.index().column("file").to_pylist():
-            yield read_trial(self.root / str(file))
+            yield read_trial(self.file_path(str(file)))
 
     def __getitem__(self, trial_id: str) -> Trial:
         index = self.index()
         ids = index.column("id").to_pylist()
         if trial_id not in ids:
             raise DatasetError(f"{self.root}: no trial {trial_id!r}")
-        return read_trial(self.root / str(index.column("file")[ids.index(trial_id)]))
+        return read_trial(self.file_path(str(index.column("file")[ids.index(trial_id)])))
 
     def write(self, trials: Iterable[Trial]) -> list[dict[str, Any]]:
         """Write trials (replacing those with the same id) and update the index."""

@@ -14,11 +14,12 @@ from ftlog.atomic import write_atomically
 from ftlog.errors import OptionsError
 from ftlog.names import NameBook
 from ftlog.schema import POSE, STAMP, TIME, Trial
+from ftlog.vocab import EXPORT_FORMATS
 
 WRENCH_TOPIC = "/ft_sensor/wrench"
 POSE_TOPIC = "/peg_pose"
 TF_TOPIC = "/tf"
-FORMATS = ("csv", "rosbag1", "rosbag2", "rosbag2-sqlite3", "mcap", "rrd")
+FORMATS = EXPORT_FORMATS
 WRENCH_TYPE = "geometry_msgs/msg/WrenchStamped"
 POSE_TYPE = "geometry_msgs/msg/PoseStamped"
 TF_TYPE = "tf2_msgs/msg/TFMessage"

@@ -7,13 +7,12 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
-from sklearn.base import BaseEstimator, TransformerMixin
 
 from ftlog.errors import OptionsError
 from ftlog.schema import TIME, WRENCH, Trial
+from ftlog.vocab import DEFAULT_CHANNELS
 
 Array = np.ndarray[Any, Any]
-DEFAULT_CHANNELS = ("Fx", "Fy", "Mx", "My")
 
 
 @dataclass(frozen=True)
@@ -90,27 +89,13 @@ def feature_matrix(trials: Sequence[Trial], params: FeatureParams) -> Array:
     return np.vstack([features(t, params) for t in trials])
 
 
-class ChannelMaxAbs(TransformerMixin, BaseEstimator):  # type: ignore[misc]
-    """Divide each channel by its largest |value| in the training data (Eq. 1), all its frames alike.
+def __getattr__(name: str) -> Any:  # noqa: ANN401 - model files of ftlog 0.1 name the scaler here
+    if name == "ChannelMaxAbs":
+        from ftlog.scaling import ChannelMaxAbs  # noqa: PLC0415 - scikit-learn loads only for models
 
-    Fitted on the training split only (it is the first step of every pipeline), so no
-    information from the test split leaks into the scaling.
-    """
-
-    def __init__(self, frames: int = 1) -> None:
-        self.frames = frames
-
-    def fit(self, x: Array, y: Any = None) -> ChannelMaxAbs:  # noqa: ANN401, ARG002 - sklearn's signature
-        """Learn each channel's max |value|."""
-        channels = np.abs(np.asarray(x)).reshape(len(x), -1, self.frames)
-        scale = channels.max(axis=(0, 2))
-        self.scale_ = np.where(scale > 0, scale, 1.0)
-        return self
-
-    def transform(self, x: Array) -> Array:
-        """Scale the features."""
-        data = np.asarray(x, dtype=np.float64).reshape(len(x), -1, self.frames)
-        return (data / self.scale_[None, :, None]).reshape(len(x), -1)
+        return ChannelMaxAbs
+    msg = f"module 'ftlog.features' has no attribute {name!r}"
+    raise AttributeError(msg)
 
 
-__all__ = ["DEFAULT_CHANNELS", "ChannelMaxAbs", "FeatureParams", "feature_matrix", "features"]
+__all__ = ["DEFAULT_CHANNELS", "FeatureParams", "feature_matrix", "features"]

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 from itertools import pairwise
 from pathlib import Path
 from typing import Any
@@ -14,7 +15,8 @@ import pandas as pd
 
 from ftlog.atomic import write_atomically
 from ftlog.errors import OptionsError
-from ftlog.segment import BOUNDARIES, OK
+from ftlog.segment import BOUNDARIES
+from ftlog.vocab import OK
 
 TABLE_SUFFIXES = (".csv", ".json", ".parquet")
 COLUMNS = ("trial", "method", "status", *BOUNDARIES, "confidence", "noise")
@@ -98,6 +100,60 @@ def compare(row: Mapping[str, Any], base: Mapping[str, Any] | None, *, tolerance
     return problems
 
 
+@dataclass
+class Verdicts:
+    """The gate's judgement of a run: each trial's problems, and the trials a baseline lacks or has more."""
+
+    results: list[tuple[dict[str, Any], list[str]]] = field(default_factory=list)
+    missing: list[str] = field(default_factory=list)  # in the baseline, not among the inputs
+    new: list[str] = field(default_factory=list)  # among the inputs, not in the baseline
+
+    @property
+    def bad(self) -> int:
+        """Return the number of trials with problems."""
+        return sum(1 for _, problems in self.results if problems)
+
+    @property
+    def ok(self) -> bool:
+        """Return True when the gate passes: no trial with problems, none missing."""
+        return not self.bad and not self.missing
+
+
+def judge(
+    rows: Sequence[dict[str, Any]], *, checks: bool, min_confidence: float = 0.5,
+    baseline: Mapping[str, Mapping[str, Any]] | None = None, tolerance: float = 0.02,
+) -> Verdicts:  # fmt: skip
+    """Judge segmentation rows: with `checks`, each row's own problems; with a baseline, their drift."""
+    verdicts = Verdicts()
+    for row in rows:
+        problems = check(row, min_confidence=min_confidence) if checks else []
+        if baseline is not None:
+            problems += compare(row, baseline.get(str(row["trial"])), tolerance=tolerance)
+        verdicts.results.append((row, problems))
+    if baseline is not None:
+        ids = {str(r["trial"]) for r in rows}
+        verdicts.missing = sorted(set(baseline) - ids)
+        verdicts.new = sorted(ids - set(baseline))
+    return verdicts
+
+
+def parse_params(pairs: Sequence[str]) -> dict[str, Any]:
+    """Parse segmenter parameters KEY=VALUE,… into numbers (or booleans), naming a bad one."""
+    from ftlog.meta import parse_pairs  # noqa: PLC0415
+
+    params: dict[str, Any] = {}
+    for key, value in parse_pairs(tuple(pairs), "--param").items():
+        text = str(value).strip().lower()
+        if text in ("true", "false"):
+            params[key] = text == "true"
+            continue
+        try:
+            params[key] = int(text) if text.lstrip("+-").isdigit() else float(text)
+        except ValueError:
+            raise OptionsError(f"--param {key}={value}: the value must be a number") from None
+    return params
+
+
 def _fmt(value: float | None) -> str:
     return "none" if value is None else f"{value:.3f} s"
 
@@ -122,4 +178,14 @@ def write_junit(results: Sequence[tuple[Mapping[str, Any], list[str]]], path: Pa
     return path
 
 
-__all__ = ["TABLE_SUFFIXES", "check", "compare", "read_table", "write_junit", "write_table"]
+__all__ = [
+    "TABLE_SUFFIXES",
+    "Verdicts",
+    "check",
+    "compare",
+    "judge",
+    "parse_params",
+    "read_table",
+    "write_junit",
+    "write_table",
+]

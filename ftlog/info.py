@@ -4,16 +4,15 @@ from __future__ import annotations
 
 import json
 from collections import Counter
-from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pyarrow.parquet as pq
 
-from ftlog.batch import read_trials
 from ftlog.dataset import Dataset
-from ftlog.meta import MetaSpec
+from ftlog.inputs import read_all
+from ftlog.options import ReadSpec
 from ftlog.schema import POSE, STAMP, WRENCH, Trial
 
 
@@ -100,21 +99,16 @@ def describe_dataset(dataset: Dataset) -> dict[str, Any]:
     }
 
 
-def describe(
-    path: Path,
-    *,
-    format: str | None = None,  # noqa: A002 - the --format option
-    options: Mapping[str, Any] | None = None,
-    meta: MetaSpec | None = None,
-) -> dict[str, Any]:
-    """Describe a dataset folder, or any input ftlog reads (converted in memory)."""
+def describe(path: Path | str, spec: ReadSpec | None = None) -> dict[str, Any]:
+    """Describe a dataset folder (from its index), or any input ftlog reads (converted in memory)."""
+    path = Path(path)
     if Dataset.is_dataset(path):
         return describe_dataset(Dataset(path))
-    trials = read_trials(path, format=format, options=options, meta=meta)
+    trials = read_all([path], spec)
     return {
-        "kind": "file",
+        "kind": "file" if path.is_file() else "inputs",
         "path": str(path),
-        "format": trials[0].meta.source.format if trials else format,
+        "format": trials[0].meta.source.format if trials else (spec.format if spec else None),
         "trials": len(trials),
         "samples": sum(len(t) for t in trials),
         "duration": sum(t.duration for t in trials),

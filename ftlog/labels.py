@@ -11,14 +11,9 @@ import numpy as np
 from ftlog.errors import OptionsError
 from ftlog.schema import Trial
 from ftlog.sim.scene import ROUND_FROM
+from ftlog.vocab import T1_CLASSES, T2_CLASSES, TASKS
 
-# Axis conventions (the hole's frame, seen from above): +x is right, +y is up (away from the
-# viewer), z points up out of the plate. A peg at +x is right of the hole, so it must move left.
-T1_CLASSES = ("move left", "move down", "move right", "move up")
-# Rotations about +z: "rotate right" is clockwise seen from above (negative about z), so a peg
-# turned by a positive angle rotates right to align.
-T2_CLASSES = ("rotate right", "don't rotate", "rotate left")
-TASKS = ("t1", "t2", "shape")
+# The classes and their axis conventions are declared in ftlog.vocab.
 DEFAULT_WIDTH = 0.02  # m across flats, as the simulator's pegs
 
 

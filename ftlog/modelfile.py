@@ -24,7 +24,7 @@ ALLOWED_TYPES: frozenset[tuple[str, str, str]] = frozenset(
         ("numpy", "ndarray", "NdArrayNode"),
         *(("numpy", name, "NdArrayNode") for name in _NUMPY_SCALARS),
         ("numpy.random.mtrand", "RandomState", "RandomStateNode"),
-        ("ftlog.features", "ChannelMaxAbs", "ObjectNode"),
+        ("ftlog.scaling", "ChannelMaxAbs", "ObjectNode"),
         ("sklearn.pipeline", "Pipeline", "ObjectNode"),
         ("sklearn.svm._classes", "SVC", "ObjectNode"),
         ("sklearn.tree._classes", "DecisionTreeClassifier", "ObjectNode"),
@@ -38,6 +38,8 @@ ALLOWED_TYPES: frozenset[tuple[str, str, str]] = frozenset(
         ("sklearn.preprocessing._label", "LabelBinarizer", "ObjectNode"),
     }
 )
+# Where ftlog's own classes stood in earlier versions: such files are read as naming the new place.
+MOVED = {("ftlog.features", "ChannelMaxAbs"): ("ftlog.scaling", "ChannelMaxAbs")}
 SCHEMA = "schema.json"
 MAX_UNPACKED = 1 << 30  # bytes a model file may unpack to at the most, whatever it declares
 MAX_RATIO = 20  # and at most this many times its own size (ftlog writes them stored, ratio ~1)
@@ -92,9 +94,10 @@ def refused_types(types: set[tuple[str, str, str]]) -> list[str]:
     """Return the dotted names among `types` that ftlog will not construct, sorted."""
     pairs = {(m, c) for m, c, _ in ALLOWED_TYPES}
     refused = set()
-    for module, name, loader in types:
+    for old_module, old_name, loader in types:
+        module, name = MOVED.get((old_module, old_name), (old_module, old_name))
         if (module, name, loader) not in ALLOWED_TYPES or not _defined_there(module, name):
-            refused.add(f"{module}.{name}" + (f" as {loader}" if (module, name) in pairs else ""))
+            refused.add(f"{old_module}.{old_name}" + (f" as {loader}" if (module, name) in pairs else ""))
     return sorted(refused)
 
 

@@ -4,9 +4,7 @@ from __future__ import annotations
 
 import json
 import math
-import shutil
 import subprocess
-import sys
 import tempfile
 from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
@@ -16,61 +14,34 @@ from typing import Any
 import numpy as np
 import rerun as rr
 
+from ftlog.entities import (
+    APPLICATION,
+    ARROW_SCALE,
+    CONFIDENCE,
+    FORCE,
+    FORCE_COLORS,
+    HOLE,
+    LABELS,
+    META,
+    PATH,
+    PEG,
+    PEG_HEIGHT,
+    PEG_SHAPE,
+    PHASE_COLORS,
+    PHASE_LANE,
+    PREDICTIONS,
+    TORQUE,
+    TORQUE_COLORS,
+    WORLD,
+    WRENCH_ARROW,
+)
 from ftlog.errors import OptionsError
 from ftlog.schema import PHASE, PHASES, POSE, STAMP, TIME, Offset, Trial
 from ftlog.sim.scene import SceneParams, peg_outline, wall_boxes
-
-APPLICATION = "ftlog"
-__all__ = [
-    "APPLICATION",
-    "CONFIDENCE",
-    "FORCE",
-    "LABELS",
-    "META",
-    "OFFSETS",
-    "OVERVIEW",
-    "OVERVIEW_CHANNELS",
-    "PHASE_LANE",
-    "PREDICTIONS",
-    "SIM_DIFF_FORCE",
-    "SIM_DIFF_TORQUE",
-    "SIM_FORCE",
-    "SIM_TORQUE",
-    "TORQUE",
-    "WORLD",
-    "log_geometry",
-    "log_trial",
-    "recording_file",
-    "rerun_binary",
-    "save_overview",
-    "save_replay",
-    "save_rrd",
-    "save_rrd_dir",
-    "save_rrds",
-]
-
-FORCE = "ft/force"
-TORQUE = "ft/torque"
-WORLD = "world"
-HOLE = "world/hole"
-PEG = "world/peg"
-PEG_SHAPE = "world/peg/shape"
-PATH = "world/path"  # the peg's whole trajectory, static
-WRENCH_ARROW = "world/peg/wrench"
-PHASE_LANE = "phase"
-LABELS = "labels"
-PREDICTIONS = "predictions"
-CONFIDENCE = "confidence"
-META = "meta"
-# Distinct colours that read on the viewer's dark background: x red, y green, z blue, lighter for moments.
-FORCE_COLORS = [(230, 80, 80), (90, 200, 90), (80, 140, 240)]
-TORQUE_COLORS = [(250, 160, 120), (170, 230, 140), (150, 190, 255)]
-PHASE_COLORS = [(120, 120, 120), (240, 170, 40), (60, 180, 110)]
-ARROW_SCALE = 0.001  # m of arrow per N
-PEG_HEIGHT = 0.04
+from ftlog.viewer import rerun_binary
 
 
-def _time_columns(trial: Trial, rows: np.ndarray[Any, Any] | None = None) -> list[rr.TimeColumn]:
+def time_columns(trial: Trial, rows: np.ndarray[Any, Any] | None = None) -> list[rr.TimeColumn]:
     """Return the timelines of some rows (all when None).
 
     `time` from the start, `sample`, and `stamp` when absolute time is known; times go in as
@@ -151,7 +122,7 @@ def _log_pose(rec: rr.RecordingStream, trial: Trial) -> None:
     rows = np.flatnonzero(known)
     if not len(rows):
         return
-    index = _time_columns(trial, rows)
+    index = time_columns(trial, rows)
     yaw = np.asarray(trial["Az"])[rows]
     quats = np.column_stack([np.zeros(len(rows)), np.zeros(len(rows)), np.sin(yaw / 2), np.cos(yaw / 2)])
     translation = np.column_stack([np.asarray(trial[c])[rows] for c in ("Px", "Py", "Pz")])
@@ -183,14 +154,14 @@ def _log_states(rec: rr.RecordingStream, trial: Trial) -> None:
         )
         rec.send_columns(
             PHASE_LANE,
-            indexes=_time_columns(trial, changes),
+            indexes=time_columns(trial, changes),
             columns=rr.StateChange.columns(state=[str(int(phase[i])) for i in changes]),
         )
     first = np.array([0])
     for name, value in sorted(trial.meta.labels.items()):
         rec.send_columns(
             f"{LABELS}/{name}",
-            indexes=_time_columns(trial, first),
+            indexes=time_columns(trial, first),
             columns=rr.StateChange.columns(state=[str(value)]),
         )
     for task, predictions in sorted(trial.meta.predictions.items()):
@@ -199,7 +170,7 @@ def _log_states(rec: rr.RecordingStream, trial: Trial) -> None:
         # Each prediction lands on the first sample at or after its time (its window's end).
         when = np.array([float(p.get("time", trial[TIME][0])) for p in predictions])
         rows = np.minimum(np.searchsorted(np.asarray(trial[TIME]), when), len(trial) - 1)
-        index = _time_columns(trial, rows)
+        index = time_columns(trial, rows)
         states = [str(p["label"]) for p in predictions]
         rec.send_columns(f"{PREDICTIONS}/{task}", indexes=index, columns=rr.StateChange.columns(state=states))
         # The confidence holds until the next prediction (or the trial's end): a staircase.
@@ -208,7 +179,7 @@ def _log_states(rec: rr.RecordingStream, trial: Trial) -> None:
         steps = np.column_stack([rows, ends]).ravel()
         rec.log(f"{CONFIDENCE}/{task}", rr.SeriesLines(names=[task], widths=2.0), static=True)
         scalars = rr.Scalars.columns(scalars=np.repeat(confidence, 2))
-        rec.send_columns(f"{CONFIDENCE}/{task}", indexes=_time_columns(trial, steps), columns=scalars)
+        rec.send_columns(f"{CONFIDENCE}/{task}", indexes=time_columns(trial, steps), columns=scalars)
 
 
 def _offset_text(offset: Offset | None) -> str:
@@ -254,7 +225,7 @@ def _markdown(trial: Trial) -> str:
 def log_trial(trial: Trial, recording: rr.RecordingStream | None = None) -> rr.RecordingStream:
     """Log one trial into `recording` (a new one named after the trial when None); return it."""
     rec = recording or rr.RecordingStream(APPLICATION, recording_id=trial.meta.id)
-    times = _time_columns(trial)
+    times = time_columns(trial)
     rec.log(FORCE, rr.SeriesLines(names=["Fx", "Fy", "Fz"], colors=FORCE_COLORS, widths=1.5), static=True)
     rec.log(TORQUE, rr.SeriesLines(names=["Mx", "My", "Mz"], colors=TORQUE_COLORS, widths=1.5), static=True)
     wrench = trial.wrench
@@ -327,107 +298,12 @@ def save_rrds(trials: Sequence[Trial], path: Path, *, blueprint: str = "trial") 
     return path
 
 
-def rerun_binary() -> str:
-    """Return the `rerun` binary of the installed rerun-sdk.
-
-    The bundled binary itself, not the `rerun` script in bin/, which runs it as a child: a
-    child that would outlive a viewer stopped by ftlog.
-    """
-    try:
-        import rerun_cli  # noqa: PLC0415 - only to find where it lies
-
-        bundled = Path(rerun_cli.__file__).with_name("rerun")
-        if bundled.exists():
-            return str(bundled)
-    except ImportError:
-        pass
-    beside = Path(sys.executable).with_name("rerun")
-    found = str(beside) if beside.exists() else shutil.which("rerun")
-    if found is None:
-        raise OptionsError("the rerun viewer is not installed (pip install rerun-sdk)")
-    return found
-
-
-OVERVIEW = "overview"
-OFFSETS = "offsets"
-OVERVIEW_CHANNELS = ("Fx", "Fy", "Mx", "My")
-LABELLED_POINTS = 40
-LABEL_COLORS = [(230, 80, 80), (90, 200, 90), (80, 140, 240), (240, 170, 40), (180, 110, 220), (90, 200, 200)]
-
-
-def _onset(trial: Trial) -> float:
-    """Return the time to align a trial at: its contact onset where known, else its start."""
-    for key in ("contact", "contact_onset", "onset"):
-        if key in trial.meta.phase_boundaries:
-            return float(trial.meta.phase_boundaries[key])
-    if PHASE in trial:
-        touching = np.flatnonzero(np.asarray(trial[PHASE]) > 0)
-        if len(touching):
-            return float(trial[TIME][touching[0]])
-    return 0.0
-
-
-def _t1(trial: Trial) -> str:
-    """Return a trial's T1 label: its own, else the one its commanded offset gives."""
-    from ftlog.labels import t1_label  # noqa: PLC0415
-
-    if "t1" in trial.meta.labels:
-        return str(trial.meta.labels["t1"])
-    offset = trial.meta.offset
-    return t1_label(offset.x, offset.y) if offset is not None else ""
-
-
-def save_overview(trials: Sequence[Trial], path: Path, *, name: str = "overview") -> Path:
-    """Write one recording that compares trials: channels overlaid per shape, offsets as points."""
-    from ftlog.blueprints import get  # noqa: PLC0415 - blueprints import this module
-    from ftlog.blueprints.overview import shape_key  # noqa: PLC0415
-
-    with recording_file(path, name, get("overview", trials)) as rec:
-        labels = sorted({_t1(t) for t in trials})
-        points, colors, texts = [], [], []
-        for trial in trials:
-            shape = shape_key(trial)
-            ns = np.round((np.asarray(trial[TIME]) - _onset(trial)) * 1e9).astype(np.int64)
-            index = [rr.TimeColumn("time", duration=ns.astype("timedelta64[ns]"))]
-            for channel in OVERVIEW_CHANNELS:
-                rec.send_columns(f"{OVERVIEW}/{shape}/{channel}/{trial.meta.id}", indexes=index,
-                                 columns=rr.Scalars.columns(scalars=np.asarray(trial[channel])))  # fmt: skip
-            if trial.meta.offset is not None:
-                points.append((trial.meta.offset.x * 1e3, -trial.meta.offset.y * 1e3))  # image y points down
-                label = _t1(trial)
-                colors.append(LABEL_COLORS[labels.index(label) % len(LABEL_COLORS)])
-                texts.append(label)  # short: the colour key; the trial ids are in the series views
-        if points:
-            # Names beside the points while they are few enough to read; hovering shows them anyway.
-            shown = len(points) <= LABELLED_POINTS
-            rec.log(OFFSETS, rr.Points2D(points, colors=colors, labels=texts, radii=0.25, show_labels=shown),
-                    static=True)  # fmt: skip
-    return path
-
-
-SIM_FORCE = "sim/force"
-SIM_TORQUE = "sim/torque"
-SIM_DIFF_FORCE = "sim/difference/force"
-SIM_DIFF_TORQUE = "sim/difference/torque"
-
-
-def save_replay(recorded: Trial, simulated: Trial, path: Path) -> Path:
-    """Write a recorded trial with its simulated replay beside it, and their difference."""
-    from ftlog.blueprints import get  # noqa: PLC0415 - blueprints import this module
-
-    with recording_file(path, f"{recorded.meta.id}-replay", get("sim", [recorded])) as rec:
-        log_trial(recorded, rec)
-        n = min(len(recorded), len(simulated))
-        times = _time_columns(recorded, np.arange(n))
-        ours, theirs = simulated.wrench[:n], recorded.wrench[:n]
-        styles = {
-            SIM_FORCE: (["sim Fx", "sim Fy", "sim Fz"], FORCE_COLORS, ours[:, :3]),
-            SIM_TORQUE: (["sim Mx", "sim My", "sim Mz"], TORQUE_COLORS, ours[:, 3:]),
-            SIM_DIFF_FORCE: (["dFx", "dFy", "dFz"], FORCE_COLORS, ours[:, :3] - theirs[:, :3]),
-            SIM_DIFF_TORQUE: (["dMx", "dMy", "dMz"], TORQUE_COLORS, ours[:, 3:] - theirs[:, 3:]),
-        }
-        for entity, (names, colors, values) in styles.items():
-            dashed = [tuple(int(c * 0.6) for c in color) for color in colors]
-            rec.log(entity, rr.SeriesLines(names=names, colors=dashed, widths=1.0), static=True)
-            rec.send_columns(entity, indexes=times, columns=rr.Scalars.columns(scalars=values))
-    return path
+__all__ = [
+    "log_geometry",
+    "log_trial",
+    "recording_file",
+    "save_rrd",
+    "save_rrd_dir",
+    "save_rrds",
+    "time_columns",
+]

@@ -10,15 +10,11 @@ import numpy as np
 
 from ftlog.errors import OptionsError
 from ftlog.schema import FORCE, PHASE, TIME, Trial
+from ftlog.vocab import CONTACT_AT_START, NEVER_SETTLED, NO_CONTACT, OK, STATUSES
 
 Array = np.ndarray[Any, Any]
 
-# What a segmentation found; only "ok" has all three phases.
-OK = "ok"
-NO_CONTACT = "no-contact"
-CONTACT_AT_START = "contact-at-start"
-NEVER_SETTLED = "never-settled"
-STATUSES = (OK, NO_CONTACT, CONTACT_AT_START, NEVER_SETTLED)
+# What a segmentation found (OK and the other statuses) is declared in ftlog.vocab.
 BOUNDARIES = ("contact", "settled", "loss")
 
 

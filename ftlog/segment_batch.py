@@ -9,23 +9,24 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ftlog.batch import pair_pose_files, read_trials, walk
-from ftlog.dataset import Dataset, read_trial
 from ftlog.errors import FtlogError
-from ftlog.meta import MetaSpec
+from ftlog.inputs import Input, find_inputs, read_input
+from ftlog.options import ReadSpec
 from ftlog.schema import Trial
 from ftlog.segment import align, apply, segmenter
 
 
 @dataclass(frozen=True)
 class Unit:
-    """One thing a worker reads: a trial file of a dataset, or an input file or bag."""
+    """One thing a worker reads: a source (a dataset's trial file, an input file or bag) and how."""
 
-    path: Path
-    in_dataset: bool
-    format: str | None = None
-    options: Mapping[str, Any] = field(default_factory=dict)
-    meta: MetaSpec | None = None
+    source: Input
+    spec: ReadSpec
+
+    @property
+    def path(self) -> Path:
+        """Return the source's path."""
+        return self.source.path
 
 
 @dataclass(frozen=True)
@@ -48,38 +49,18 @@ class UnitResult:
     error: str | None = None
 
 
-def units_of(
-    paths: Iterable[Path], *, format_: str | None = None, options: Mapping[str, Any] | None = None,
-    meta: MetaSpec | None = None,
-) -> tuple[list[Unit], list[str]]:  # fmt: skip
+def units_of(paths: Iterable[Path], spec: ReadSpec | None = None) -> tuple[list[Unit], list[str]]:
     """Return the units of some inputs (datasets split per trial), and what was passed over."""
-    units: list[Unit] = []
-    skipped: list[str] = []
-    for path in paths:
-        if Dataset.is_dataset(path):
-            files = Dataset(path).index().column("file").to_pylist()
-            units += [Unit(path / str(f), in_dataset=True) for f in files]
-            continue
-        found, passed = walk([path])
-        skipped += passed
-        given = dict(options or {})
-        pairs: dict[Path, Path] = {}
-        if given.get("pose_file") is None and format_ in (None, "csv"):  # as convert pairs them
-            found, pairs = pair_pose_files(found)
-        for one in found:
-            with_pose = {**given, "pose_file": pairs[one]} if one in pairs else given
-            units.append(Unit(one, in_dataset=False, format=format_, options=with_pose, meta=meta))
-    return units, skipped
+    spec = spec or ReadSpec()
+    found, skipped = find_inputs(paths, spec)
+    return [Unit(source, spec) for source in found], skipped
 
 
 def segment_unit(unit: Unit, settings: Settings) -> UnitResult:
     """Read and segment one unit; never raises (errors are reported in the result)."""
     result = UnitResult(path=str(unit.path))
     try:
-        if unit.in_dataset:
-            trials = [read_trial(unit.path)]
-        else:
-            trials = read_trials(unit.path, format=unit.format, options=unit.options, meta=unit.meta)
+        trials = read_input(unit.source, unit.spec)
         method = segmenter(settings.method, **settings.params)
         for trial in trials:
             found = method.fit(trial).predict()

@@ -5,7 +5,8 @@ from concurrent.futures import ThreadPoolExecutor
 import pytest
 
 import ftlog
-from ftlog.batch import STAGE_PREFIX, convert, pair_pose_files, trial_ids
+from ftlog.batch import STAGE_PREFIX, convert
+from ftlog.inputs import pair_pose_files, trial_ids
 from ftlog.dataset import INDEX, Dataset, file_name
 
 from .conftest import write_csv

@@ -10,8 +10,9 @@ import skops.io as sio
 
 from ftlog.classify import MODELS, load_model, pipeline, predict, save_model, train
 from ftlog.errors import OptionsError
-from ftlog.features import ChannelMaxAbs, FeatureParams, feature_matrix, features
+from ftlog.features import FeatureParams, feature_matrix, features
 from ftlog.labels import label_trial, symmetric_angle, t1_label, t2_label, theta_limit
+from ftlog.scaling import ChannelMaxAbs
 from ftlog.schema import Offset
 from ftlog.sim import Protocol, SceneParams, simulate
 from ftlog.synthetic import make_trial

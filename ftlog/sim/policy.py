@@ -179,15 +179,8 @@ def save_episode(episode: Episode, path: Path) -> Path:
     import rerun as rr  # noqa: PLC0415 - rerun loads only here
 
     from ftlog.blueprints import get  # noqa: PLC0415
-    from ftlog.recording import (  # noqa: PLC0415
-        FORCE,
-        FORCE_COLORS,
-        TORQUE,
-        TORQUE_COLORS,
-        WORLD,
-        log_geometry,
-        recording_file,
-    )
+    from ftlog.entities import FORCE, FORCE_COLORS, TORQUE, TORQUE_COLORS, WORLD  # noqa: PLC0415
+    from ftlog.recording import log_geometry, recording_file  # noqa: PLC0415
 
     layout = get("policy")
     starts = np.cumsum([0.0] + [float(p["t"][-1]) + 0.5 for p in episode.pushes[:-1]])

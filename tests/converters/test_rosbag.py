@@ -349,7 +349,7 @@ def test_pose_relative_to_a_hole_frame_and_a_hole_pose(tmp_path):
     with pytest.raises(OptionsError, match="--hole-frame 'cup' is not a /tf child frame; frames: hole"):
         one(path, hole_frame="cup")
 
-    from ftlog.batch import read_trials
+    from ftlog.inputs import read_trials
 
     (same,) = read_trials(path, options={"hole_pose": (0.5, 0.2, 0.01, np.pi / 2)})
     assert np.allclose(same["Px"], relative["Px"], equal_nan=True)

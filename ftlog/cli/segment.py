@@ -4,44 +4,25 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import click
-from rich.table import Table
 
-from ftlog.cli import _input_options, _reader_args, app, console, err, progress_bar
-from ftlog.dataset import Dataset
+from ftlog.cli.common import console, err, progress_bar, read_spec, reader_options
 from ftlog.errors import OptionsError
-from ftlog.gate import check, compare, read_table, write_junit, write_table
-from ftlog.meta import parse_pairs
-from ftlog.schema import Trial
-from ftlog.segment import METHODS, STATUSES, segmenter
-from ftlog.segment_batch import Settings, UnitResult, run, units_of
-from ftlog.units import parse_quantity
+from ftlog.vocab import SEGMENT_METHODS, STATUSES
+
+if TYPE_CHECKING:
+    from ftlog.gate import Verdicts
 
 TABLE_LIMIT = 40  # rows printed before the table is cut to the trials with problems
 
 
-def _params(pairs: tuple[str, ...]) -> dict[str, Any]:
-    """Parse --param KEY=VALUE,… into numbers (or booleans)."""
-    params: dict[str, Any] = {}
-    for key, value in parse_pairs(pairs, "--param").items():
-        text = str(value).strip().lower()
-        if text in ("true", "false"):
-            params[key] = text == "true"
-            continue
-        try:
-            params[key] = int(text) if text.lstrip("+-").isdigit() else float(text)
-        except ValueError:
-            raise OptionsError(f"--param {key}={value}: the value must be a number") from None
-    return params
-
-
-@app.command("segment")
+@click.command("segment")
 @click.argument("inputs", nargs=-1, required=True, type=click.Path(exists=True, path_type=Path))
 @click.option(
     "--method",
-    type=click.Choice(list(METHODS)),
+    type=click.Choice(list(SEGMENT_METHODS)),
     default="threshold",
     show_default=True,
     help="threshold: noise floor, hysteresis, rolling spread and slope; ruptures: change points.",
@@ -107,7 +88,7 @@ def _params(pairs: tuple[str, ...]) -> dict[str, Any]:
     "-j", "--jobs", type=click.IntRange(min=1), default=None, help="Worker processes (default: one per core)."
 )
 @click.option("-v", "--verbose", is_flag=True, help="Print every trial, not only those with problems.")
-@_input_options
+@reader_options
 def segment_command(
     inputs: tuple[Path, ...],
     method: str,
@@ -131,8 +112,14 @@ def segment_command(
     Inputs are dataset folders, files or folders of files; they are segmented in parallel and
     reported in input order. --check, --baseline and --junit make it a CI gate.
     """
-    format_, options, spec = _reader_args(kwargs)
-    params = {**_params(param_pairs), **({"tare": True} if tare else {})}
+    from ftlog.dataset import Dataset  # noqa: PLC0415 - the library loads with the command
+    from ftlog.gate import judge, parse_params, read_table, write_junit, write_table  # noqa: PLC0415
+    from ftlog.segment import segmenter  # noqa: PLC0415
+    from ftlog.segment_batch import Settings, UnitResult, run, units_of  # noqa: PLC0415
+    from ftlog.units import parse_quantity  # noqa: PLC0415
+
+    spec = read_spec(kwargs)
+    params = {**parse_params(param_pairs), **({"tare": True} if tare else {})}
     try:
         tol = parse_quantity(tolerance, "time")
     except Exception as exc:  # noqa: BLE001 - any parse failure is a bad option value
@@ -141,7 +128,7 @@ def segment_command(
     for path in (table, junit):
         if path is not None and path.exists() and path.is_dir():
             raise OptionsError(f"{path} is a folder; give a file name")
-    units, skipped = units_of(inputs, format_=format_, options=options, meta=spec)
+    units, skipped = units_of(inputs, spec)
     if not units:
         raise OptionsError(
             "no inputs to segment" + (f" ({len(skipped)} files passed over)" if skipped else "")
@@ -159,17 +146,10 @@ def segment_command(
     failed = [r for r in results if r.error]
     for r in failed:
         err.print(f"ftlog: error: {str(r.error).splitlines()[0]}", markup=False)
-    verdicts = []
-    for row in rows:
-        problems = check(row, min_confidence=min_confidence) if do_check else []
-        if base is not None:
-            problems += compare(row, base.get(str(row["trial"])), tolerance=tol)
-        verdicts.append((row, problems))
-    missing = sorted(set(base) - {str(r["trial"]) for r in rows}) if base is not None else []
-    new = sorted({str(r["trial"]) for r in rows} - set(base)) if base is not None else []
+    verdicts = judge(rows, checks=do_check, min_confidence=min_confidence, baseline=base, tolerance=tol)
     if table is not None:
         write_table(rows, table)
-    trials: list[Trial] = [t for r in results for t in r.trials]
+    trials = [t for r in results for t in r.trials]
     if dataset_out is not None:
         Dataset.create(dataset_out).write(trials)
     if rrd_dir is not None:
@@ -177,24 +157,29 @@ def segment_command(
 
         save_rrd_dir(trials, rrd_dir)
     if junit is not None:
-        write_junit(verdicts, junit, name="ftlog segment")
+        write_junit(verdicts.results, junit, name="ftlog segment")
     _print_summary(verdicts, verbose=verbose)
-    for trial_id in missing:
+    for trial_id in verdicts.missing:
         err.print(f"ftlog: error: {trial_id}: in the baseline but not among the inputs", markup=False)
-    if new:
-        console.print(f"note: {len(new)} trials not in the baseline: {', '.join(new[:5])}", markup=False)
+    if verdicts.new:
+        console.print(
+            f"note: {len(verdicts.new)} trials not in the baseline: {', '.join(verdicts.new[:5])}",
+            markup=False,
+        )
     if table is not None:
         console.print(f"phases of {len(rows)} trials written to {table}", markup=False)
     if dataset_out is not None:
         console.print(f"{len(trials)} segmented trials written to {dataset_out}", markup=False)
     if rrd_dir is not None:
         console.print(f"{len(trials)} Rerun recordings written to {rrd_dir}", markup=False)
-    bad = sum(1 for _, problems in verdicts if problems)
-    return 1 if failed or bad or missing else 0
+    return 1 if failed or not verdicts.ok else 0
 
 
-def _print_summary(verdicts: list[tuple[dict[str, Any], list[str]]], *, verbose: bool) -> None:
+def _print_summary(judged: Verdicts, *, verbose: bool) -> None:
     """Print a table of the trials (only those with problems when there are many) and the counts."""
+    from rich.table import Table  # noqa: PLC0415
+
+    verdicts = judged.results
     shown = [v for v in verdicts if verbose or len(verdicts) <= TABLE_LIMIT or v[1]]
     table = Table("trial", "status", "contact s", "settled s", "loss s", "confidence", "problems")
     for row, problems in shown:
@@ -206,5 +191,7 @@ def _print_summary(verdicts: list[tuple[dict[str, Any], list[str]]], *, verbose:
         console.print(table)
     counts = {s: sum(1 for row, _ in verdicts if row["status"] == s) for s in STATUSES}
     summary = ", ".join(f"{n} {s}" for s, n in counts.items() if n)
-    bad = sum(1 for _, problems in verdicts if problems)
-    console.print(f"{len(verdicts)} trials: {summary}; {bad} with problems", markup=False)
+    console.print(f"{len(verdicts)} trials: {summary}; {judged.bad} with problems", markup=False)
+
+
+__all__ = ["segment_command"]

@@ -4,15 +4,16 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import click
 
-from ftlog.cli import _input_options, _read_all, _reader_args, app, console, progress_bar
-from ftlog.dataset import Dataset
+from ftlog.cli.common import console, progress_bar, read_spec, reader_options
 from ftlog.errors import OptionsError
-from ftlog.features import DEFAULT_CHANNELS, FeatureParams
-from ftlog.labels import TASKS, label_trial
+from ftlog.vocab import DEFAULT_CHANNELS, MODELS, TASKS
+
+if TYPE_CHECKING:
+    from ftlog.features import FeatureParams
 
 CHANNELS_HELP = f"F/T channels of the features, comma-separated (default {','.join(DEFAULT_CHANNELS)})."
 
@@ -62,6 +63,8 @@ def _feature_options(command: Any) -> Any:  # noqa: ANN401 - a click command
 
 
 def _features(frame: int, lower: int, upper: int, channels: str, relative_to: str) -> FeatureParams:
+    from ftlog.features import FeatureParams  # noqa: PLC0415
+
     names = tuple(c.strip() for c in channels.split(",") if c.strip())
     return FeatureParams(d=frame, l=lower, u=upper, channels=names, relative_to=relative_to)
 
@@ -70,7 +73,7 @@ def _theta(theta_l: float | None) -> float | None:
     return None if theta_l is None else math.radians(theta_l)
 
 
-@app.command("label")
+@click.command("label")
 @click.argument("dataset", type=click.Path(exists=True, file_okay=False, path_type=Path))
 @click.option(
     "--theta-l",
@@ -80,6 +83,9 @@ def _theta(theta_l: float | None) -> float | None:
 )
 def label_command(dataset: Path, theta_l: float | None) -> int:
     """Label the trials of a dataset in place: T1 and T2 from the pose at contact, and the shape."""
+    from ftlog.dataset import Dataset  # noqa: PLC0415 - the library loads with the command
+    from ftlog.labels import label_trial  # noqa: PLC0415
+
     if not Dataset.is_dataset(dataset):
         raise OptionsError(f"{dataset} is not an ftlog dataset (convert the recordings first)")
     ds = Dataset(dataset)
@@ -98,7 +104,7 @@ def label_command(dataset: Path, theta_l: float | None) -> int:
     return 0
 
 
-@app.command("train")
+@click.command("train")
 @click.argument("path", type=click.Path(exists=True, path_type=Path))
 @click.option(
     "--task", type=click.Choice(list(TASKS)), required=True, help="t1 (move), t2 (rotate) or shape."
@@ -107,7 +113,7 @@ def label_command(dataset: Path, theta_l: float | None) -> int:
     "--model",
     default="mlp",
     show_default=True,
-    type=click.Choice(["svm", "dt", "rndf", "ada", "gaus", "lda", "qda", "mlp"]),
+    type=click.Choice(list(MODELS)),
     help="One of the paper's eight classifiers.",
 )
 @click.option(
@@ -118,7 +124,7 @@ def label_command(dataset: Path, theta_l: float | None) -> int:
     help="The model file to write (.skops).",
 )
 @_feature_options
-@_input_options
+@reader_options
 def train_command(
     path: Path,
     task: str,
@@ -133,10 +139,10 @@ def train_command(
 ) -> int:
     """Train a classifier on every trial of a dataset or input (labelled from the pose if need be)."""
     from ftlog.classify import save_model, train  # noqa: PLC0415 - scikit-learn loads only here
+    from ftlog.inputs import read_all  # noqa: PLC0415
 
     params = _features(frame, lower, upper, channels, relative_to)
-    format_, options, spec = _reader_args(kwargs)
-    trials = _read_all([path], format_, options, spec)
+    trials = read_all([path], read_spec(kwargs))
     fitted = train(trials, task=task, model=model, params=params)
     save_model(fitted, out)
     console.print(
@@ -147,7 +153,7 @@ def train_command(
     return 0
 
 
-@app.command("predict")
+@click.command("predict")
 @click.argument("model_file", type=click.Path(exists=True, dir_okay=False, path_type=Path))
 @click.argument("path", type=click.Path(exists=True, path_type=Path))
 @click.option(
@@ -162,7 +168,7 @@ def train_command(
     type=click.Path(file_okay=False, path_type=Path),
     help="Write each trial as DIR/ID.rrd with its prediction lane.",
 )
-@_input_options
+@reader_options
 def predict_command(
     model_file: Path,
     path: Path,
@@ -172,10 +178,11 @@ def predict_command(
 ) -> int:
     """Apply a model to trials: print each prediction with its confidence (and store them)."""
     from ftlog.classify import load_model, predict  # noqa: PLC0415 - scikit-learn loads only here
+    from ftlog.dataset import Dataset  # noqa: PLC0415
+    from ftlog.inputs import read_all  # noqa: PLC0415
 
     model = load_model(model_file)
-    format_, options, spec = _reader_args(kwargs)
-    trials = predict(model, _read_all([path], format_, options, spec))
+    trials = predict(model, read_all([path], read_spec(kwargs)))
     hits = 0
     for trial in trials:
         made = trial.meta.predictions[model.task][-1]
@@ -195,7 +202,7 @@ def predict_command(
     return 0
 
 
-@app.group("experiment")
+@click.group("experiment")
 def experiment_group() -> None:
     """Run the paper's analyses on a dataset."""
 
@@ -218,7 +225,7 @@ def experiment_group() -> None:
 )
 @click.option("--folds", type=click.IntRange(min=2), default=5, show_default=True, help="Stratified k-fold.")
 @click.option("--theta-l", type=float, default=None, help="Relabel T2 with this angle limit, degrees.")
-@_input_options
+@reader_options
 def experiment_paper(
     path: Path,
     out: Path,
@@ -233,9 +240,9 @@ def experiment_paper(
     paper's number; the report says which of the paper's findings hold on this data.
     """
     from ftlog.experiment import Experiment, plan, prepare, report  # noqa: PLC0415 - scikit-learn
+    from ftlog.inputs import read_all  # noqa: PLC0415
 
-    format_, options, spec = _reader_args(kwargs)
-    trials = prepare(_read_all([path], format_, options, spec), theta_l=_theta(theta_l))
+    trials = prepare(read_all([path], read_spec(kwargs)), theta_l=_theta(theta_l))
     exp = Experiment(trials, relative_to=relative_to, folds=folds)
     steps = plan(exp)
     progress = progress_bar()
@@ -251,7 +258,7 @@ def experiment_paper(
     return 0
 
 
-@app.command("policy")
+@click.command("policy")
 @click.argument("model_file", required=False, type=click.Path(exists=True, dir_okay=False, path_type=Path))
 @click.option(
     "--shape", type=click.IntRange(min=3), required=True, help="Sides of the simulated peg (200: round)."
@@ -330,3 +337,6 @@ def policy_command(
             markup=False,
         )
     return 0
+
+
+__all__ = ["experiment_group", "label_command", "policy_command", "predict_command", "train_command"]

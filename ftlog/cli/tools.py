@@ -1,28 +1,19 @@
-"""The `ftlog` commands beyond convert and info: export, simulate, view, replay (on the same app)."""
+"""`ftlog export`, `ftlog simulate` and `ftlog replay`: trials written out, simulated and replayed."""
 
 from __future__ import annotations
 
-import os
-import signal
-import subprocess
-import sys
-import tempfile
-import urllib.parse
+import math
 from pathlib import Path
 from typing import Any
 
 import click
-import numpy as np
 
-from ftlog.cli import _input_options, _read_all, _reader_args, app, console, progress_bar
-from ftlog.dataset import Dataset
+from ftlog.cli.common import console, progress_bar, read_spec, reader_options
 from ftlog.errors import OptionsError
-from ftlog.export import FORMATS as EXPORT_FORMATS
-from ftlog.export import export
-from ftlog.names import NameBook
+from ftlog.vocab import EXPORT_FORMATS
 
 
-@app.command("export")
+@click.command("export")
 @click.argument("path", type=click.Path(exists=True, path_type=Path))
 @click.option("-o", "--out", required=True, type=click.Path(path_type=Path), help="The folder to write into.")
 @click.option(
@@ -33,21 +24,23 @@ from ftlog.names import NameBook
     help="csv (the paper's layout, mm and degrees), rosbag1, rosbag2 (MCAP storage), rosbag2-sqlite3, mcap, "
     "rrd (a Rerun recording with the trial layout).",
 )
-@_input_options
+@reader_options
 def export_command(path: Path, out: Path, fmt: str, **kwargs: Any) -> int:  # noqa: ANN401
     """Write the trials of a dataset or any input as CSV, ROS 1 or 2 bags, MCAP or Rerun files.
 
     Topics: /ft_sensor/wrench (WrenchStamped), /peg_pose (PoseStamped, relative to the hole) and
     /tf (child frame 'peg'); one file or bag per trial.
     """
-    format_, options, spec = _reader_args(kwargs)
-    written = export(_read_all([path], format_, options, spec), out, fmt)
+    from ftlog.export import export  # noqa: PLC0415 - the library loads with the command
+    from ftlog.inputs import read_all  # noqa: PLC0415
+
+    written = export(read_all([path], read_spec(kwargs)), out, fmt)
     names = ", ".join(p.name for p in written[:5]) + (" …" if len(written) > 5 else "")
     console.print(f"{len(written)} trials written as {fmt} to {out}: {names}", markup=False)
     return 0
 
 
-@app.command("simulate")
+@click.command("simulate")
 @click.option(
     "-o", "--out", required=True, type=click.Path(path_type=Path), help="The dataset folder to write."
 )
@@ -109,6 +102,8 @@ def simulate_command(
     --limit in x and y) x --angles, in parallel, resumable: trials already in OUT are skipped.
     Ground truth (true contact and settling times, whether the peg entered) is in meta.user.
     """
+    from ftlog.dataset import Dataset  # noqa: PLC0415
+    from ftlog.export import export  # noqa: PLC0415
     from ftlog.sim import Protocol, SceneParams  # noqa: PLC0415 - mujoco loads only here
     from ftlog.sim.grid import GridPoint, angles_of, parse_offset, run_grid  # noqa: PLC0415
     from ftlog.sim.grid import grid as make_grid  # noqa: PLC0415
@@ -131,7 +126,7 @@ def simulate_command(
     if grid:
         points = make_grid(shape_list, angle_list, step=step / 1e3, limit=limit / 1e3, seed=seed)
     else:
-        points = [GridPoint(shape, x, y, float(np.radians(angle)), seed)]
+        points = [GridPoint(shape, x, y, math.radians(angle), seed)]
     progress = progress_bar()
     with progress:
         task = progress.add_task("simulating", total=None)
@@ -152,118 +147,23 @@ def simulate_command(
     return 0
 
 
-@app.command("view")
-@click.argument("paths", nargs=-1, required=True, type=click.Path(exists=True, path_type=Path))
-@click.option("--save", type=click.Path(dir_okay=False, path_type=Path),
-              help="Write the recording to this .rrd (one trial) instead of viewing it.")  # fmt: skip
-@click.option("--save-blueprint", type=click.Path(dir_okay=False, path_type=Path),
-              help="Write the layout alone as a Rerun blueprint file (.rbl) and stop.")  # fmt: skip
-@click.option("--web", is_flag=True, help="Serve the web viewer (the default where there is no display).")
-@click.option("--bind", default="127.0.0.1", show_default=True, help="Address the web viewer listens on.")
-@click.option("--port", type=click.IntRange(min=1, max=65535), default=9090, show_default=True,
-              help="Port of the web viewer page (the data is served on the next port).")  # fmt: skip
-@click.option("--blueprint", type=click.Choice(["trial", "overview", "sim"]), default=None,
-              help="The layout: trial (the default; one recording per trial), overview (one recording "
-              "comparing them all), sim (recorded against simulated F/T, as replay writes). Given with "
-              ".rrd files, it replaces their own layout.")  # fmt: skip
-@_input_options
-def view_command(
-    paths: tuple[Path, ...],
-    save: Path | None,
-    save_blueprint: Path | None,
-    web: bool,
-    bind: str,
-    port: int,
-    blueprint: str | None,
-    **kwargs: Any,  # noqa: ANN401 - the shared input options
-) -> int:
-    """Look at trials in Rerun: .rrd files as they are, anything else converted on the fly.
-
-    Opens the native viewer where there is a display; otherwise, or with --web, serves the web
-    viewer on --bind (127.0.0.1 unless told) and prints its address.
-    """
-    format_, options, spec = _reader_args(kwargs)
-    from ftlog.blueprints import get  # noqa: PLC0415 - rerun loads only here
-    from ftlog.recording import APPLICATION, rerun_binary, save_overview, save_rrd, save_rrds  # noqa: PLC0415
-
-    recordings = [p for p in paths if p.suffix == ".rrd"]
-    others = [p for p in paths if p.suffix != ".rrd"]
-    trials = _read_all(others, format_, options, spec) if others else []
-    layout = blueprint or "trial"
-    if save_blueprint is not None:
-        get(layout, trials).save(APPLICATION, save_blueprint)
-        console.print(f"the {layout} layout written to {save_blueprint}", markup=False)
-        return 0
-    if layout == "overview" and not trials:
-        raise OptionsError("--blueprint overview compares the trials of inputs that are not .rrd files")
-    if save is not None:
-        if recordings or not trials:
-            raise OptionsError("--save writes the trials of inputs that are not .rrd files")
-        if layout == "overview":
-            save_overview(trials, save)
-        else:
-            save_rrds(trials, save, blueprint=layout)
-        console.print(f"{len(trials)} trials written to {save}", markup=False)
-        return 0
-    folder = Path(tempfile.mkdtemp(prefix="ftlog-view-"))
-    if layout == "overview":
-        recordings.append(save_overview(trials, folder / "overview.rrd"))
-    else:
-        recordings += [save_rrd(t, folder / f"{i:04d}.rrd", blueprint=layout) for i, t in enumerate(trials)]
-        if blueprint is not None and len(recordings) > len(trials):  # .rrd files take the chosen layout
-            get(layout, trials).save(APPLICATION, folder / "layout.rbl")
-            recordings.append(folder / "layout.rbl")
-    viewer = rerun_binary()
-    if not web and (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-        return _run_viewer([viewer, *map(str, recordings)])
-    data_port = port + 1
-    url = f"http://{bind}:{port}/?url=" + urllib.parse.quote(
-        f"rerun+http://{bind}:{data_port}/proxy", safe=""
-    )
-    console.print(f"serving the Rerun web viewer at {url} (Ctrl-C to stop)", markup=False)
-    command = [
-        viewer,
-        "--serve-web",
-        "--bind",
-        bind,
-        "--web-viewer-port",
-        str(port),
-        "--port",
-        str(data_port),
-    ]
-    return _run_viewer([*command, *map(str, recordings)])
-
-
-def _run_viewer(command: list[str]) -> int:
-    """Run the viewer until it ends or the user stops it; it never outlives ftlog."""
-    viewer = subprocess.Popen(command, start_new_session=True)  # noqa: S603 - our own viewer binary
-    signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))  # a stopped ftlog stops its viewer too
-    try:
-        return viewer.wait()
-    except KeyboardInterrupt:
-        return 0
-    finally:
-        if viewer.poll() is None:
-            os.killpg(viewer.pid, signal.SIGTERM)
-            viewer.wait(timeout=10)
-
-
-@app.command("replay")
+@click.command("replay")
 @click.argument("path", type=click.Path(exists=True, path_type=Path))
 @click.option("-o", "--out", required=True, type=click.Path(dir_okay=False, path_type=Path),
               help="The .rrd to write (one trial) or a folder (one .rrd per trial).")  # fmt: skip
-@_input_options
+@reader_options
 def replay_command(path: Path, out: Path, **kwargs: Any) -> int:  # noqa: ANN401
     """Replay recorded trials in MuJoCo: their x, y, yaw drive the peg, z pushes with 30 N live.
 
     The recording shows the recorded trial (pose, peg and hole in 3D) with the simulated F/T
     beside the recorded F/T, and their difference as series. The pose must be relative to the hole.
     """
-    from ftlog.recording import save_replay  # noqa: PLC0415 - rerun and mujoco load only here
+    from ftlog.compare import save_replay  # noqa: PLC0415 - rerun and mujoco load only here
+    from ftlog.inputs import read_all  # noqa: PLC0415
+    from ftlog.names import NameBook  # noqa: PLC0415
     from ftlog.sim.replay import replay  # noqa: PLC0415
 
-    format_, options, spec = _reader_args(kwargs)
-    trials = _read_all([path], format_, options, spec)
+    trials = read_all([path], read_spec(kwargs))
     if out.suffix != ".rrd":
         out.mkdir(parents=True, exist_ok=True)
     elif len(trials) != 1:
@@ -274,3 +174,6 @@ def replay_command(path: Path, out: Path, **kwargs: Any) -> int:  # noqa: ANN401
         save_replay(trial, replay(trial), target)
         console.print(f"{trial.meta.id}: replayed into {target}", markup=False)
     return 0
+
+
+__all__ = ["export_command", "replay_command", "simulate_command"]

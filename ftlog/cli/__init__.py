@@ -1,0 +1,75 @@
+"""The `ftlog` command line: parse, call one library function, print; FtlogError -> one line, exit code.
+
+Each command lives in a module of this package and is registered here by name; the library
+modules a command needs (Rerun, MuJoCo, scikit-learn, …) are imported inside it, so the
+command line starts at once.
+"""
+
+from __future__ import annotations
+
+import sys
+import traceback
+from collections.abc import Sequence
+
+import click
+
+from ftlog import __version__
+from ftlog.cli import convert, learn, segment, tools, view
+from ftlog.cli.common import err, state
+from ftlog.errors import FtlogError
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, "--version", prog_name="ftlog")
+@click.option("--debug", is_flag=True, help="Show tracebacks instead of one-line errors.")
+def app(debug: bool) -> None:
+    """Force/torque recordings of robot contact tasks: convert, inspect, analyse."""
+    state["debug"] = debug
+
+
+COMMANDS: tuple[click.Command, ...] = (
+    convert.convert_command,
+    convert.info_command,
+    view.view_command,
+    segment.segment_command,
+    learn.label_command,
+    learn.train_command,
+    learn.predict_command,
+    learn.experiment_group,
+    learn.policy_command,
+    tools.simulate_command,
+    tools.replay_command,
+    tools.export_command,
+)
+for _command in COMMANDS:
+    app.add_command(_command)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; return the exit code (0 ok, 1 bad input, 2 usage)."""
+    try:
+        code = app.main(
+            args=list(argv) if argv is not None else None, prog_name="ftlog", standalone_mode=False
+        )
+    except click.exceptions.Exit as exc:
+        return int(exc.exit_code)
+    except click.ClickException as exc:
+        exc.show()
+        return exc.exit_code
+    except click.Abort:
+        err.print("aborted")
+        return 130
+    except FtlogError as exc:
+        if state["debug"]:
+            traceback.print_exc()
+        err.print(f"ftlog: error: {exc}", markup=False)
+        return exc.exit_code
+    return code if isinstance(code, int) else 0
+
+
+def run() -> None:
+    """Entry point of the `ftlog` script and `python -m ftlog`."""
+    sys.exit(main())
+
+
+__all__ = ["COMMANDS", "app", "main", "run"]

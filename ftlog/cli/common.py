@@ -1,0 +1,69 @@
+"""What every command shares: the consoles, the reader options (from ftlog.options), the progress bar."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, TypeVar
+
+import click
+from rich.console import Console
+
+from ftlog.errors import FtlogError, OptionsError
+from ftlog.options import READER_OPTIONS, ReaderOption, ReadSpec
+
+if TYPE_CHECKING:
+    from rich.progress import Progress
+
+F = TypeVar("F", bound=Callable[..., Any])
+state = {"debug": False}
+# Off a terminal (pipes, CI logs) tables get a fixed, wide width instead of rich's 80 columns.
+_WIDTH = None if sys.stdout.isatty() else 140
+console = Console(highlight=False, soft_wrap=True, width=_WIDTH)
+err = Console(stderr=True, highlight=False, soft_wrap=True, width=_WIDTH)
+
+
+def _click_option(option: ReaderOption) -> Callable[[F], F]:
+    """Return the click option of one reader option's declaration."""
+    kinds: dict[str, dict[str, Any]] = {
+        "text": {},
+        "positive": {"type": click.FloatRange(min=0, min_open=True)},
+        "file": {"type": click.Path(exists=True, dir_okay=False, path_type=Path)},
+        "choice": {"type": click.Choice(list(option.choices))},
+        "many": {"multiple": True},
+    }
+    extra: dict[str, Any] = {"metavar": option.metavar} if option.metavar else {}
+    return click.option(option.flag, option.param, help=option.help, **kinds[option.kind], **extra)
+
+
+def reader_options(command: F) -> F:
+    """Add the options that say how to read inputs (every command that reads inputs takes them)."""
+    for option in reversed(READER_OPTIONS):
+        command = _click_option(option)(command)
+    return command
+
+
+def read_spec(kwargs: dict[str, Any]) -> ReadSpec:
+    """Pop the parsed reader options out of a command's keyword arguments; return how to read."""
+    values: dict[str, Any] = {}
+    for option in READER_OPTIONS:
+        raw = kwargs.pop(option.param, None)
+        try:
+            values[option.keyword] = option.value(raw)
+        except OptionsError:
+            raise
+        except FtlogError as exc:  # a value that does not parse is a usage error (exit 2)
+            raise OptionsError(f"{option.flag}: {exc}") from None
+    return ReadSpec.from_values(values)
+
+
+def progress_bar() -> Progress:
+    """Return the progress bar of the batch commands (on stderr, only on a terminal)."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn  # noqa: PLC0415
+
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
+    return Progress(*columns, console=err, transient=True, disable=not err.is_terminal)
+
+
+__all__ = ["console", "err", "progress_bar", "read_spec", "reader_options", "state"]

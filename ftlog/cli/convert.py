@@ -1,0 +1,220 @@
+"""`ftlog convert` and `ftlog info`: recordings into a dataset (or .rrd), and what an input holds."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import click
+from rich.markup import escape
+
+from ftlog.cli.common import console, err, progress_bar, read_spec, reader_options, state
+
+if TYPE_CHECKING:
+    from rich.table import Table
+
+    from ftlog.batch import ConvertReport, InputResult
+
+# Notes printed without --verbose: choices among candidates and guesses the user may correct.
+NOTEWORTHY = ("chosen", "guessed", "from ", "sorted", "WARNING")
+
+
+@click.command("convert")
+@click.argument("inputs", nargs=-1, required=True, type=click.Path(exists=True, path_type=Path))
+@click.option(
+    "-o",
+    "--out",
+    required=True,
+    type=click.Path(path_type=Path),
+    help="The dataset folder to write (created; an existing dataset is updated), or X.rrd for Rerun.",
+)
+@click.option(
+    "-j", "--jobs", type=click.IntRange(min=1), default=None, help="Worker processes (default: one per core)."
+)
+@click.option("-v", "--verbose", is_flag=True, help="Print every note about every trial.")
+@click.option("--rrd", "rrd_dir", type=click.Path(file_okay=False, path_type=Path),
+              help="Also write each trial converted as a Rerun recording DIR/ID.rrd.")  # fmt: skip
+@reader_options
+def convert_command(
+    inputs: tuple[Path, ...],
+    out: Path,
+    jobs: int | None,
+    verbose: bool,
+    rrd_dir: Path | None,
+    **kwargs: Any,  # noqa: ANN401 - the shared input options
+) -> int:
+    """Convert recordings (bags, MCAP, CSV, … files or folders) into a dataset folder of Parquet trials.
+
+    Folders are walked; inputs are converted in parallel; one bad input does not stop the
+    others (it is reported and the exit code is 1). With -o X.rrd the trials go into one Rerun
+    file instead, one recording each.
+    """
+    spec = read_spec(kwargs)
+    if out.suffix == ".rrd":
+        from ftlog.inputs import read_all  # noqa: PLC0415 - the library loads with the command
+        from ftlog.recording import save_rrds  # noqa: PLC0415 - rerun loads only when needed
+
+        trials = read_all(inputs, spec)
+        save_rrds(trials, out)
+        console.print(f"{len(trials)} trials written to {out}, one recording each", markup=False)
+        return 0
+    from ftlog.batch import convert  # noqa: PLC0415
+
+    progress = progress_bar()
+    with progress:
+        task = progress.add_task("converting", total=None)
+
+        def done(result: InputResult) -> None:
+            progress.update(task, advance=1, description=Path(result.path).name)
+
+        def start(total: int) -> None:
+            progress.update(task, total=total)
+
+        report = convert(
+            inputs, out, format=spec.format, options=spec.options, meta=spec.meta, jobs=jobs,
+            on_start=start, on_result=done,
+        )  # fmt: skip
+    _print_report(report, verbose=verbose)
+    if rrd_dir is not None:
+        from ftlog.dataset import Dataset  # noqa: PLC0415
+        from ftlog.recording import save_rrd_dir  # noqa: PLC0415 - rerun loads only when needed
+
+        dataset = Dataset(report.out)
+        save_rrd_dir((dataset[row["id"]] for row in report.rows()), rrd_dir)
+        console.print(f"{len(report.rows())} Rerun recordings written to {rrd_dir}", markup=False)
+    return 0 if report.ok else 1
+
+
+def _print_report(report: ConvertReport, *, verbose: bool) -> None:
+    from rich.table import Table  # noqa: PLC0415
+
+    table = Table(title=f"ftlog convert -> {report.out}", title_justify="left")
+    for name in ("input", "trials", "samples", "duration s", "dropped"):
+        table.add_column(
+            name, overflow="fold", justify="right" if name in ("trials", "samples", "duration s") else "left"
+        )
+    samples = 0
+    duration = 0.0
+    for result in report.results:
+        if not result.ok:
+            table.add_row(result.path, "-", "-", "-", "[red]failed[/red]")
+            continue
+        metas = [json.loads(row["meta"]) for row in result.rows]
+        dropped: dict[str, int] = {}
+        for meta in metas:
+            for reason, count in meta["counts"]["dropped"].items():
+                dropped[reason] = dropped.get(reason, 0) + count
+        n = sum(int(row["samples"]) for row in result.rows)
+        d = sum(float(row["duration"]) for row in result.rows)
+        samples += n
+        duration += d
+        table.add_row(
+            result.path,
+            str(len(result.rows)),
+            str(n),
+            f"{d:.2f}",
+            "; ".join(f"{c} {r}" for r, c in dropped.items()) or "0",
+        )
+        for note in dict.fromkeys(n for meta in metas for n in meta["source"]["notes"]):
+            if verbose or any(word in note for word in NOTEWORTHY):
+                err.print(f"note: {Path(result.path).name}: {note}", markup=False)
+    err.file.flush()
+    console.print(table)
+    trials = len(report.rows())
+    console.print(
+        f"{trials} trials, {samples} samples, {duration:.2f} s written to {report.out}; "
+        f"{len(report.failed)} of {len(report.results)} inputs failed"
+    )
+    if report.skipped:
+        err.print(
+            f"note: {len(report.skipped)} files in the folders are no format ftlog reads, "
+            f"passed over (first: {report.skipped[0]})",
+            markup=False,
+        )
+    for result in report.failed:
+        if state["debug"] and result.detail:
+            err.print(result.detail, markup=False)
+        err.print(f"ftlog: error: {result.error}", markup=False)
+
+
+@click.command("info")
+@click.argument("path", type=click.Path(exists=True, path_type=Path))
+@click.option("--json", "as_json", is_flag=True, help="Print JSON for machines.")
+@reader_options
+def info_command(path: Path, as_json: bool, **kwargs: Any) -> int:  # noqa: ANN401
+    """Print what a dataset folder or an input file holds: trials, rates, ranges, metadata."""
+    from ftlog.info import describe  # noqa: PLC0415
+
+    info = describe(path, read_spec(kwargs))
+    if as_json:
+        console.print_json(json.dumps(info, default=str))
+        return 0
+    console.print(
+        f"{info['kind']} {info['path']}: {info['trials']} trials, {info['samples']} "
+        f"samples, {info['duration']:.2f} s"
+    )
+    if info["kind"] == "dataset":
+        console.print(
+            f"rates (Hz): {info['sample_rates']}; shapes: {info['shapes']}; formats: {info['formats']}"
+        )
+        from rich.table import Table  # noqa: PLC0415
+
+        table = Table("samples", "duration s", "rate Hz", "shape", "pose", "source file")
+        table.add_column("id", overflow="fold", ratio=1)
+        table.columns.insert(0, table.columns.pop())
+        for t in info["list"]:
+            table.add_row(
+                t["id"],
+                str(t["samples"]),
+                f"{t['duration']:.2f}",
+                f"{t['sample_rate'] or 0:g}",
+                str(t["shape_sides"] or "-"),
+                "yes" if t["has_pose"] else "no",
+                Path(t["source"]).name,
+            )
+        console.print(table)
+        console.print(_ranges_table(info["ranges"], "channel ranges over all trials"))
+        return 0
+    for trial in info["list"]:
+        _print_trial(trial)
+    return 0
+
+
+def _ranges_table(ranges: dict[str, list[float] | None], title: str | None = None) -> Table:
+    from rich.table import Table  # noqa: PLC0415
+
+    from ftlog.schema import UNITS  # noqa: PLC0415
+
+    table = Table("channel", "unit", "min", "max", title=title, title_justify="left")
+    for name, span in ranges.items():
+        low, high = ("-", "-") if span is None else (f"{span[0] + 0.0:.6g}", f"{span[1] + 0.0:.6g}")
+        table.add_row(name, UNITS[name], low, high)
+    return table
+
+
+def _print_trial(trial: dict[str, Any]) -> None:
+    meta = trial["meta"]
+    console.print(
+        f"\n[bold]{escape(trial['id'])}[/bold]: {trial['samples']} samples, "
+        f"{trial['duration']:.3f} s at {trial['sample_rate'] or 0:g} Hz; "
+        f"pose: {'yes' if trial['has_pose'] else 'no'}"
+    )
+    console.print(_ranges_table(trial["ranges"]))
+    source = meta["source"]
+    console.print(f"source: {source['file']} ({source['format']}); streams: {source['topics']}")
+    console.print(f"units read: {source['units']}", markup=False)
+    counts = meta["counts"]
+    console.print(
+        f"read {counts['read']}, written {counts['written']}, merged {counts['merged']}, "
+        f"dropped {counts['dropped'] or 0}",
+        markup=False,
+    )
+    for key in ("shape_sides", "offset", "clearance", "sensor_frame", "labels", "user"):
+        if meta.get(key):
+            console.print(f"{key}: {meta[key]}", markup=False)
+    for note in source["notes"]:
+        console.print(f"note: {note}", markup=False)
+
+
+__all__ = ["convert_command", "info_command"]

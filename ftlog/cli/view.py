@@ -1,0 +1,96 @@
+"""`ftlog view`: trials in the Rerun viewer, native or web, converted on the fly where they are no .rrd."""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import click
+
+from ftlog.cli.common import console, err, read_spec, reader_options
+from ftlog.errors import OptionsError
+from ftlog.vocab import VIEW_BLUEPRINTS
+
+
+@click.command("view")
+@click.argument("paths", nargs=-1, required=True, type=click.Path(exists=True, path_type=Path))
+@click.option("--save", type=click.Path(dir_okay=False, path_type=Path),
+              help="Write the recording to this .rrd (one trial) instead of viewing it.")  # fmt: skip
+@click.option("--save-blueprint", type=click.Path(dir_okay=False, path_type=Path),
+              help="Write the layout alone as a Rerun blueprint file (.rbl) and stop.")  # fmt: skip
+@click.option("--web", is_flag=True, help="Serve the web viewer (the default where there is no display).")
+@click.option("--bind", default="127.0.0.1", show_default=True, help="Address the web viewer listens on.")
+@click.option("--port", type=click.IntRange(min=1, max=65535), default=9090, show_default=True,
+              help="Port of the web viewer page (the data is served on the next port).")  # fmt: skip
+@click.option("--blueprint", type=click.Choice(list(VIEW_BLUEPRINTS)), default=None,
+              help="The layout: trial (the default; one recording per trial), overview (one recording "
+              "comparing them all), sim (recorded against simulated F/T, as replay writes). Given with "
+              ".rrd files, it replaces their own layout.")  # fmt: skip
+@reader_options
+def view_command(
+    paths: tuple[Path, ...],
+    save: Path | None,
+    save_blueprint: Path | None,
+    web: bool,
+    bind: str,
+    port: int,
+    blueprint: str | None,
+    **kwargs: Any,  # noqa: ANN401 - the shared input options
+) -> int:
+    """Look at trials in Rerun: .rrd files as they are, anything else converted on the fly.
+
+    Opens the native viewer where there is a display; otherwise, or with --web, serves the web
+    viewer on --bind (127.0.0.1 unless told) and prints its address.
+    """
+    from ftlog.blueprints import get  # noqa: PLC0415 - rerun loads only here
+    from ftlog.compare import save_overview  # noqa: PLC0415
+    from ftlog.entities import APPLICATION  # noqa: PLC0415
+    from ftlog.inputs import read_all  # noqa: PLC0415
+    from ftlog.recording import save_rrd, save_rrds  # noqa: PLC0415
+    from ftlog.viewer import has_display, is_loopback, native_command, run_viewer, web_command  # noqa: PLC0415
+
+    recordings = [p for p in paths if p.suffix == ".rrd"]
+    others = [p for p in paths if p.suffix != ".rrd"]
+    trials = read_all(others, read_spec(kwargs)) if others else []
+    layout = blueprint or "trial"
+    if save_blueprint is not None:
+        get(layout, trials).save(APPLICATION, save_blueprint)
+        console.print(f"the {layout} layout written to {save_blueprint}", markup=False)
+        return 0
+    if layout == "overview" and not trials:
+        raise OptionsError("--blueprint overview compares the trials of inputs that are not .rrd files")
+    if save is not None:
+        if recordings or not trials:
+            raise OptionsError("--save writes the trials of inputs that are not .rrd files")
+        if layout == "overview":
+            save_overview(trials, save)
+        else:
+            save_rrds(trials, save, blueprint=layout)
+        console.print(f"{len(trials)} trials written to {save}", markup=False)
+        return 0
+    with tempfile.TemporaryDirectory(prefix="ftlog-view-") as scratch:  # removed on exit, Ctrl-C too
+        folder = Path(scratch)
+        if layout == "overview":
+            recordings.append(save_overview(trials, folder / "overview.rrd"))
+        else:
+            recordings += [
+                save_rrd(t, folder / f"{i:04d}.rrd", blueprint=layout) for i, t in enumerate(trials)
+            ]
+            if blueprint is not None and len(recordings) > len(trials):  # .rrd files take the chosen layout
+                get(layout, trials).save(APPLICATION, folder / "layout.rbl")
+                recordings.append(folder / "layout.rbl")
+        if not web and has_display():
+            return run_viewer(native_command(recordings))
+        if not is_loopback(bind):
+            err.print(
+                f"WARNING: --bind {bind} serves the viewer and its data, unauthenticated, to every machine "
+                "that reaches this address; use 127.0.0.1 (the default) unless that is what you want",
+                markup=False,
+            )
+        command, url = web_command(recordings, bind=bind, port=port)
+        console.print(f"serving the Rerun web viewer at {url} (Ctrl-C to stop)", markup=False)
+        return run_viewer(command)
+
+
+__all__ = ["view_command"]

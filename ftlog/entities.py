@@ -1,0 +1,66 @@
+"""Rerun entity paths, timelines and colours of ftlog's recordings, kept in one place (no Rerun import)."""
+
+from __future__ import annotations
+
+APPLICATION = "ftlog"
+FORCE = "ft/force"
+TORQUE = "ft/torque"
+WORLD = "world"
+HOLE = "world/hole"
+PEG = "world/peg"
+PEG_SHAPE = "world/peg/shape"
+PATH = "world/path"  # the peg's whole trajectory, static
+WRENCH_ARROW = "world/peg/wrench"
+PHASE_LANE = "phase"
+LABELS = "labels"
+PREDICTIONS = "predictions"
+CONFIDENCE = "confidence"
+META = "meta"
+# Distinct colours that read on the viewer's dark background: x red, y green, z blue, lighter for moments.
+FORCE_COLORS = [(230, 80, 80), (90, 200, 90), (80, 140, 240)]
+TORQUE_COLORS = [(250, 160, 120), (170, 230, 140), (150, 190, 255)]
+PHASE_COLORS = [(120, 120, 120), (240, 170, 40), (60, 180, 110)]
+ARROW_SCALE = 0.001  # m of arrow per N
+PEG_HEIGHT = 0.04
+
+OVERVIEW = "overview"
+OFFSETS = "offsets"
+OVERVIEW_CHANNELS = ("Fx", "Fy", "Mx", "My")
+LABELLED_POINTS = 40
+LABEL_COLORS = [(230, 80, 80), (90, 200, 90), (80, 140, 240), (240, 170, 40), (180, 110, 220), (90, 200, 200)]
+SIM_FORCE = "sim/force"
+SIM_TORQUE = "sim/torque"
+SIM_DIFF_FORCE = "sim/difference/force"
+SIM_DIFF_TORQUE = "sim/difference/torque"
+
+
+__all__ = [
+    "APPLICATION",
+    "ARROW_SCALE",
+    "CONFIDENCE",
+    "FORCE",
+    "FORCE_COLORS",
+    "HOLE",
+    "LABELLED_POINTS",
+    "LABELS",
+    "LABEL_COLORS",
+    "META",
+    "OFFSETS",
+    "OVERVIEW",
+    "OVERVIEW_CHANNELS",
+    "PATH",
+    "PEG",
+    "PEG_HEIGHT",
+    "PEG_SHAPE",
+    "PHASE_COLORS",
+    "PHASE_LANE",
+    "PREDICTIONS",
+    "SIM_DIFF_FORCE",
+    "SIM_DIFF_TORQUE",
+    "SIM_FORCE",
+    "SIM_TORQUE",
+    "TORQUE",
+    "TORQUE_COLORS",
+    "WORLD",
+    "WRENCH_ARROW",
+]

@@ -1,0 +1,242 @@
+"""The one input layer: paths (files, folders, datasets) walked into sources, each read into trials.
+
+Every command and `ftlog.load` read their inputs here, so whatever `convert` accepts the others
+accept the same way: folders are walked (each real folder once, links to folders already seen
+passed over), a dataset folder gives its trial files, a pose file recorded beside a wrench file
+is paired with it, and clashing file stems get their folders in the trial id.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ftlog import meta as metadata
+from ftlog.converters import registry
+from ftlog.dataset import INDEX, Dataset, read_trial
+from ftlog.errors import OptionsError
+from ftlog.options import ReadSpec
+from ftlog.pose import relative_to_hole
+from ftlog.schema import Trial
+
+# Files beside recordings that are no recordings: sidecars, docs, scripts; passed over quietly.
+QUIET = {".json", ".yaml", ".yml", ".md", ".rst", ".py"}
+# Endings shared with prose and other data: in folders, such files must pass a probe first.
+WEAK_SUFFIXES = {".txt", ".dat", ".data"}
+# Name endings of a wrench file and of the pose file recorded beside it.
+WRENCH_WORDS = ("wrench", "wrenches", "ft", "forcetorque", "force_torque", "forces")
+POSE_WORDS = ("pose", "poses", "orientation", "orientations", "position", "positions", "tf")
+
+
+def walk(paths: Iterable[Path | str]) -> tuple[list[Path], list[str]]:
+    """Expand folders into the files a converter claims; return (inputs, files passed over)."""
+    inputs: list[Path] = []
+    skipped: list[str] = []
+    seen: set[tuple[int, int]] = set()
+    for raw in paths:
+        path = Path(raw)
+        if not path.exists():
+            raise OptionsError(f"{path}: no such file or folder")
+        if path.is_file() or _is_folder_format(path):
+            inputs.append(path)
+            continue
+        if not path.is_dir():
+            raise OptionsError(f"{path}: not a file or folder ftlog reads (a FIFO or device?); give a file")
+        _walk_folder(path, inputs, skipped, seen)
+    return list(dict.fromkeys(inputs)), skipped
+
+
+def _walk_folder(folder: Path, inputs: list[Path], skipped: list[str], seen: set[tuple[int, int]]) -> None:
+    """Add the recordings below `folder`; a folder that is a recording (a ROS 2 bag) is one input."""
+    try:
+        info = folder.stat()
+        children = sorted(folder.iterdir())
+    except OSError as exc:
+        skipped.append(f"{folder} (unreadable: {exc.strerror})")
+        return
+    if (info.st_dev, info.st_ino) in seen:
+        return  # a link back to a folder already walked: once is enough (and no loop)
+    seen.add((info.st_dev, info.st_ino))
+    for child in children:
+        if child.name.startswith("."):
+            continue
+        if child.is_dir():
+            if _is_folder_format(child):
+                inputs.append(child)
+            else:
+                _walk_folder(child, inputs, skipped, seen)
+            continue
+        if child.name == INDEX and Dataset.is_dataset(child.parent):
+            continue
+        if not child.is_file():
+            skipped.append(f"{child} (not a regular file)")
+            continue
+        if registry.claims(child) and (
+            child.suffix.lower() not in WEAK_SUFFIXES or registry.recognized(child)
+        ):
+            inputs.append(child)
+        elif child.suffix.lower() not in QUIET:
+            skipped.append(str(child))
+
+
+def _is_folder_format(path: Path) -> bool:
+    """Return True for a folder that is one recording itself (e.g. a ROS 2 bag)."""
+    return path.is_dir() and any(c.probe(path) for c in registry.converters().values() if not c.suffixes)
+
+
+def _root(stem: str, words: Sequence[str]) -> str | None:
+    for word in words:
+        for sep in ("_", "-", "."):
+            if stem.lower().endswith(sep + word):
+                return stem[: -len(word) - 1]
+    return None
+
+
+def pair_pose_files(inputs: Sequence[Path]) -> tuple[list[Path], dict[Path, Path]]:
+    """Find pose files recorded beside wrench files ('x_wrench.csv' + 'x_orientations.csv').
+
+    Return the inputs left to convert and, for each wrench file, its pose file.
+    """
+    pose_files: dict[tuple[Path, str], Path] = {}
+    for path in inputs:
+        root = _root(path.stem, POSE_WORDS)
+        if root is not None and path.is_file():
+            pose_files[(path.parent, root.lower())] = path
+    pairs: dict[Path, Path] = {}
+    for path in inputs:
+        root = _root(path.stem, WRENCH_WORDS)
+        if root is None:
+            continue
+        pose = pose_files.get((path.parent, root.lower()))
+        text = registry.get("csv").suffixes
+        if pose is not None and path.suffix.lower() in text and pose.suffix.lower() in text:
+            pairs[path] = pose
+    used = set(pairs.values())
+    return [p for p in inputs if p not in used], pairs
+
+
+def trial_ids(inputs: Sequence[Path]) -> list[str]:
+    """Return the id base of each input: its stem, qualified by its folders where stems clash."""
+    stems = [p.stem if p.is_file() else p.name for p in inputs]
+    ids = list(stems)
+    for i, stem in enumerate(stems):
+        if stems.count(stem) > 1:
+            parts = inputs[i].resolve().parts
+            ids[i] = "-".join([*parts[-3:-1], stem])
+    return ids
+
+
+def read_trials(
+    path: Path,
+    *,
+    format: str | None = None,  # noqa: A002 - the option is called --format
+    options: Mapping[str, Any] | None = None,
+    meta: metadata.MetaSpec | None = None,
+    id_base: str | None = None,
+) -> list[Trial]:
+    """Read all trials of one input, with ids and user metadata applied."""
+    fields = (meta or metadata.MetaSpec()).fields_for(path)
+    given = dict(options or {})
+    hole = given.pop("hole_pose", None)
+    source_units = fields.pop("units", None)
+    if isinstance(source_units, dict) and not given.get("units"):
+        given["units"] = metadata.unit_map(source_units)
+    raw = list(registry.read(path, format, **given))
+    stem = path.stem if path.is_file() else path.name
+    base = str(fields.pop("id", id_base or stem))
+    trials = []
+    for trial in raw:
+        suffix = trial.meta.id[len(stem) :] if trial.meta.id.startswith(stem) else ("-" + trial.meta.id)
+        changed = metadata.apply(trial.meta, fields).replaced(id=base + suffix)
+        if changed.source.file == str(path):
+            changed.source.file = str(path.resolve())
+        if hole is not None:
+            changed.user["hole_pose"] = list(hole)
+            changed.source.notes.append(f"pose made relative to the hole at x,y,z,yaw = {hole}")
+            trials.append(trial.with_columns(**relative_to_hole(trial.to_dict(), hole)).with_meta(changed))
+        else:
+            trials.append(trial.with_meta(changed))
+    return trials
+
+
+@dataclass(frozen=True)
+class Input:
+    """One thing to read: a trial file of a dataset, or an input with its own options and id base."""
+
+    path: Path
+    in_dataset: bool = False
+    id_base: str | None = None
+    options: Mapping[str, Any] = field(default_factory=dict)  # the spec's, plus a paired pose file
+
+
+def find_inputs(paths: Iterable[Path | str], spec: ReadSpec | None = None) -> tuple[list[Input], list[str]]:
+    """Return what to read of some paths, in order, and the files passed over in their folders."""
+    spec = spec or ReadSpec()
+    given = dict(spec.options or {})
+    found: list[Input] = []
+    skipped: list[str] = []
+    plain: list[Path] = []
+
+    def flush() -> None:
+        inputs = list(plain)
+        pairs: dict[Path, Path] = {}
+        if given.get("pose_file") is None and spec.format in (None, "csv"):
+            inputs, pairs = pair_pose_files(inputs)
+        for path, base in zip(inputs, trial_ids(inputs), strict=True):
+            options = {**given, "pose_file": pairs[path]} if path in pairs else given
+            found.append(Input(path, id_base=base, options=options))
+        plain.clear()
+
+    for raw in paths:
+        path = Path(raw)
+        if Dataset.is_dataset(path):
+            flush()
+            files = Dataset(path).index().column("file").to_pylist()
+            found.extend(Input(Dataset(path).file_path(str(f)), in_dataset=True) for f in files)
+            continue
+        inputs, passed = walk([path])
+        plain.extend(i for i in inputs if i not in plain)
+        skipped += passed
+    flush()
+    return found, skipped
+
+
+def read_input(source: Input, spec: ReadSpec | None = None) -> list[Trial]:
+    """Read the trials of one source (a dataset's trial as it is stored)."""
+    if source.in_dataset:
+        return [read_trial(source.path)]
+    spec = spec or ReadSpec()
+    return read_trials(source.path, format=spec.format, options=source.options, meta=spec.meta,
+                       id_base=source.id_base)  # fmt: skip
+
+
+def iter_trials(paths: Iterable[Path | str], spec: ReadSpec | None = None) -> Iterator[Trial]:
+    """Yield every trial of some paths (datasets, files, folders), one source at a time."""
+    found, _ = find_inputs(paths, spec)
+    for source in found:
+        yield from read_input(source, spec)
+
+
+def read_all(paths: Iterable[Path | str], spec: ReadSpec | None = None) -> list[Trial]:
+    """Return every trial of some paths, in order; refuse paths that hold none."""
+    paths = list(paths)
+    found, skipped = find_inputs(paths, spec)
+    if not found:
+        extra = f" ({len(skipped)} files passed over, first: {skipped[0]})" if skipped else ""
+        raise OptionsError("no recordings ftlog reads in " + ", ".join(map(str, paths)) + extra)
+    return [trial for source in found for trial in read_input(source, spec)]
+
+
+__all__ = [
+    "Input",
+    "find_inputs",
+    "iter_trials",
+    "pair_pose_files",
+    "read_all",
+    "read_input",
+    "read_trials",
+    "trial_ids",
+    "walk",
+]  # fmt: skip

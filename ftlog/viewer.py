@@ -1,0 +1,110 @@
+"""The Rerun viewer as ftlog's child process: native or web, on loopback unless told, never outliving it."""
+
+from __future__ import annotations
+
+import ipaddress
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import urllib.parse
+from collections.abc import Sequence
+from pathlib import Path
+
+from ftlog.errors import OptionsError
+
+LOOPBACK = "127.0.0.1"
+
+
+def rerun_binary() -> str:
+    """Return the `rerun` binary of the installed rerun-sdk.
+
+    The bundled binary itself, not the `rerun` script in bin/, which runs it as a child: a
+    child that would outlive a viewer stopped by ftlog.
+    """
+    try:
+        import rerun_cli  # noqa: PLC0415 - only to find where it lies
+
+        bundled = Path(rerun_cli.__file__).with_name("rerun")
+        if bundled.exists():
+            return str(bundled)
+    except ImportError:
+        pass
+    beside = Path(sys.executable).with_name("rerun")
+    found = str(beside) if beside.exists() else shutil.which("rerun")
+    if found is None:
+        raise OptionsError("the rerun viewer is not installed (pip install rerun-sdk)")
+    return found
+
+
+def has_display() -> bool:
+    """Return True where a native window can open (an X or Wayland display)."""
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def is_loopback(bind: str) -> bool:
+    """Return True when `bind` is reachable from this machine only."""
+    if bind == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(bind).is_loopback
+    except ValueError:
+        return False
+
+
+def check_free(bind: str, port: int) -> None:
+    """Refuse a port something already listens on, in one line (before the viewer says it its own way)."""
+    with socket.socket(socket.AF_INET6 if ":" in bind else socket.AF_INET) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            probe.bind((bind, port))
+        except OSError as exc:
+            raise OptionsError(
+                f"{bind}:{port} is in use or cannot be bound ({exc.strerror}); pass another --port"
+            ) from None
+
+
+def web_command(recordings: Sequence[Path], *, bind: str, port: int) -> tuple[list[str], str]:
+    """Return the command that serves the web viewer on `port` (its data on port + 1) and its URL."""
+    data_port = port + 1
+    for one in (port, data_port):
+        check_free(bind, one)
+    url = f"http://{bind}:{port}/?url=" + urllib.parse.quote(
+        f"rerun+http://{bind}:{data_port}/proxy", safe=""
+    )
+    command = [rerun_binary(), "--serve-web", "--bind", bind, "--web-viewer-port", str(port),
+               "--port", str(data_port), *map(str, recordings)]  # fmt: skip
+    return command, url
+
+
+def native_command(recordings: Sequence[Path]) -> list[str]:
+    """Return the command that opens the native viewer on some recordings."""
+    return [rerun_binary(), *map(str, recordings)]
+
+
+def run_viewer(command: list[str]) -> int:
+    """Run the viewer until it ends or the user stops it; it never outlives ftlog."""
+    viewer = subprocess.Popen(command, start_new_session=True)  # noqa: S603 - our own viewer binary
+    previous = signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))  # a stopped ftlog stops its viewer too
+    try:
+        return viewer.wait()
+    except KeyboardInterrupt:
+        return 0
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        if viewer.poll() is None:
+            os.killpg(viewer.pid, signal.SIGTERM)
+            viewer.wait(timeout=10)
+
+
+__all__ = [
+    "check_free",
+    "has_display",
+    "is_loopback",
+    "native_command",
+    "rerun_binary",
+    "run_viewer",
+    "web_command",
+]

@@ -1,0 +1,44 @@
+"""The names ftlog offers as choices (tasks, classes, models, methods, formats), declared once and light.
+
+The command line builds its choices from here without loading numpy, scikit-learn or Rerun; the
+library modules that own each name import it from here.
+"""
+
+from __future__ import annotations
+
+TASKS = ("t1", "t2", "shape")
+# Axis conventions (the hole's frame, seen from above): +x is right, +y is up (away from the
+# viewer), z points up out of the plate. A peg at +x is right of the hole, so it must move left.
+T1_CLASSES = ("move left", "move down", "move right", "move up")
+# Rotations about +z: "rotate right" is clockwise seen from above (negative about z), so a peg
+# turned by a positive angle rotates right to align.
+T2_CLASSES = ("rotate right", "don't rotate", "rotate left")
+MODELS = ("svm", "dt", "rndf", "ada", "gaus", "lda", "qda", "mlp")  # the paper's eight, in its order
+DEFAULT_CHANNELS = ("Fx", "Fy", "Mx", "My")  # the paper's inputs
+SEGMENT_METHODS = ("threshold", "ruptures")
+# What a segmentation found; only "ok" has all three phases.
+OK = "ok"
+NO_CONTACT = "no-contact"
+CONTACT_AT_START = "contact-at-start"
+NEVER_SETTLED = "never-settled"
+STATUSES = (OK, NO_CONTACT, CONTACT_AT_START, NEVER_SETTLED)
+EXPORT_FORMATS = ("csv", "rosbag1", "rosbag2", "rosbag2-sqlite3", "mcap", "rrd")
+BLUEPRINTS = ("trial", "overview", "sim", "policy")
+VIEW_BLUEPRINTS = ("trial", "overview", "sim")  # the layouts `ftlog view --blueprint` takes
+
+__all__ = [
+    "BLUEPRINTS",
+    "CONTACT_AT_START",
+    "DEFAULT_CHANNELS",
+    "EXPORT_FORMATS",
+    "MODELS",
+    "NEVER_SETTLED",
+    "NO_CONTACT",
+    "OK",
+    "SEGMENT_METHODS",
+    "STATUSES",
+    "T1_CLASSES",
+    "T2_CLASSES",
+    "TASKS",
+    "VIEW_BLUEPRINTS",
+]
