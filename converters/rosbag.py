@@ -19,13 +19,12 @@ from .bagstreams import (
     TIME_SOURCES,
     Read,
     Stream,
-    TrialParts,
-    build_trials,
     describe_topics,
     no_wrench_error,
     pick,
     read_streams,
 )
+from .bagtrials import TrialParts, build_trials
 from .mcapbulk import McapBulkRecording
 from .msglayout import Decoded, decode_blocks, extract
 from .recordings import Recording, Ros1BulkRecording, RosbagsRecording, Sqlite3BulkRecording

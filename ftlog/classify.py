@@ -176,10 +176,11 @@ def predict(model: Model, trials: Sequence[Trial]) -> list[Trial]:
     return out
 
 
-def save_model(model: Model, path: Path) -> Path:
+def save_model(model: Model, path: Path | str) -> Path:
     """Write a model as a skops file (no pickle): the pipeline and what it was trained with."""
     import skops.io as sio  # noqa: PLC0415 - only to save and load models
 
+    path = Path(path)
     if path.suffix != MODEL_SUFFIX:
         raise OptionsError(f"{path}: a model file must end in {MODEL_SUFFIX}")
     state = {
@@ -196,7 +197,7 @@ def save_model(model: Model, path: Path) -> Path:
     return path
 
 
-def load_model(path: Path) -> Model:
+def load_model(path: Path | str) -> Model:
     """Read a model file, constructing only the types ftlog's own pipelines hold (ftlog.modelfile)."""
     from ftlog.modelfile import load_state  # noqa: PLC0415 - skops loads only here
 

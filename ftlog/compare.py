@@ -47,7 +47,7 @@ def _t1(trial: Trial) -> str:
     return t1_label(offset.x, offset.y) if offset is not None else ""
 
 
-def save_overview(trials: Sequence[Trial], path: Path, *, name: str = "overview") -> Path:
+def save_overview(trials: Sequence[Trial], path: Path | str, *, name: str = "overview") -> Path:
     """Write one recording that compares trials: channels overlaid per shape, offsets as points."""
     from ftlog.blueprints import get  # noqa: PLC0415 - rerun's layouts load with the recording
     from ftlog.blueprints.overview import shape_key  # noqa: PLC0415
@@ -72,15 +72,15 @@ def save_overview(trials: Sequence[Trial], path: Path, *, name: str = "overview"
             shown = len(points) <= LABELLED_POINTS
             rec.log(OFFSETS, rr.Points2D(points, colors=colors, labels=texts, radii=0.25, show_labels=shown),
                     static=True)  # fmt: skip
-    return path
+    return Path(path)
 
 
-def save_replay(recorded: Trial, simulated: Trial, path: Path) -> Path:
+def save_replay(recorded: Trial, simulated: Trial, path: Path | str) -> Path:
     """Write a recorded trial with its simulated replay beside it, and their difference."""
     from ftlog.blueprints import get  # noqa: PLC0415 - rerun's layouts load with the recording
 
     with recording_file(path, f"{recorded.meta.id}-replay", get("sim", [recorded])) as rec:
-        log_trial(recorded, rec)
+        log_trial(recorded, rec, blueprint=None)
         n = min(len(recorded), len(simulated))
         times = time_columns(recorded, np.arange(n))
         ours, theirs = simulated.wrench[:n], recorded.wrench[:n]
@@ -94,7 +94,7 @@ def save_replay(recorded: Trial, simulated: Trial, path: Path) -> Path:
             dashed = [tuple(int(c * 0.6) for c in color) for color in colors]
             rec.log(entity, rr.SeriesLines(names=names, colors=dashed, widths=1.0), static=True)
             rec.send_columns(entity, indexes=times, columns=rr.Scalars.columns(scalars=values))
-    return path
+    return Path(path)
 
 
 __all__ = ["save_overview", "save_replay"]

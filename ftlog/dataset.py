@@ -70,19 +70,21 @@ def trial_table(trial: Trial) -> pa.Table:
     return table.replace_schema_metadata({META_KEY: meta.encode()})
 
 
-def write_trial(trial: Trial, path: Path) -> None:
+def write_trial(trial: Trial, path: Path | str) -> None:
     """Write one trial to a Parquet file, atomically."""
-    write_atomic(trial_table(trial), path)
+    write_atomic(trial_table(trial), Path(path))
 
 
-def read_meta(path: Path) -> TrialMeta:
+def read_meta(path: Path | str) -> TrialMeta:
     """Read a trial's metadata from its Parquet footer, without its samples."""
+    path = Path(path)
     schema = _open(path, pq.read_schema)
     return _meta_of(schema, path)
 
 
-def read_trial(path: Path) -> Trial:
+def read_trial(path: Path | str) -> Trial:
     """Read one trial back from its Parquet file."""
+    path = Path(path)
     table = _open(path, lambda p: pq.ParquetFile(p).read())
     meta = _meta_of(table.schema, path)
     columns = {name: table.column(name).to_numpy() for name in table.column_names}

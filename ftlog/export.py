@@ -27,8 +27,9 @@ PAPER_COLUMNS = ("Fx", "Fy", "Fz", "Mx", "My", "Mz", "Px", "Py", "Pz", "Az", "t"
 START_NS = 1_500_000_000_000_000_000  # stamps of trials without absolute time start here
 
 
-def export(trials: Sequence[Trial], out: Path, fmt: str) -> list[Path]:
+def export(trials: Sequence[Trial], out: Path | str, fmt: str) -> list[Path]:
     """Write trials as `fmt` into the folder `out` (one file or bag per trial); return the paths."""
+    out = Path(out)
     if fmt not in FORMATS:
         raise OptionsError(f"unknown export format {fmt!r}; known: {', '.join(FORMATS)}")
     out.mkdir(parents=True, exist_ok=True)

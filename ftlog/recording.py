@@ -222,9 +222,18 @@ def _markdown(trial: Trial) -> str:
     return "\n".join(lines)
 
 
-def log_trial(trial: Trial, recording: rr.RecordingStream | None = None) -> rr.RecordingStream:
-    """Log one trial into `recording` (a new one named after the trial when None); return it."""
-    rec = recording or rr.RecordingStream(APPLICATION, recording_id=trial.meta.id)
+def log_trial(
+    trial: Trial, recording: rr.RecordingStream | None = None, *, blueprint: str | None = "trial"
+) -> rr.RecordingStream:
+    """Log one trial into `recording`, else the active one (as `rr.log` does), else a new one; return it.
+
+    The layout `blueprint` (from ftlog.blueprints) is sent first, unless None.
+    """
+    rec = recording or rr.get_data_recording() or rr.RecordingStream(APPLICATION, recording_id=trial.meta.id)
+    if blueprint is not None:
+        from ftlog.blueprints import get  # noqa: PLC0415 - the layouts need this module's entities
+
+        rec.send_blueprint(get(blueprint, [trial]))
     times = time_columns(trial)
     rec.log(FORCE, rr.SeriesLines(names=["Fx", "Fy", "Fz"], colors=FORCE_COLORS, widths=1.5), static=True)
     rec.log(TORQUE, rr.SeriesLines(names=["Mx", "My", "Mz"], colors=TORQUE_COLORS, widths=1.5), static=True)
@@ -241,8 +250,9 @@ def log_trial(trial: Trial, recording: rr.RecordingStream | None = None) -> rr.R
 
 
 @contextmanager
-def recording_file(path: Path, recording_id: str, blueprint: Any) -> Iterator[rr.RecordingStream]:  # noqa: ANN401
+def recording_file(path: Path | str, recording_id: str, blueprint: Any) -> Iterator[rr.RecordingStream]:  # noqa: ANN401
     """Yield a recording that streams to a temporary sibling of `path`, renamed to it when done."""
+    path = Path(path)
     if path.suffix != ".rrd":
         raise OptionsError(f"{path}: a Rerun recording must end in .rrd")
     rec = rr.RecordingStream(APPLICATION, recording_id=recording_id)
@@ -256,17 +266,19 @@ def recording_file(path: Path, recording_id: str, blueprint: Any) -> Iterator[rr
         tmp.unlink(missing_ok=True)
 
 
-def save_rrd(trial: Trial, path: Path, *, blueprint: str = "trial") -> Path:
+def save_rrd(trial: Trial, path: Path | str, *, blueprint: str = "trial") -> Path:
     """Write one trial as an .rrd recording with its default blueprint, atomically."""
+    path = Path(path)
     from ftlog.blueprints import get  # noqa: PLC0415 - blueprints import this module's constants
 
     with recording_file(path, trial.meta.id, get(blueprint, [trial])) as rec:
-        log_trial(trial, rec)
+        log_trial(trial, rec, blueprint=None)
     return path
 
 
-def save_rrd_dir(trials: Iterable[Trial], folder: Path) -> list[Path]:
+def save_rrd_dir(trials: Iterable[Trial], folder: Path | str) -> list[Path]:
     """Write each trial as `folder/ID.rrd` (the folder is made); return the paths."""
+    folder = Path(folder)
     from ftlog.names import NameBook  # noqa: PLC0415
 
     folder.mkdir(parents=True, exist_ok=True)
@@ -274,8 +286,9 @@ def save_rrd_dir(trials: Iterable[Trial], folder: Path) -> list[Path]:
     return [save_rrd(t, folder / f"{names.name(t.meta.id)}.rrd") for t in trials]
 
 
-def save_rrds(trials: Sequence[Trial], path: Path, *, blueprint: str = "trial") -> Path:
+def save_rrds(trials: Sequence[Trial], path: Path | str, *, blueprint: str = "trial") -> Path:
     """Write several trials into one .rrd, one recording each (merged with `rerun rrd merge`)."""
+    path = Path(path)
     if len(trials) == 1:
         return save_rrd(trials[0], path, blueprint=blueprint)
     if path.suffix != ".rrd":

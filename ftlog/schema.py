@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Iterator, Mapping
 from dataclasses import asdict, dataclass, field, fields, replace
@@ -151,8 +152,8 @@ class TrialMeta:
             raise SchemaError(f"trial metadata does not fit the schema: {exc}") from exc
 
     def replaced(self, **changes: Any) -> TrialMeta:  # noqa: ANN401 - fields of many types
-        """Return a copy with some fields changed."""
-        return replace(self, **changes)
+        """Return a deep copy with some fields changed (its containers are its own)."""
+        return replace(copy.deepcopy(self), **changes)
 
 
 class Trial:

@@ -16,6 +16,8 @@ import pytest
 
 from .conftest import ROOT, SAMPLES
 
+pytestmark = pytest.mark.slow  # headless Chromium: run by make test and .ci/run, not make test-fast
+
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 ARTIFACTS = Path(os.environ.get("FTLOG_ARTIFACTS", ROOT / "build" / "artifacts"))
 # Software WebGL: CI machines have no GPU.

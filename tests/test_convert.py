@@ -6,8 +6,8 @@ import pytest
 
 import ftlog
 from ftlog.batch import STAGE_PREFIX, convert
-from ftlog.inputs import pair_pose_files, trial_ids
 from ftlog.dataset import INDEX, Dataset, file_name
+from ftlog.inputs import pair_pose_files, trial_ids
 
 from .conftest import write_csv
 

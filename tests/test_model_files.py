@@ -144,7 +144,6 @@ def _reachable_classes(package: str) -> set[str]:
     return names
 
 
-@pytest.mark.slow
 def test_no_class_reachable_under_sklearn_or_numpy_passes_unless_listed() -> None:
     allowed = {f"{m}.{c}" for m, c, _ in ALLOWED_TYPES}
     reachable = _reachable_classes("sklearn") | _reachable_classes("numpy")

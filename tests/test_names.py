@@ -83,7 +83,6 @@ def test_export_command_with_a_dot_id(cli, tmp_path: Path) -> None:
     assert len([p for p in out.iterdir() if p.is_dir()]) == 1
 
 
-@pytest.mark.slow
 def test_replay_of_an_escaping_id_writes_inside_out(cli, tmp_path: Path) -> None:
     from ftlog.sim import Protocol, simulate
 

@@ -7,7 +7,11 @@ import sys
 import sysconfig
 import zipfile
 
+import pytest
+
 from .conftest import ROOT, SAMPLES
+
+pytestmark = pytest.mark.slow  # builds a wheel: run by make test and .ci/run, not make test-fast
 
 
 def test_wheel_installs_subpackages_under_ftlog(tmp_path):

@@ -33,3 +33,14 @@ def test_the_two_commands_are_make_targets():
 
 def test_ci_runs_the_readme_test_command():
     assert "make test" in (ROOT / ".ci" / "run").read_text()
+
+
+def test_the_reader_options_table_is_the_declarations():
+    from ftlog.options import READER_OPTIONS
+
+    rows = re.findall(r"^\| `(--[\w-]+)", README, flags=re.MULTILINE)
+    declared = [o.flag for o in READER_OPTIONS]
+    assert [r for r in rows if r in declared] == declared  # every one, in the declared order
+    start = README.index("Options that say how to read an input")
+    table = README[start : README.index("\n\n", README.index("| option |", start))]
+    assert re.findall(r"^\| `(--[\w-]+)", table, flags=re.MULTILINE) == declared

@@ -105,7 +105,7 @@ def label_command(dataset: Path, theta_l: float | None) -> int:
 
 
 @click.command("train")
-@click.argument("path", type=click.Path(exists=True, path_type=Path))
+@click.argument("paths", nargs=-1, required=True, type=click.Path(exists=True, path_type=Path))
 @click.option(
     "--task", type=click.Choice(list(TASKS)), required=True, help="t1 (move), t2 (rotate) or shape."
 )
@@ -126,7 +126,7 @@ def label_command(dataset: Path, theta_l: float | None) -> int:
 @_feature_options
 @reader_options
 def train_command(
-    path: Path,
+    paths: tuple[Path, ...],
     task: str,
     model: str,
     out: Path,
@@ -142,7 +142,7 @@ def train_command(
     from ftlog.inputs import read_all  # noqa: PLC0415
 
     params = _features(frame, lower, upper, channels, relative_to)
-    trials = read_all([path], read_spec(kwargs))
+    trials = read_all(paths, read_spec(kwargs))
     fitted = train(trials, task=task, model=model, params=params)
     save_model(fitted, out)
     console.print(
@@ -155,7 +155,7 @@ def train_command(
 
 @click.command("predict")
 @click.argument("model_file", type=click.Path(exists=True, dir_okay=False, path_type=Path))
-@click.argument("path", type=click.Path(exists=True, path_type=Path))
+@click.argument("paths", nargs=-1, required=True, type=click.Path(exists=True, path_type=Path))
 @click.option(
     "--dataset",
     "dataset_out",
@@ -171,7 +171,7 @@ def train_command(
 @reader_options
 def predict_command(
     model_file: Path,
-    path: Path,
+    paths: tuple[Path, ...],
     dataset_out: Path | None,
     rrd_dir: Path | None,
     **kwargs: Any,  # noqa: ANN401
@@ -182,7 +182,7 @@ def predict_command(
     from ftlog.inputs import read_all  # noqa: PLC0415
 
     model = load_model(model_file)
-    trials = predict(model, read_all([path], read_spec(kwargs)))
+    trials = predict(model, read_all(paths, read_spec(kwargs)))
     hits = 0
     for trial in trials:
         made = trial.meta.predictions[model.task][-1]
@@ -208,7 +208,7 @@ def experiment_group() -> None:
 
 
 @experiment_group.command("paper")
-@click.argument("path", type=click.Path(exists=True, path_type=Path))
+@click.argument("paths", nargs=-1, required=True, type=click.Path(exists=True, path_type=Path))
 @click.option(
     "-o",
     "--out",
@@ -227,7 +227,7 @@ def experiment_group() -> None:
 @click.option("--theta-l", type=float, default=None, help="Relabel T2 with this angle limit, degrees.")
 @reader_options
 def experiment_paper(
-    path: Path,
+    paths: tuple[Path, ...],
     out: Path,
     relative_to: str,
     folds: int,
@@ -242,7 +242,7 @@ def experiment_paper(
     from ftlog.experiment import Experiment, plan, prepare, report  # noqa: PLC0415 - scikit-learn
     from ftlog.inputs import read_all  # noqa: PLC0415
 
-    trials = prepare(read_all([path], read_spec(kwargs)), theta_l=_theta(theta_l))
+    trials = prepare(read_all(paths, read_spec(kwargs)), theta_l=_theta(theta_l))
     exp = Experiment(trials, relative_to=relative_to, folds=folds)
     steps = plan(exp)
     progress = progress_bar()

@@ -14,7 +14,7 @@ from ftlog.vocab import EXPORT_FORMATS
 
 
 @click.command("export")
-@click.argument("path", type=click.Path(exists=True, path_type=Path))
+@click.argument("paths", nargs=-1, required=True, type=click.Path(exists=True, path_type=Path))
 @click.option("-o", "--out", required=True, type=click.Path(path_type=Path), help="The folder to write into.")
 @click.option(
     "--to",
@@ -25,7 +25,7 @@ from ftlog.vocab import EXPORT_FORMATS
     "rrd (a Rerun recording with the trial layout).",
 )
 @reader_options
-def export_command(path: Path, out: Path, fmt: str, **kwargs: Any) -> int:  # noqa: ANN401
+def export_command(paths: tuple[Path, ...], out: Path, fmt: str, **kwargs: Any) -> int:  # noqa: ANN401
     """Write the trials of a dataset or any input as CSV, ROS 1 or 2 bags, MCAP or Rerun files.
 
     Topics: /ft_sensor/wrench (WrenchStamped), /peg_pose (PoseStamped, relative to the hole) and
@@ -34,7 +34,7 @@ def export_command(path: Path, out: Path, fmt: str, **kwargs: Any) -> int:  # no
     from ftlog.export import export  # noqa: PLC0415 - the library loads with the command
     from ftlog.inputs import read_all  # noqa: PLC0415
 
-    written = export(read_all([path], read_spec(kwargs)), out, fmt)
+    written = export(read_all(paths, read_spec(kwargs)), out, fmt)
     names = ", ".join(p.name for p in written[:5]) + (" …" if len(written) > 5 else "")
     console.print(f"{len(written)} trials written as {fmt} to {out}: {names}", markup=False)
     return 0

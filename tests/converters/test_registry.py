@@ -60,3 +60,19 @@ def test_entry_point_converter_is_used(plugin, cli):
 
 def test_builtins_are_registered():
     assert set(registry.converters()) >= {"csv", "parquet"}
+
+
+def test_every_converter_keyword_is_declared_once():
+    import inspect
+
+    from ftlog.converters import converters
+    from ftlog.options import CONVERTER_KEYWORDS, FLAGS
+
+    taken: set[str] = set()
+    for converter in converters().values():
+        params = inspect.signature(converter.read).parameters.values()
+        keywords = {p.name for p in params if p.kind is inspect.Parameter.KEYWORD_ONLY}
+        assert keywords <= set(CONVERTER_KEYWORDS), (converter.name, keywords - set(CONVERTER_KEYWORDS))
+        taken |= keywords
+    assert set(CONVERTER_KEYWORDS) == taken  # no declared option that no converter takes
+    assert all(FLAGS[k].startswith("--") for k in CONVERTER_KEYWORDS)

@@ -4,9 +4,9 @@ import random
 
 import numpy as np
 import pytest
-from ftlog.converters import detect, read
 from rosbags.highlevel import AnyReader
 
+from ftlog.converters import detect, read
 from ftlog.errors import FormatError, FtlogError, OptionsError
 
 from ..bags import FT_SENSOR_TYPE, START, ft_sensor, push, signal, typestore, wrench, write_ros1, write_ros2
@@ -359,6 +359,7 @@ def test_pose_relative_to_a_hole_frame_and_a_hole_pose(tmp_path):
 def test_split_mcap_bag_reads_every_file(realdata):
     """wbag_mcap is split over 5 files: every message the metadata counts is read, equal to rosbags."""
     import yaml
+
     from ftlog.converters.mcapbulk import McapBulkRecording
 
     folder = realdata / "ros2" / "wbag_mcap"

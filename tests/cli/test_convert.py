@@ -9,7 +9,7 @@ import pytest
 import ftlog
 from ftlog.dataset import Dataset
 
-from .conftest import SAMPLES, write_csv
+from ..conftest import SAMPLES, write_csv
 
 GOOD = "t,Fx,Fy,Fz,Mx,My,Mz\n" + "".join(f"{i / 100},1,2,3,4,5,6\n" for i in range(10))
 

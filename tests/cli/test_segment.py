@@ -12,7 +12,7 @@ import pytest
 from ftlog.dataset import Dataset
 from ftlog.gate import write_table
 
-from .conftest import SAMPLES
+from ..conftest import SAMPLES
 
 
 def test_segments_the_samples_and_writes_every_table(cli, tmp_path):

@@ -13,6 +13,8 @@ from ftlog.labels import T1_CLASSES
 from ftlog.sim import Protocol
 from ftlog.sim.grid import grid, run_grid
 
+pytestmark = pytest.mark.slow  # the training commands: run by make test and .ci/run, not make test-fast
+
 
 @pytest.fixture(scope="module")
 def protocol_dataset(tmp_path_factory):

@@ -1,0 +1,144 @@
+"""CSV column values in SI: numbers, units from options or headers, time bases, the pose and pose files."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+
+from ftlog.errors import FormatError, SchemaError
+from ftlog.pose import yaw_from_matrix, yaw_from_quaternion
+from ftlog.schema import (
+    POSITION,
+)
+from ftlog.timebase import Timebase, from_index, from_values, looks_like_index
+from ftlog.units import SI_NAMES, factor, quantity_of_unit
+
+from .csvlayout import (
+    QUANTITY,
+    describe_columns,
+    group_columns,
+    split_unit,
+)
+from .csvplan import Plan, plan_pose
+from .csvsniff import sniff
+from .csvtable import floats, load_table
+
+Array = np.ndarray[Any, Any]
+# Time columns whose unit is known from the exporter that writes them.
+TIME_UNITS = {"%time": "ns", "field.header.stamp": "ns", "__time": "s"}
+
+
+def unit_factor(column: str, channel: str, units: dict[str, str]) -> tuple[float, str, str]:
+    """Return (factor, unit, where from) for one channel column."""
+    quantity = QUANTITY[channel]
+    if quantity in units:
+        return factor(quantity, units[quantity]), units[quantity], "option"
+    _, written = split_unit(column)
+    if written:
+        if quantity_of_unit(written) != quantity:
+            raise SchemaError(
+                f"column {column!r} says its unit is {written!r}, which is not a {quantity} "
+                f"unit ftlog knows; pass --units {quantity}=UNIT to say what it is"
+            )
+        return factor(quantity, written), written, "header"
+    return 1.0, SI_NAMES[quantity], "default"
+
+
+@dataclass
+class PoseSource:
+    """A pose stream from a separate file (e.g. orientations next to a wrench file)."""
+
+    name: str
+    timebase: Timebase
+    values: dict[str, Array]
+    rows: int
+    complete: int
+
+    @classmethod
+    def from_file(cls, path: Path, units: Mapping[str, str]) -> PoseSource:
+        """Read the pose columns and time of a separate pose file."""
+        sniffed = sniff(path)
+        table, names, malformed, _ = load_table(path, sniffed, None)
+        groups, _ = group_columns(names)
+        candidates = [g for g in groups.values() if g.pose_channels()]
+        if not candidates:
+            raise FormatError(f"{path}: --pose-file has no pose columns; columns: {describe_columns(names)}")
+        plan = Plan(wrench={}, wrench_group="")
+        plan_pose(plan, path, names, groups, {}, None, table)
+        time = next((g.channels["time"] for g in groups.values() if "time" in g.channels), None)
+        if time is None:
+            raise FormatError(f"{path}: --pose-file has no time column to align it with")
+        timebase = time_of(table, time, dict(units), None, path)
+        values = pose_values(table, plan, dict(units))
+        complete = np.all([np.isfinite(v) for v in values.values()], axis=0)
+        return cls(path.name, timebase, values, table.num_rows + malformed, int(complete.sum()))
+
+
+def _raw_time(column: pa.ChunkedArray) -> tuple[Array, Array | None]:
+    """Return a time column as numbers (int64 kept exact) and the mask of its empty cells."""
+    if pa.types.is_timestamp(column.type):
+        column = column.cast(pa.timestamp("ns")).cast(pa.int64())
+    if pa.types.is_integer(column.type):
+        missing = np.asarray(column.is_null().to_numpy(zero_copy_only=False), dtype=bool)
+        if not missing.any():
+            return np.asarray(column.to_numpy(), dtype=np.int64), None
+        valid = column.drop_null()
+        filler = valid[0].as_py() if len(valid) else 0  # keeps min() of the column as it is
+        return np.asarray(column.fill_null(filler).to_numpy(), dtype=np.int64), missing
+    return floats(column), None
+
+
+def time_of(table: pa.Table, column: str, units: dict[str, str], rate: float | None, path: Path) -> Timebase:
+    """Return the timebase of a time column: epochs, relative times, date-times or sample indices."""
+    raw, missing = _raw_time(table.column(column))
+    unit, how = _time_unit(column, units)
+    if pa.types.is_timestamp(table.column(column).type):
+        unit, how = "ns", "date-time text"
+    if unit is None and looks_like_index(raw[np.isfinite(raw.astype(np.float64))]):
+        if rate is None:
+            raise FormatError(
+                f"{path}: time column {column!r} counts samples (0, 1, 2, …); "
+                "pass --rate HZ (or --units time=UNIT if it is a time)"
+            )
+        timebase = from_index(raw, rate)
+    else:
+        timebase = from_values(raw, unit, name=column, how=how)
+    if missing is not None:
+        timebase.t[missing] = np.nan
+    return timebase
+
+
+def _time_unit(column: str, units: dict[str, str]) -> tuple[str | None, str]:
+    """Return the unit of a time column and where it comes from."""
+    if "time" in units:
+        return units["time"], "option"
+    _, written = split_unit(column)
+    if written:
+        return written, "header"
+    if column in TIME_UNITS:
+        return TIME_UNITS[column], "exporter convention"
+    return None, "guessed"
+
+
+def pose_values(table: pa.Table, plan: Plan, units: dict[str, str]) -> dict[str, Array]:
+    """Return Px Py Pz Az (those known) in SI from the planned pose columns."""
+    out: dict[str, Array] = {}
+    for channel in POSITION:
+        if channel in plan.pose:
+            f, _, _ = unit_factor(plan.pose[channel], channel, units)
+            out[channel] = floats(table.column(plan.pose[channel])) * f
+    cols = {k: floats(table.column(v)) for k, v in plan.pose.items() if k not in POSITION}
+    if plan.orientation == "Az":
+        out["Az"] = cols["Az"] * unit_factor(plan.pose["Az"], "Az", units)[0]
+    elif plan.orientation == "rpy":
+        out["Az"] = cols["yaw"] * unit_factor(plan.pose["yaw"], "yaw", units)[0]
+    elif plan.orientation == "quaternion":
+        out["Az"] = yaw_from_quaternion(cols["qx"], cols["qy"], cols["qz"], cols["qw"])
+    elif plan.orientation == "matrix":
+        out["Az"] = yaw_from_matrix(cols["r11"], cols["r21"])
+    return out
