@@ -4,6 +4,7 @@ import sys
 import textwrap
 
 import pytest
+
 from ftlog.converters import ENTRY_POINT_GROUP, registry
 
 
