@@ -12,12 +12,13 @@ from typing import Any
 import numpy as np
 from lz4.frame import decompress as lz4_decompress  # type: ignore[import-untyped]
 from mcap.reader import make_reader
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.typesys import Stores
 from rosbags.typesys.msg import normalize_msgtype
 
 from .bagstreams import Connection
 from .msglayout import Leaf, Messages, flat_leaves, gather, leaves
 from .ros1bulk import BulkUnavailable
+from .typebook import TypeBook
 
 Array = np.ndarray[Any, Any]
 OP_CHUNK, OP_MESSAGE_INDEX = 0x06, 0x07
@@ -130,7 +131,7 @@ class McapBulkRecording:
             raise
         self.read = 0
         self.encodings: dict[str, str] = {}  # msgtype -> 'ros1', 'cdr', 'json', 'protobuf'
-        self.unreadable: dict[str, str] = {}  # msgtype -> why its schema could not be used
+        self._unreadable: dict[str, str] = {}  # msgtype -> why its schema could not be used
         self._decoders: dict[str, Callable[[bytes], Any]] = {}
         self._leaves: dict[str, list[Leaf]] = {}
         channels: dict[tuple[str, str], list[tuple[_File, int]]] = {}
@@ -149,9 +150,10 @@ class McapBulkRecording:
                 stats[key] = stats.get(key, 0) + count
         ros1 = "ros1" in self.encodings.values()
         self.encoding = "ros1" if ros1 else "cdr"
-        self.typestore = get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.LATEST)
-        self.typestore.register(types)
-        self.fielddefs: dict[str, Any] = self.typestore.fielddefs
+        self.types = TypeBook(Stores.ROS1_NOETIC if ros1 else Stores.LATEST)  # each schema its own store
+        for msgtype, definition in types.items():
+            self.types.add(msgtype, definition)
+        self.types.check_all()
         self._channels = channels
         self.connections = [
             Connection(
@@ -169,11 +171,7 @@ class McapBulkRecording:
         if encoding in ENCODINGS and schema is not None and schema.encoding in ("ros1msg", "ros2msg"):
             msgtype = normalize_msgtype(name)
             self.encodings[msgtype] = ENCODINGS[encoding]
-            if msgtype not in types:
-                try:
-                    types.update(get_types_from_msg(schema.data.decode(), msgtype))
-                except Exception as exc:  # noqa: BLE001 - one bad schema must not stop the other topics
-                    self.unreadable[msgtype] = f"{type(exc).__name__}: {exc}"
+            types.setdefault(msgtype, schema.data.decode(errors="replace"))
             return msgtype
         if encoding == "json":
             self.encodings[name] = "json"
@@ -184,13 +182,13 @@ class McapBulkRecording:
             try:
                 message_class = _protobuf_class(schema.data, name)
             except Exception as exc:  # noqa: BLE001 - as above
-                self.unreadable[name] = f"{type(exc).__name__}: {exc}"
+                self._unreadable[name] = f"{type(exc).__name__}: {exc}"
                 return name
             self._decoders[name] = message_class.FromString
             self._leaves[name] = _protobuf_leaves(message_class.DESCRIPTOR)
             return name
         self.encodings[name] = encoding or "unknown"
-        self.unreadable[name] = f"message encoding {encoding!r} with schema encoding " + repr(
+        self._unreadable[name] = f"message encoding {encoding!r} with schema encoding " + repr(
             schema.encoding if schema is not None else None
         )
         return name
@@ -207,16 +205,27 @@ class McapBulkRecording:
                     try:
                         self._leaves[key] = flat_leaves(json.loads(first.raw(0)))
                     except ValueError as exc:
-                        self.unreadable[key] = f"first message is not JSON ({exc})"
+                        self._unreadable[key] = f"first message is not JSON ({exc})"
                     return
+
+    @property
+    def unreadable(self) -> dict[str, str]:
+        """Return the message types that cannot be decoded, and why."""
+        return {**self.types.unreadable, **self._unreadable}
+
+    def fielddefs_of(self, msgtype: str) -> dict[str, Any]:
+        """Return the field definitions `msgtype` is decoded with (KeyError: unknown)."""
+        if msgtype in self._unreadable:
+            raise KeyError(msgtype)
+        return self.types.fielddefs(msgtype) if msgtype not in self._leaves else {}
 
     def leaves(self, msgtype: str) -> tuple[list[Leaf], bool]:
         """Return the leaves of a message type (KeyError when it cannot be read)."""
-        if msgtype in self.unreadable:
+        if msgtype in self._unreadable:
             raise KeyError(msgtype)
         if msgtype in self._leaves:
             return self._leaves[msgtype], False
-        return leaves(self.fielddefs, msgtype)
+        return leaves(self.fielddefs_of(msgtype), msgtype)
 
     def encoding_of(self, msgtype: str) -> str:
         """Return how messages of `msgtype` are serialized."""
@@ -262,7 +271,7 @@ class McapBulkRecording:
         """Return a function that decodes one raw message of `msgtype`."""
         if msgtype in self._decoders:
             return self._decoders[msgtype]
-        store = self.typestore
+        store = self.types.store(msgtype)
         if self.encoding_of(msgtype) == "ros1":
             return lambda raw: store.deserialize_ros1(raw, msgtype)
         return lambda raw: store.deserialize_cdr(raw, msgtype)

@@ -10,11 +10,13 @@ from typing import Any, Protocol
 
 import numpy as np
 from rosbags.highlevel import AnyReader
+from rosbags.interfaces import MessageDefinitionFormat
 from rosbags.typesys import Stores, get_typestore
 
 from .bagstreams import Connection
 from .msglayout import Leaf, Messages, leaves
 from .ros1bulk import Bag1
+from .typebook import TypeBook
 
 Array = np.ndarray[Any, Any]
 NO_TIME = 2**63 - 1
@@ -25,8 +27,16 @@ class Recording(Protocol):
 
     encoding: str  # how messages are serialized: 'ros1' or 'cdr'
     connections: list[Connection]
-    fielddefs: dict[str, Any]
     read: int  # messages read so far, for error reports
+
+    @property
+    def unreadable(self) -> dict[str, str]:
+        """Return message type -> why it cannot be decoded (its topics are left out)."""
+        ...
+
+    def fielddefs_of(self, msgtype: str) -> dict[str, Any]:
+        """Return the field definitions `msgtype` is decoded with (KeyError: unknown)."""
+        ...
 
     def messages(self, topic: str, msgtype: str) -> Messages:
         """Return the raw messages of one topic and type in log-time order."""
@@ -58,32 +68,68 @@ class Recording(Protocol):
 
 
 class _OneEncoding:
-    """What the recordings whose messages share one encoding and one typestore have in common."""
+    """What the recordings whose messages share one encoding have in common: a type book per file."""
 
     encoding: str
-    fielddefs: dict[str, Any]
+    types: TypeBook
+
+    @property
+    def unreadable(self) -> dict[str, str]:
+        """Return the message types that cannot be decoded, and why."""
+        return self.types.unreadable
+
+    def fielddefs_of(self, msgtype: str) -> dict[str, Any]:
+        """Return the field definitions `msgtype` is decoded with (KeyError: unknown)."""
+        return self.types.fielddefs(msgtype)
 
     def leaves(self, msgtype: str) -> tuple[list[Leaf], bool]:
         """Return the fields of a message type and whether its shape is fixed (KeyError: unknown)."""
-        return leaves(self.fielddefs, msgtype)
+        return leaves(self.fielddefs_of(msgtype), msgtype)
+
+    def deserializer(self, msgtype: str) -> Callable[[bytes], Any]:
+        """Return a function that decodes one raw message of `msgtype` with its own definitions."""
+        store = self.types.store(msgtype)
+        if self.encoding == "ros1":
+            return lambda raw: store.deserialize_ros1(raw, msgtype)
+        return lambda raw: store.deserialize_cdr(raw, msgtype)
 
     def encoding_of(self, msgtype: str) -> str:  # noqa: ARG002 - one encoding for the whole file
         """Return how messages of `msgtype` are serialized."""
         return self.encoding
 
 
+class _FileTypesReader(AnyReader):
+    """rosbags' AnyReader with the type store left to ftlog: its connections, not its definitions.
+
+    AnyReader registers every definition of a file into one store when it opens, and fails the
+    whole file when one of them cannot be parsed or clashes; ftlog keeps them per type instead
+    (TypeBook), so here the store is only what the readers need to open.
+    """
+
+    def _open(self) -> None:
+        assert self.stack is not None
+        for reader in self.readers:
+            self.stack.enter_context(reader)
+        self.connections = [c for reader in self.readers for c in reader.connections]
+        self.typestore = get_typestore(Stores.EMPTY)
+
+
 class RosbagsRecording(_OneEncoding):
     """Any file rosbags' AnyReader opens: ROS 1 bags, ROS 2 bags, ROS MCAP files."""
 
     def __init__(self, path: Path) -> None:
-        self.reader = AnyReader([path], default_typestore=get_typestore(Stores.LATEST))
+        self.reader = _FileTypesReader([path], default_typestore=get_typestore(Stores.LATEST))
         self.reader.open()
         self.read = 0
         first = self.reader.connections[0] if self.reader.connections else None
         self.encoding = (
             "ros1" if first is not None and type(first.ext).__name__ == "ConnectionExtRosbag1" else "cdr"
         )
-        self.fielddefs: dict[str, Any] = self.reader.typestore.fielddefs
+        self.types = TypeBook(Stores.ROS1_NOETIC if self.encoding == "ros1" else Stores.LATEST)
+        for connection in self.reader.connections:
+            fmt = connection.msgdef.format
+            text = connection.msgdef.data if fmt != MessageDefinitionFormat.NONE else ""
+            self.types.add(connection.msgtype, text, "idl" if fmt == MessageDefinitionFormat.IDL else "msg")
         self.connections = [
             Connection(c.topic, c.msgtype, c.msgcount, self.encoding) for c in self.reader.connections
         ]
@@ -104,13 +150,6 @@ class RosbagsRecording(_OneEncoding):
     def blocks(self, topic: str, msgtype: str) -> Iterator[Messages]:
         """Yield the raw messages of one topic and type (one block: rosbags reads message by message)."""
         yield self.messages(topic, msgtype)
-
-    def deserializer(self, msgtype: str) -> Callable[[bytes], Any]:
-        """Return a function that decodes one raw message of `msgtype`."""
-        store = self.reader.typestore
-        if self.encoding == "ros1":
-            return lambda raw: store.deserialize_ros1(raw, msgtype)
-        return lambda raw: store.deserialize_cdr(raw, msgtype)
 
     def first_time(self, topic: str, msgtype: str) -> int:
         """Return the log time of the first message of a topic."""
@@ -133,7 +172,7 @@ class Ros1BulkRecording(_OneEncoding):
     def __init__(self, path: Path) -> None:
         self.bag = Bag1(path)
         self.read = 0
-        self.fielddefs: dict[str, Any] = self.bag.typestore.fielddefs
+        self.types = self.bag.types
         counts: dict[int, int] = {}
         for _, chunk_counts in self.bag.chunks:
             for conn, count in chunk_counts.items():
@@ -157,11 +196,6 @@ class Ros1BulkRecording(_OneEncoding):
                 block = self.bag.messages_of_chunk(chunk_pos, counts, ids)
                 self.read += len(block)
                 yield block
-
-    def deserializer(self, msgtype: str) -> Callable[[bytes], Any]:
-        """Return a function that decodes one raw message of `msgtype`."""
-        store = self.bag.typestore
-        return lambda raw: store.deserialize_ros1(raw, msgtype)
 
     def first_time(self, topic: str, msgtype: str) -> int:
         """Return the log time of the first message of a topic (from the first chunk that has it)."""

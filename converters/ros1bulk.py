@@ -11,10 +11,11 @@ from typing import Any, Self
 
 import numpy as np
 from lz4.frame import decompress as lz4_decompress  # type: ignore[import-untyped]
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.typesys import Stores
 from rosbags.typesys.msg import normalize_msgtype
 
 from .msglayout import Messages, gather
+from .typebook import TypeBook
 
 MAGIC = b"#ROSBAG V2.0\n"
 OP_BAG_HEADER, OP_INDEX_DATA, OP_CHUNK, OP_CHUNK_INFO, OP_CONNECTION = 3, 4, 5, 6, 7
@@ -85,11 +86,9 @@ class Bag1:
                 raise BulkUnavailable("unexpected record among the chunk infos")
             counts = dict(struct.iter_unpack("<II", data))
             self.chunks.append((struct.unpack("<Q", fields["chunk_pos"])[0], counts))
-        self.typestore = get_typestore(Stores.EMPTY)
-        types: dict[str, Any] = {}
+        self.types = TypeBook(Stores.ROS1_NOETIC)  # each connection's own definitions
         for connection in self.connections.values():
-            types.update(get_types_from_msg(connection.msgdef, connection.msgtype))
-        self.typestore.register(types)
+            self.types.add(connection.msgtype, connection.msgdef)
 
     def close(self) -> None:
         """Release the file mapping."""

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sqlite3
+import struct
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -9,8 +11,15 @@ from typing import Any
 
 import numpy as np
 import yaml
+import zstandard
+from mcap.exceptions import McapError
+from rosbags.highlevel.anyreader import AnyReaderError
+from rosbags.rosbag1.reader import ReaderError as ReaderError1
+from rosbags.rosbag2.errors import ReaderError as ReaderError2
+from rosbags.serde import SerdeError
+from rosbags.typesys.base import TypesysError
 
-from ftlog.errors import FormatError, FtlogError, OptionsError
+from ftlog.errors import BugError, FormatError, FtlogError, OptionsError
 from ftlog.pose import relative_to_hole, yaw_from_quaternion
 from ftlog.schema import Trial
 
@@ -29,8 +38,15 @@ from .mcapbulk import McapBulkRecording
 from .msglayout import Decoded, decode_blocks, extract
 from .recordings import Recording, Ros1BulkRecording, RosbagsRecording, Sqlite3BulkRecording
 from .ros1bulk import BulkUnavailable
+from .typebook import one_line
 
 ROSBAG1_MAGIC = b"#ROSBAG V2.0"
+# What damaged bytes raise on the way through the readers: anything else is a bug of ftlog's.
+DAMAGE: tuple[type[BaseException], ...] = (
+    struct.error, EOFError, ValueError, OSError, RuntimeError, sqlite3.DatabaseError, yaml.YAMLError,
+    McapError, ReaderError1, ReaderError2, AnyReaderError, TypesysError, SerdeError, zstandard.ZstdError,
+    BulkUnavailable,
+)  # fmt: skip
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 
 
@@ -70,11 +86,16 @@ class _RosbagsConverter:
                 trials = session.relative_to_hole_frame(trials, hole_frame)
         except FtlogError:
             raise
-        except Exception as exc:
+        except DAMAGE as exc:
             read = recording.read if recording is not None else 0
             raise FormatError(
-                f"{path}: damaged or unreadable {self.name} ({type(exc).__name__}: {exc}); "
+                f"{path}: damaged or unreadable {self.name} ({one_line(exc)}); "
                 f"{read} messages were read before it, nothing was written"
+            ) from exc
+        except Exception as exc:
+            raise BugError(
+                f"{path}: an ftlog bug while reading this {self.name} ({one_line(exc)}); nothing was "
+                "written; run with --debug for the traceback and report it"
             ) from exc
         finally:
             if recording is not None:
@@ -160,9 +181,10 @@ class _Session:
 
     def _stream(self, stream: Stream) -> _StreamRead:
         encoding = self.recording.encoding_of(stream.msgtype)
+        topic, msgtype = stream.topic, stream.msgtype
         decoded, log, first = decode_blocks(
-            self.recording.fielddefs, stream.msgtype, self.recording.blocks(stream.topic, stream.msgtype),
-            stream.paths(), encoding, self.recording.deserializer(stream.msgtype),
+            self.recording.fielddefs_of(msgtype), msgtype, self.recording.blocks(topic, msgtype),
+            stream.paths(), encoding, self.recording.deserializer(msgtype),
         )  # fmt: skip
         return _StreamRead(Read(stream, log, decoded, encoding), first)
 
@@ -171,7 +193,7 @@ class _Session:
         message = self.recording.deserializer(stream.msgtype)(raw)
         try:
             (frame,) = extract(message, ["header.frame_id"])
-        except AttributeError:
+        except (AttributeError, KeyError, TypeError, IndexError):  # a message without header.frame_id
             return None
         return str(frame) or None
 

@@ -25,3 +25,7 @@ class OptionsError(FtlogError):
 
 class DatasetError(FtlogError):
     """A dataset folder that is missing, damaged, or not an ftlog dataset."""
+
+
+class BugError(FormatError):
+    """Reading a file raised what no damaged byte explains: a bug of ftlog's, not of the file."""
