@@ -12,11 +12,19 @@ import numpy as np
 from ftlog.errors import FormatError, OptionsError
 from ftlog.schema import POSITION, WRENCH
 
-from .csvlayout import QUATERNION, parse_column
+from .csvlayout import QUATERNION, parse_column, tidy_channels
 from .msglayout import Decoded, Leaf
 
 Array = np.ndarray[Any, Any]
-STANDARD_POSE_TYPES = ("PoseStamped", "Pose", "TransformStamped", "Transform", "PoseWithCovarianceStamped")
+# Packages whose message types have documented SI units (REP 103): the standard ones.
+STANDARD_PACKAGES = ("geometry_msgs", "nav_msgs", "tf2_msgs", "tf", "sensor_msgs")
+
+
+def is_standard(msgtype: str) -> bool:
+    """Return True for a message type of a standard ROS package (SI by convention)."""
+    return msgtype.split("/", 1)[0] in STANDARD_PACKAGES
+
+
 TF_TYPES = ("tf2_msgs/msg/TFMessage", "tf/msg/tfMessage")
 TIME_SOURCES = ("auto", "header", "log")
 
@@ -82,7 +90,8 @@ def streams_of(connection: Connection, leaves: Sequence[Leaf]) -> list[Stream]:
             continue
         groups.setdefault(column.group, {}).setdefault(column.channel, leaf.path)
     found = []
-    for group, channels in groups.items():
+    for group, named in groups.items():
+        channels = tidy_channels(named)
         stream = Stream(connection.topic, connection.msgtype, group, channels, connection.count, stamp, seq)
         if stream.has_wrench() or stream.pose_score():
             found.append(stream)
@@ -134,16 +143,15 @@ def pick(
         )
     else:
         ranked = sorted(
-            candidates,
-            key=lambda s: (
-                -s.pose_score(),
-                s.msgtype.rsplit("/", 1)[-1] not in STANDARD_POSE_TYPES,
-                -s.count,
-                s.name,
-            ),
+            candidates, key=lambda s: (not is_standard(s.msgtype), -s.pose_score(), -s.count, s.name)
         )
-        rule = "position and orientation, then a standard pose type, then most messages"
+        rule = "a standard pose type (geometry_msgs, …), then position and orientation, then most messages"
     best = ranked[0]
+    if kind != "wrench" and not is_standard(best.msgtype):
+        notes.append(
+            f"pose from {best.name}, a custom message type ({best.msgtype}): no standard pose type in the "
+            "file; its units are assumed SI (m, rad) unless --units length=… says otherwise"
+        )
     if len(ranked) > 1:
         others = ", ".join(f"{s.name} ({s.msgtype}, {s.count} msgs)" for s in ranked[1:4])
         more = f" and {len(ranked) - 4} more" if len(ranked) > 4 else ""

@@ -15,7 +15,7 @@ from ftlog.pose import resample, yaw_from_quaternion
 from ftlog.schema import COUNTER, POSITION, STAMP, TIME, WRENCH, Counts, Source, Trial, TrialMeta
 from ftlog.units import SI_NAMES, factor
 
-from .bagstreams import Connection, Read, Stream
+from .bagstreams import Connection, Read, Stream, is_standard
 from .csvlayout import QUATERNION
 from .rowsel import add, kept, take
 
@@ -93,6 +93,12 @@ def build_trials(
         read_per_topic[parts.pose.stream.topic] = pose_read
     _warn_short(parts, read_per_topic, notes)
     applied = _scale(values, pose, dict(units or {}))
+    custom = parts.wrench.stream.msgtype
+    if not is_standard(custom) and not {"force", "torque"} <= set(units or {}):
+        notes.append(
+            f"F/T from {parts.wrench.stream.name}, a custom message type ({custom}): its units are "
+            "assumed SI (N, N·m); pass --units force=…,torque=… if they are not"
+        )
     segments = _segments(kept_stamp, split_gap, splits)
     stem = parts.path.stem if parts.path.is_file() else parts.path.name
     topics = {c.topic: c.msgtype for c in parts.connections}
@@ -144,7 +150,7 @@ def _scale(values: list[Array], pose: dict[str, Array], units: dict[str, str]) -
         if name in pose and "length" in units:
             pose[name] = pose[name] * factor("length", units["length"])
     return {
-        q: f"{units[q]} (option)" if q in units else f"{SI_NAMES[q]} (ROS convention)"
+        q: f"{units[q]} (option)" if q in units else f"{SI_NAMES[q]} (assumed: ROS convention)"
         for q in ("force", "torque", "length")
     }
 

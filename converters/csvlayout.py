@@ -46,6 +46,10 @@ for _axis in ("x", "y", "z", "w"):
     for _word in ("orientation", "rotation", "quaternion", "q"):
         _SUFFIXES[(_word, _axis)] = "q" + _axis
     _SUFFIXES[("q" + _axis,)] = "q" + _axis
+# q0..q3 with the scalar first (q0 = w), as in q0, qx, qy, qz; a bare w is the scalar of x, y, z.
+for _k, _name in enumerate(("qw", "qx", "qy", "qz")):
+    _SUFFIXES[("q", str(_k))] = _name
+_SUFFIXES[("w",)] = "qw"
 for _row in "123":
     for _col in "123":
         _SUFFIXES[("r", _row + _col)] = f"r{_row}{_col}"
@@ -131,6 +135,22 @@ class Group:
         return None
 
 
+def tidy_channels(channels: dict[str, str]) -> dict[str, str]:
+    """Return a group's channels with its quaternion made whole, or left out when it is partial.
+
+    `w, x, y, z` alone are a quaternion, not a position and a scalar; three of q0..q3 (say a
+    robot's joint angles q1, q2, q3) are no orientation at all.
+    """
+    out = dict(channels)
+    if "qw" in out and not any(q in out for q in ("qx", "qy", "qz")) and all(p in out for p in POSITION):
+        for p, q in zip(POSITION, ("qx", "qy", "qz"), strict=True):
+            out[q] = out.pop(p)
+    if any(q in out for q in QUATERNION) and not all(q in out for q in QUATERNION):
+        for q in QUATERNION:
+            out.pop(q, None)
+    return out
+
+
 def split_unit(name: str) -> tuple[str, str | None]:
     """Split 'objectRightFx (N)' into ('objectRightFx', 'N')."""
     match = _UNIT.search(name)
@@ -181,6 +201,8 @@ def group_columns(names: list[str]) -> tuple[dict[str, Group], list[Column]]:
             continue
         group = groups.setdefault(column.group, Group(column.group))
         group.channels.setdefault(column.channel, column.name)
+    for group in groups.values():
+        group.channels = tidy_channels(group.channels)
     return groups, parsed
 
 

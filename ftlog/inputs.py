@@ -18,6 +18,7 @@ from ftlog.converters import registry
 from ftlog.dataset import INDEX, Dataset, read_trial
 from ftlog.errors import OptionsError
 from ftlog.options import ReadSpec
+from ftlog.plausible import checked
 from ftlog.pose import relative_to_hole
 from ftlog.schema import Trial
 
@@ -155,9 +156,11 @@ def read_trials(
         if hole is not None:
             changed.user["hole_pose"] = list(hole)
             changed.source.notes.append(f"pose made relative to the hole at x,y,z,yaw = {hole}")
-            trials.append(trial.with_columns(**relative_to_hole(trial.to_dict(), hole)).with_meta(changed))
+            trials.append(
+                checked(trial.with_columns(**relative_to_hole(trial.to_dict(), hole)).with_meta(changed))
+            )
         else:
-            trials.append(trial.with_meta(changed))
+            trials.append(checked(trial.with_meta(changed)))
     return trials
 
 

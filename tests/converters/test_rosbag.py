@@ -434,8 +434,8 @@ def test_units_of_a_custom_message(tmp_path):
     assert trial.meta.source.units == {
         "force": "kN (option)",
         "torque": "Nmm (option)",
-        "length": "m (ROS convention)",
+        "length": "m (assumed: ROS convention)",
     }
-    assert one(path).meta.source.units["force"] == "N (ROS convention)"
+    assert one(path).meta.source.units["force"] == "N (assumed: ROS convention)"
     with pytest.raises(OptionsError, match="--units time does not apply to bags"):
         one(path, units={"time": "ms"})

@@ -11,10 +11,11 @@ import pytest
 import ftlog
 from ftlog.errors import FormatError
 
-from ..bags import push, ros2_schema, signal, typestore, write_mcap, write_ros1
+from ..bags import push, ros2_schema, signal, typestore, write_mcap
 
 OLD_SPLIT_EVENT = "string closed_file\nstring opened_file\n"  # older than rosbags' (no node_name)
 SPLIT_TYPE = "rosbag2_interfaces/msg/WriteSplitEvent"
+WRENCH = "geometry_msgs/msg/WrenchStamped"
 
 
 def _cdr_wrenches(n: int = 200) -> tuple[list[tuple[int, bytes]], np.ndarray]:
@@ -22,8 +23,9 @@ def _cdr_wrenches(n: int = 200) -> tuple[list[tuple[int, bytes]], np.ndarray]:
     stamps, values = signal(n)
     from ..bags import wrench
 
-    return [(int(s), bytes(store.serialize_cdr(wrench(store, int(s), v, ros1=False), "geometry_msgs/msg/WrenchStamped")))
-            for s, v in zip(stamps, values, strict=True)], values  # fmt: skip
+    rows = [(int(s), bytes(store.serialize_cdr(wrench(store, int(s), v, ros1=False), WRENCH)))
+            for s, v in zip(stamps, values, strict=True)]  # fmt: skip
+    return rows, values
 
 
 def _old_split_event_payload() -> bytes:
@@ -38,8 +40,7 @@ def _old_split_event_payload() -> bytes:
 def test_an_embedded_definition_older_than_the_builtin_one_loses_nothing(tmp_path: Path) -> None:
     messages, values = _cdr_wrenches()
     path = write_mcap(tmp_path / "split.mcap", [
-        ("/ft", "cdr", "geometry_msgs/msg/WrenchStamped", "ros2msg", ros2_schema("geometry_msgs/msg/WrenchStamped"),
-         messages),
+        ("/ft", "cdr", WRENCH, "ros2msg", ros2_schema(WRENCH), messages),
         ("/events/write_split", "cdr", SPLIT_TYPE, "ros2msg", OLD_SPLIT_EVENT.encode(),
          [(messages[10][0], _old_split_event_payload())]),
     ])  # fmt: skip
@@ -51,8 +52,7 @@ def test_an_embedded_definition_older_than_the_builtin_one_loses_nothing(tmp_pat
 def test_a_definition_that_cannot_be_parsed_drops_only_its_topic(tmp_path: Path) -> None:
     messages, values = _cdr_wrenches()
     path = write_mcap(tmp_path / "bad.mcap", [
-        ("/ft", "cdr", "geometry_msgs/msg/WrenchStamped", "ros2msg", ros2_schema("geometry_msgs/msg/WrenchStamped"),
-         messages),
+        ("/ft", "cdr", WRENCH, "ros2msg", ros2_schema(WRENCH), messages),
         ("/junk", "cdr", "lab_msgs/msg/Broken", "ros2msg", b"this is ]] not a [[ definition\n" * 30,
          [(messages[0][0], b"\0\1\0\0")]),
     ])  # fmt: skip
@@ -100,11 +100,12 @@ def test_json_mcap_without_header_fields(tmp_path: Path) -> None:
     assert any("log times" in n for n in trial.meta.source.notes)
 
 
-def test_an_unexpected_exception_is_called_a_bug_not_damage(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    messages, values = _cdr_wrenches(50)
+def test_an_unexpected_exception_is_called_a_bug_not_damage(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    messages, _ = _cdr_wrenches(50)
     path = write_mcap(tmp_path / "ok.mcap", [
-        ("/ft", "cdr", "geometry_msgs/msg/WrenchStamped", "ros2msg", ros2_schema("geometry_msgs/msg/WrenchStamped"),
-         messages)])  # fmt: skip
+        ("/ft", "cdr", WRENCH, "ros2msg", ros2_schema(WRENCH), messages)])  # fmt: skip
     from ftlog.converters import bagtrials
 
     def broken(*_args, **_kwargs):
