@@ -67,12 +67,8 @@ def warnings_of(trial: Trial) -> list[str]:
                 f"WARNING: the trial spans {span / 86_400:.4g} days: the time unit is likely wrong "
                 "(pass --units time=ms, us or ns)"
             )
-        wrench = trial.wrench
-        finite = np.isfinite(wrench).all(axis=0)
-        constant = [
-            name for i, name in enumerate((*FORCE, *TORQUE)) if finite[i] and np.ptp(wrench[:, i]) == 0
-        ]
-        if len(constant) == 6:
+        wrench = np.asarray(trial.wrench, dtype=np.float64)
+        if np.isfinite(wrench).all() and bool((np.ptp(wrench, axis=0) == 0).all()):
             found.append(f"WARNING: all six F/T channels are constant over the {n} samples (a stuck sensor?)")
     if STAMP in trial and n:
         first = int(trial[STAMP][0])

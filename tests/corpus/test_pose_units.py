@@ -20,8 +20,8 @@ ROBOT_POSE = "float64 x\nfloat64 y\nfloat64 z\nfloat64 q0\nfloat64 qx\nfloat64 q
 ROBOT_TYPE = "robot_comm/msg/robot_CartesianLog"
 
 
-def _write(path: Path, *, standard_pose: bool = False) -> tuple[Path, np.ndarray, np.ndarray]:
-    messages, _, values = push(200, ros1=True)
+def _write(path: Path, *, standard_pose: bool = False) -> Path:
+    messages, _, _ = push(200, ros1=True)
     store = typestore(ros1=True)
     store.register(get_types_from_msg(ROBOT_POSE, ROBOT_TYPE))
     yaw = np.linspace(-0.5, 0.5, 100)
@@ -42,14 +42,16 @@ def _write(path: Path, *, standard_pose: bool = False) -> tuple[Path, np.ndarray
                 writer.write(peg, int(log), store.serialize_ros1(message, msgtype))
         for k in range(100):
             half = yaw[k] / 2
-            message = store.types[ROBOT_TYPE](x=xyz_mm[k, 0], y=xyz_mm[k, 1], z=xyz_mm[k, 2],
-                                              q0=math.cos(half), qx=0.0, qy=0.0, qz=math.sin(half))  # fmt: skip
+            x, y, z = xyz_mm[k]
+            message = store.types[ROBOT_TYPE](
+                x=x, y=y, z=z, q0=math.cos(half), qx=0.0, qy=0.0, qz=math.sin(half)
+            )
             writer.write(robot, int(logs[2 * k]), store.serialize_ros1(message, ROBOT_TYPE))
-    return path, xyz_mm, yaw
+    return path
 
 
 def test_a_custom_pose_in_mm_is_read_with_its_quaternion_and_warned_about(tmp_path: Path) -> None:
-    path, xyz_mm, yaw = _write(tmp_path / "robot.bag")
+    path = _write(tmp_path / "robot.bag")
     (trial,) = ftlog.load(path)
     assert trial.meta.user["pose_topic"] == "/robot_CartesianLog"
     notes = trial.meta.source.notes
@@ -66,14 +68,14 @@ def test_a_custom_pose_in_mm_is_read_with_its_quaternion_and_warned_about(tmp_pa
 
 
 def test_a_standard_pose_is_preferred_to_a_custom_one(tmp_path: Path) -> None:
-    path, _, _ = _write(tmp_path / "both.bag", standard_pose=True)
+    path = _write(tmp_path / "both.bag", standard_pose=True)
     (trial,) = ftlog.load(path)
     assert trial.meta.user["pose_topic"] == "/peg"
     assert not [n for n in trial.meta.source.notes if n.startswith("WARNING")]
 
 
 def test_the_command_line_prints_the_warning_and_the_assumption(tmp_path: Path, cli) -> None:
-    path, _, _ = _write(tmp_path / "robot.bag")
+    path = _write(tmp_path / "robot.bag")
     run = cli("convert", path, "-o", tmp_path / "ds")
     assert run.code == 0, run.err
     assert "WARNING: the pose reaches" in run.err
