@@ -43,6 +43,7 @@ def build_trials(
     splits: Array | None = None,
     split_labels: Sequence[str] = (),
     units: Mapping[str, str] | None = None,
+    reorder: bool = False,
 ) -> list[Trial]:
     """Turn decoded streams into trials: times, duplicates, order, pose onto F/T times, splits, counts.
 
@@ -72,7 +73,8 @@ def build_trials(
     add(dropped, "non-finite F/T value", int((~finite & ~failed).sum()))
     if wrench.decoded.errors:
         notes.append("undecodable: " + "; ".join(wrench.decoded.errors))
-    keep = kept(stamp, values, finite, dropped, notes, noun="messages")
+    where = f"{parts.path}: the {clock} of {wrench.stream.name}"
+    keep = kept(stamp, values, finite, dropped, notes, noun="messages", reorder=reorder, where=where)
     kept_stamp = take(stamp, keep)
     if len(kept_stamp) == 0:
         raise FormatError(f"{parts.path}: no complete F/T message on {wrench.stream.name} ({dropped})")

@@ -45,6 +45,7 @@ class CsvConverter:
         pose_file: Path | None = None,
         trial_col: str | None = None,
         columns: Sequence[str] | None = None,
+        reorder: bool = False,
     ) -> Iterator[Trial]:
         """Yield the trials of a CSV file (several when a trial column or blocks split it)."""
         sniffed = sniff(path)
@@ -62,7 +63,7 @@ class CsvConverter:
         if unused:
             plan.notes.append(f"columns not used: {describe_columns(unused, MAX_NOTED)}")
         pose = PoseSource.from_file(pose_file, units or {}) if pose_file else None
-        builder = TrialBuilder(path, table, plan, dict(units or {}), rate, malformed, pose)
+        builder = TrialBuilder(path, table, plan, dict(units or {}), rate, malformed, pose, reorder=reorder)
         for trial in builder.trials():
             label = labels.get(trial.meta.user.get("block", -1))
             if label is not None:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -64,7 +66,7 @@ def plan_columns(
     for target, column in column_map.items():
         if target not in MAP_TARGETS:
             raise OptionsError(f"--map target {target!r} is not one of {', '.join(MAP_TARGETS)}")
-        if column not in names:
+        if column not in names and not (target == "t" and time_pair(column, names)):
             raise FormatError(
                 f"{path}: --map {target}={column}: no such column; columns: {describe_columns(names)}"
             )
@@ -91,6 +93,7 @@ def plan_columns(
     plan.time = (
         column_map.get("t")
         or _header_stamp(home, table)
+        or _find_time_pair(names, table)
         or home.channels.get("time")
         or anywhere.channels.get("time")
     )
@@ -106,6 +109,32 @@ def plan_columns(
             f"{path}: --trial-col {trial_col!r}: no such column; columns: {describe_columns(names)}"
         )
     return plan
+
+
+_SECONDS = re.compile(r"^(?P<head>.*?)(?P<sep>[._/ -]?)(?P<word>secs|sec|seconds)$", re.IGNORECASE)
+_NANOS = ("nsecs", "nsec", "nanosec", "nanosecs", "nanoseconds")
+
+
+def time_pair(column: str, names: Sequence[str]) -> tuple[str, str] | None:
+    """Return (seconds, nanoseconds) when `column` is 'SEC+NSEC' naming two columns of the table."""
+    if column in names or "+" not in column:
+        return None
+    sec, _, nsec = column.partition("+")
+    return (sec.strip(), nsec.strip()) if sec.strip() in names and nsec.strip() in names else None
+
+
+def _find_time_pair(names: Sequence[str], table: pa.Table) -> str | None:
+    """Return 'SEC+NSEC' for a seconds column beside its nanoseconds one (secs/nsecs, sec/nanosec, …)."""
+    lowered = {n.lower(): n for n in names}
+    for name in names:
+        match = _SECONDS.match(name)
+        if match is None or not (pa.types.is_integer(table.column(name).type)):
+            continue
+        for nanos in _NANOS:
+            partner = lowered.get(f"{match['head']}{match['sep']}{nanos}".lower())
+            if partner is not None and pa.types.is_integer(table.column(partner).type):
+                return f"{name}+{partner}"
+    return None
 
 
 def _header_stamp(home: Group, table: pa.Table) -> str | None:

@@ -23,7 +23,7 @@ from ftlog.schema import (
     Trial,
     TrialMeta,
 )
-from ftlog.timebase import Timebase, from_index
+from ftlog.timebase import Timebase, check_advances, from_index
 
 from .csvlayout import (
     QUANTITY,
@@ -49,8 +49,11 @@ class TrialBuilder:
         rate: float | None,
         malformed: int,
         pose_source: PoseSource | None,
+        *,
+        reorder: bool = False,
     ) -> None:
         self.path, self.table, self.plan, self.units = path, table, plan, units
+        self.reorder = reorder
         self.rate, self.malformed, self.pose_source = rate, malformed, pose_source
         self.applied: dict[str, str] = {}
         self.no_trial = 0
@@ -141,7 +144,11 @@ class TrialBuilder:
             add(dropped, "malformed row (wrong number of cells)", self.malformed)
             add(dropped, "no trial id value", self.no_trial)
         notes = list(self.plan.notes)
-        keep = kept(t, w, full, dropped, notes)
+        where = f"{self.path}: time column {self.plan.time!r}" if self.plan.time else f"{self.path}"
+        if value is not None:
+            where += f" (trial {value!r})"
+        check_advances(t[full], where)
+        keep = kept(t, w, full, dropped, notes, reorder=self.reorder, where=where)
         n_rows = len(t)
         if (len(t) if keep is None else len(keep)) == 0:
             raise FormatError(
@@ -155,6 +162,8 @@ class TrialBuilder:
             cont = take(take(floats(self.table.column(self.plan.cont)), rows), keep)
             if np.all(np.isfinite(cont)):
                 columns[COUNTER] = cont.astype(np.int64)
+        elif keep is not None and np.any(np.diff(keep) < 0):  # sorted: each sample keeps its file row
+            columns[COUNTER] = take(np.arange(n_rows, dtype=np.int64) if rows is None else rows, keep)
         if timebase.stamp_ns is not None:
             columns[STAMP] = take(take(timebase.stamp_ns, rows), keep)
         for channel, values in zip(WRENCH, w, strict=True):

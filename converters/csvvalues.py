@@ -24,7 +24,7 @@ from .csvlayout import (
     group_columns,
     split_unit,
 )
-from .csvplan import Plan, plan_pose
+from .csvplan import Plan, plan_pose, time_pair
 from .csvsniff import sniff
 from .csvtable import floats, load_table
 
@@ -94,7 +94,13 @@ def _raw_time(column: pa.ChunkedArray) -> tuple[Array, Array | None]:
 
 
 def time_of(table: pa.Table, column: str, units: dict[str, str], rate: float | None, path: Path) -> Timebase:
-    """Return the timebase of a time column: epochs, relative times, date-times or sample indices."""
+    """Return the timebase of a time column: epochs, relative times, date-times or sample indices.
+
+    `column` may be 'SEC+NSEC': whole seconds and a nanoseconds part, added exactly in int64 ns.
+    """
+    pair = time_pair(column, table.column_names)
+    if pair is not None:
+        return _time_of_pair(table, pair, path)
     raw, missing = _raw_time(table.column(column))
     unit, how = _time_unit(column, units)
     if pa.types.is_timestamp(table.column(column).type):
@@ -111,6 +117,18 @@ def time_of(table: pa.Table, column: str, units: dict[str, str], rate: float | N
     if missing is not None:
         timebase.t[missing] = np.nan
     return timebase
+
+
+def _time_of_pair(table: pa.Table, pair: tuple[str, str], path: Path) -> Timebase:
+    sec, nsec = (_raw_time(table.column(c)) for c in pair)
+    if sec[1] is not None or nsec[1] is not None:
+        raise FormatError(f"{path}: time columns {pair[0]!r}+{pair[1]!r} have empty cells")
+    whole, part = sec[0].astype(np.int64), nsec[0].astype(np.int64)
+    if part.min(initial=0) < 0 or part.max(initial=0) >= 1_000_000_000:
+        raise FormatError(f"{path}: {pair[1]!r} is not a nanoseconds part (values past 0..999999999)")
+    stamp = whole * 1_000_000_000 + part
+    timebase = from_values(stamp, "ns", name=f"{pair[0]}+{pair[1]}", how="seconds + nanoseconds")
+    return Timebase(t=timebase.t, stamp_ns=stamp, note=timebase.note)
 
 
 def _time_unit(column: str, units: dict[str, str]) -> tuple[str | None, str]:

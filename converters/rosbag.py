@@ -71,6 +71,7 @@ class _RosbagsConverter:
         split_topic: str | None = None,
         hole_frame: str | None = None,
         units: Mapping[str, str] | None = None,
+        reorder: bool = False,
     ) -> Iterator[Trial]:
         """Yield the trials of a recording: F/T and pose streams found by their fields."""
         if time_source not in TIME_SOURCES:
@@ -80,8 +81,9 @@ class _RosbagsConverter:
             recording = self._open(path)
             session = _Session(path, recording, self.name)
             trials = session.trials(
-                wrench_topic, pose_topic, pose_frame, time_source, split_gap, split_topic, dict(units or {})
-            )
+                wrench_topic, pose_topic, pose_frame, time_source, split_gap, split_topic, dict(units or {}),
+                reorder=reorder,
+            )  # fmt: skip
             if hole_frame is not None:
                 trials = session.relative_to_hole_frame(trials, hole_frame)
         except FtlogError:
@@ -119,6 +121,8 @@ class _Session:
         split_gap: float | None,
         split_topic: str | None,
         units: dict[str, str],
+        *,
+        reorder: bool = False,
     ) -> list[Trial]:
         notes: list[str] = []
         streams = read_streams(self.connections, self.recording.leaves)
@@ -157,6 +161,7 @@ class _Session:
             splits=splits,
             split_labels=labels,
             units=units,
+            reorder=reorder,
         )
 
     def relative_to_hole_frame(self, trials: list[Trial], frame: str) -> list[Trial]:

@@ -44,7 +44,7 @@ class ReaderOption:
     help: str
     where: str
     metavar: str | None = None
-    kind: str = "text"  # text, positive (a number > 0), file, choice, many (repeatable)
+    kind: str = "text"  # text, positive (a number > 0), file, choice, many (repeatable), flag
     choices: tuple[str, ...] = ()
     parse: Callable[[Any], Any] | None = None
     converter: bool = True  # passed to the converter (False: applied by ftlog's reader itself)
@@ -57,7 +57,7 @@ class ReaderOption:
 
     def value(self, raw: Any) -> Any:  # noqa: ANN401 - each option has its own type
         """Return the parsed value of a raw command-line value (None stays None)."""
-        if raw is None or raw == ():
+        if raw is None or raw == () or (self.kind == "flag" and raw is False):
             return None
         return self.parse(raw) if self.parse is not None else raw
 
@@ -126,6 +126,13 @@ READER_OPTIONS: tuple[ReaderOption, ...] = (
         kind="positive",
     ),
     _O("split_topic", "--split-topic", "Split a recording at each message of this topic.", BAGS, "TOPIC"),
+    _O(
+        "reorder",
+        "--reorder",
+        "Sort samples into time order even when that moves more than 5 % of them (an error otherwise).",
+        ANY,
+        kind="flag",
+    ),
     _O(
         "hole_frame",
         "--hole-frame",

@@ -49,6 +49,29 @@ def looks_like_index(values: Array) -> bool:
     return bool(np.mean(steps == 1.0) > 0.99) and as_float[0] < 1e6
 
 
+MAX_STALLED = 0.5  # share of steps that may go back or stand still in a column still taken for time
+
+
+def check_advances(values: Array, where: str) -> None:
+    """Refuse a time column that does not advance: constant, or going back or stalling at most steps."""
+    as_float = values.astype(np.float64)
+    finite = as_float[np.isfinite(as_float)]
+    if len(finite) < 2:
+        return
+    if finite.min() == finite.max():
+        raise FormatError(
+            f"{where} does not advance: all {len(finite)} rows hold the same time; give the column "
+            "that does (--time-col NAME, or SEC+NSEC for seconds and nanoseconds), or --rate HZ"
+        )
+    steps = np.diff(values[np.isfinite(as_float)])
+    stalled = int(np.sum(steps <= 0))
+    if stalled > MAX_STALLED * len(steps):
+        raise FormatError(
+            f"{where} does not advance: it goes back or stands still at {stalled} of {len(steps)} steps "
+            "(a part that wraps, such as nanoseconds? give --time-col SEC+NSEC, or --rate HZ)"
+        )
+
+
 def from_index(values: Array, rate: float) -> Timebase:
     """Return the time of sample-index values at `rate` Hz."""
     index = values.astype(np.float64)

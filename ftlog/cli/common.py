@@ -32,6 +32,7 @@ def _click_option(option: ReaderOption) -> Callable[[F], F]:
         "file": {"type": click.Path(exists=True, dir_okay=False, path_type=Path)},
         "choice": {"type": click.Choice(list(option.choices))},
         "many": {"multiple": True},
+        "flag": {"is_flag": True, "default": None},
     }
     extra: dict[str, Any] = {"metavar": option.metavar} if option.metavar else {}
     return click.option(option.flag, option.param, help=option.help, **kinds[option.kind], **extra)

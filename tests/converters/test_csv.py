@@ -4,8 +4,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from ftlog.converters import detect, read
 
+from ftlog.converters import detect, read
 from ftlog.errors import FormatError, OptionsError, SchemaError
 
 from ..conftest import SAMPLES, write_csv
@@ -110,7 +110,7 @@ def test_every_row_is_accounted_for(tmp_path):
         "incomplete or unparseable F/T values": 1,
     }
     assert np.all(np.diff(trial["t"]) >= 0)
-    assert any("out of time order were sorted" in n for n in trial.meta.source.notes)
+    assert any("1 of 12 rows moved to put them in time order" in n for n in trial.meta.source.notes)
 
 
 def test_groups_ranked_and_selectable(tmp_path):

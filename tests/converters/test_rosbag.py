@@ -180,7 +180,7 @@ def test_duplicates_out_of_order_and_gaps(tmp_path):
     assert trial.meta.counts.dropped == {"duplicate message (same time and values)": 1}
     assert np.array_equal(trial["stamp_ns"], stamps)
     assert np.array_equal(trial.wrench, values)
-    assert any("out of time order were sorted" in n for n in trial.meta.source.notes)
+    assert any("3 of 201 messages moved to put them in time order" in n for n in trial.meta.source.notes)
     first, second = read(path, split_gap=1.0)
     assert (len(first), len(second)) == (100, 100)
     assert second["t"][0] == 0.0
