@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 
-from ftlog.errors import FormatError
+from ftlog.errors import FormatError, OptionsError
 from ftlog.schema import Trial
 
 from .csvlayout import describe_columns
@@ -45,6 +45,7 @@ class CsvConverter:
         pose_file: Path | None = None,
         trial_col: str | None = None,
         columns: Sequence[str] | None = None,
+        pose_columns: Sequence[str] | None = None,
         reorder: bool = False,
     ) -> Iterator[Trial]:
         """Yield the trials of a CSV file (several when a trial column or blocks split it)."""
@@ -62,7 +63,9 @@ class CsvConverter:
         unused = [n for n in names if n not in plan.needed() and n != BLOCK_COL]
         if unused:
             plan.notes.append(f"columns not used: {describe_columns(unused, MAX_NOTED)}")
-        pose = PoseSource.from_file(pose_file, units or {}) if pose_file else None
+        if pose_columns and not pose_file:
+            raise OptionsError("--pose-columns names the columns of a --pose-file; give the file too")
+        pose = PoseSource.from_file(pose_file, units or {}, pose_columns) if pose_file else None
         builder = TrialBuilder(path, table, plan, dict(units or {}), rate, malformed, pose, reorder=reorder)
         for trial in builder.trials():
             label = labels.get(trial.meta.user.get("block", -1))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -22,18 +23,15 @@ BLOCK_COL = "__block"
 
 
 def load_table(
-    path: Path, sniffed: Sniffed, columns: Sequence[str] | None
+    path: Path, sniffed: Sniffed, columns: Sequence[str] | None, option: str = "--columns"
 ) -> tuple[pa.Table, list[str], int, dict[int, str]]:
     """Read the whole table; return it, its column names, malformed rows and block labels."""
     if sniffed.header is None and not columns:
-        raise FormatError(
-            f"{path}: no header row ({sniffed.width} numeric columns); name them with "
-            f"--columns, e.g. --columns {','.join(list(WRENCH)[: sniffed.width])}"
-            + (" and give --rate HZ (there is no time column)" if sniffed.width <= 6 else "")
-        )
+        hint = naming_hint(path, sniffed, option)
+        raise FormatError(f"{path}: no header row ({sniffed.width} numeric columns); {hint}")
     names = list(columns) if columns else _clean_names(sniffed.header or [])
     if columns and len(names) != sniffed.width:
-        raise OptionsError(f"--columns names {len(names)} columns but {path} has {sniffed.width} per row")
+        raise OptionsError(f"{option} names {len(names)} columns but {path} has {sniffed.width} per row")
     if sniffed.blocks:
         return _load_blocks(path, sniffed, names)
     if len(names) < sniffed.width:
@@ -68,6 +66,49 @@ def load_table(
             table = table.drop_columns([name])
             names.remove(name)
     return table, names, len(bad_rows), {}
+
+
+def _first_row(path: Path, sniffed: Sniffed) -> list[str]:
+    """Return the cells of the first data row (for hints), or [] when it cannot be read."""
+    try:
+        with path.open(encoding=sniffed.encoding, errors="replace") as stream:
+            for k, line in enumerate(stream):
+                if k >= sniffed.data_line and line.strip():
+                    return line.strip().split(sniffed.delimiter) if sniffed.delimiter else line.split()
+    except OSError:
+        return []
+    return []
+
+
+def naming_hint(path: Path, sniffed: Sniffed, option: str = "--columns") -> str:
+    """Return how to name the columns of a headerless file: as many names as it has columns.
+
+    The first row decides the time: epoch seconds beside a nanoseconds part (sec, nsec), one
+    time column (t), or none (then --rate).
+    """
+    width = sniffed.width
+    cells = [c.strip() for c in _first_row(path, sniffed)]
+    numbers = [float(c) if is_number(c) else math.nan for c in cells]
+    names: list[str] = []
+    time = ""
+    if option == "--pose-columns":  # a pose file: time, position, then the orientation
+        names = ["t", "x", "y", "z", "qx", "qy", "qz", "qw"] if width >= 8 else ["t", "x", "y", "z", "yaw"]
+        names = names[:width] + [f"c{k + 1}" for k in range(len(names), width)]
+        return f"name its {width} columns with {option}, e.g. {option} {','.join(names)}"
+    if (
+        width >= 8
+        and len(numbers) >= 2
+        and numbers[0] >= 1e8
+        and 0 <= numbers[1] < 1e9
+        and numbers[1] == int(numbers[1])
+    ):
+        names, time = ["sec", "nsec"], " --time-col sec+nsec"
+    elif width >= 7:
+        names = ["t"]
+    names += list(WRENCH)[: max(0, width - len(names))]
+    names += [f"c{k + 1}" for k in range(len(names), width)]
+    rate = " and give --rate HZ (there is no time column)" if width <= 6 else ""
+    return f"name its {width} columns with {option}, e.g. {option} {','.join(names)}{time}{rate}"
 
 
 def _clean_names(header: list[str]) -> list[str]:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -60,10 +60,12 @@ class PoseSource:
     complete: int
 
     @classmethod
-    def from_file(cls, path: Path, units: Mapping[str, str]) -> PoseSource:
-        """Read the pose columns and time of a separate pose file."""
+    def from_file(
+        cls, path: Path, units: Mapping[str, str], columns: Sequence[str] | None = None
+    ) -> PoseSource:
+        """Read the pose columns and time of a separate pose file (named by `columns` when headerless)."""
         sniffed = sniff(path)
-        table, names, malformed, _ = load_table(path, sniffed, None)
+        table, names, malformed, _ = load_table(path, sniffed, columns, "--pose-columns")
         groups, _ = group_columns(names)
         candidates = [g for g in groups.values() if g.pose_channels()]
         if not candidates:

@@ -153,7 +153,7 @@ def test_index_time_needs_a_rate(tmp_path):
 
 def test_headerless_file_needs_columns(tmp_path):
     path = write_csv(tmp_path / "raw.csv", "".join(f"{i},1,2,3,4,5\n" for i in range(5)))
-    with pytest.raises(FormatError, match=r"no header row \(6 numeric columns\); name them with --columns"):
+    with pytest.raises(FormatError, match=r"no header row \(6 numeric columns\); name its 6 columns with"):
         one(path)
     trial = one(path, columns=["Fx", "Fy", "Fz", "Mx", "My", "Mz"], rate=10.0)
     assert trial["Fx"].tolist() == [0, 1, 2, 3, 4]

@@ -2,9 +2,9 @@
 
 import numpy as np
 import pytest
-from ftlog.converters import read
 
 from ftlog.batch import convert
+from ftlog.converters import read
 from ftlog.dataset import Dataset
 from ftlog.errors import FormatError
 
@@ -52,7 +52,7 @@ def test_ais2202_orientation_alone_says_what_to_pass(realdata):
 
 def test_uci_blocks_need_columns_and_rate(realdata):
     path = realdata / "csv" / "uci" / "lp1.data"
-    with pytest.raises(FormatError, match=r"no header row \(6 numeric columns\); name them with --columns"):
+    with pytest.raises(FormatError, match=r"no header row \(6 numeric columns\); name its 6 columns with"):
         list(read(path))
     trials = list(read(path, columns=["Fx", "Fy", "Fz", "Mx", "My", "Mz"], rate=1 / 0.021))
     labels = [line.strip() for line in path.read_text().splitlines() if line.strip()[:1].isalpha()]
