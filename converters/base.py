@@ -14,7 +14,7 @@ class Converter(Protocol):
     """One input format.
 
     `name` is what `--format` takes; `suffixes` are the file endings it claims (lower case, with
-    the dot; a folder format claims none and probes the folder). `probe` looks at the path
+    the dot; a folder format is found by probing the folder). `probe` looks at the path
     (suffix and content) and says whether it is this format; it must be cheap and never raise.
     `read` yields the trials in the file; it takes its options as keyword arguments and raises
     an `FtlogError` subclass (usually `FormatError`) on bad input.

@@ -15,7 +15,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from .bagstreams import Connection
 from .msglayout import Leaf, Messages, leaves
-from .ros1bulk import Bag1
+from .ros1bulk import Bag1, BulkUnavailable
 from .typebook import TypeBook
 
 Array = np.ndarray[Any, Any]
@@ -236,3 +236,63 @@ class Sqlite3BulkRecording(RosbagsRecording):
     def blocks(self, topic: str, msgtype: str) -> Iterator[Messages]:
         """Yield the raw messages of one topic and type (one query)."""
         yield self.messages(topic, msgtype)
+
+
+class Db3Recording(_OneEncoding):
+    """A bare ROS 2 .db3 file with no metadata.yaml beside it: its own tables say what it holds.
+
+    Topics and types come from the `topics` table, definitions from `message_definitions` where
+    the file has one (rosbags' built-in store otherwise), messages from one query per topic.
+    """
+
+    encoding = "cdr"
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.read = 0
+        self.db = sqlite3.connect(f"file:{path}?mode=ro&immutable=1", uri=True)
+        tables = {row[0] for row in self.db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+        if not {"topics", "messages"} <= tables:
+            self.db.close()
+            raise BulkUnavailable(f"{path}: an SQLite file without the topics and messages of a ROS 2 bag")
+        self.types = TypeBook(Stores.LATEST)
+        if "message_definitions" in tables:
+            query = "SELECT topic_type, encoding, encoded_message_definition FROM message_definitions"
+            for msgtype, encoding, text in self.db.execute(query):
+                self.types.add(str(msgtype), str(text), "idl" if "idl" in str(encoding) else "msg")
+        counts = dict(self.db.execute("SELECT topic_id, COUNT(*) FROM messages GROUP BY topic_id").fetchall())
+        self._ids: dict[tuple[str, str], list[int]] = {}
+        for topic_id, name, msgtype in self.db.execute("SELECT id, name, type FROM topics"):
+            self._ids.setdefault((str(name), str(msgtype)), []).append(int(topic_id))
+            self.types.add(str(msgtype), "")
+        self.connections = [
+            Connection(topic, msgtype, sum(int(counts.get(i, 0)) for i in ids), "cdr")
+            for (topic, msgtype), ids in self._ids.items()
+        ]
+
+    def messages(self, topic: str, msgtype: str) -> Messages:
+        """Return the raw messages of one topic and type in log-time order."""
+        parts = []
+        for topic_id in self._ids.get((topic, msgtype), []):
+            query = "SELECT timestamp, data FROM messages WHERE topic_id = ? ORDER BY timestamp"
+            rows = self.db.execute(query, (topic_id,)).fetchall()
+            times = np.fromiter((row[0] for row in rows), dtype=np.int64, count=len(rows))
+            parts.append(Messages.from_list([row[1] for row in rows], times))
+        messages = Messages.concat(parts).sorted_by_time()
+        self.read += len(messages)
+        return messages
+
+    def blocks(self, topic: str, msgtype: str) -> Iterator[Messages]:
+        """Yield the raw messages of one topic and type (one query)."""
+        yield self.messages(topic, msgtype)
+
+    def first_time(self, topic: str, msgtype: str) -> int:
+        """Return the log time of the first message of a topic."""
+        ids = self._ids.get((topic, msgtype), [])
+        found = [self.db.execute("SELECT MIN(timestamp) FROM messages WHERE topic_id = ?", (i,)).fetchone()[0]
+                 for i in ids]  # fmt: skip
+        return min((int(f) for f in found if f is not None), default=NO_TIME)
+
+    def close(self) -> None:
+        """Release the file."""
+        self.db.close()

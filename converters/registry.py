@@ -20,10 +20,19 @@ ENTRY_POINT_GROUP = "ftlog.converters"
 
 def _builtin() -> list[Converter]:
     from .csv import converter as csv_converter  # noqa: PLC0415 - import cycles stay out
+    from .echo import converter as echo_converter  # noqa: PLC0415
     from .parquet import converter as parquet_converter  # noqa: PLC0415
     from .rosbag import mcap_converter, rosbag1_converter, rosbag2_converter  # noqa: PLC0415
 
-    return [csv_converter, parquet_converter, rosbag1_converter, rosbag2_converter, mcap_converter]
+    # The echo dumps before CSV: both claim .txt, and a dump is the stricter probe.
+    return [
+        echo_converter,
+        csv_converter,
+        parquet_converter,
+        rosbag1_converter,
+        rosbag2_converter,
+        mcap_converter,
+    ]
 
 
 @cache
@@ -52,6 +61,8 @@ def get(name: str) -> Converter:
 
 def detect(path: Path) -> Converter:
     """Return the converter for `path`: by content and suffix, suffix matches tried first."""
+    if path.is_file() and path.stat().st_size == 0:
+        raise FormatError(f"{path}: the file is empty (0 bytes)")
     candidates = list(converters().values())
     suffix = path.suffix.lower()
     candidates.sort(key=lambda c: suffix not in c.suffixes)
@@ -86,5 +97,13 @@ def read(path: Path, format: str | None = None, **options: Any) -> Iterator[Tria
 
 
 def _keywords(converter: Converter) -> set[str]:
+    """Return the keyword-only options of `read` (of the base class's, where it passes **options on)."""
+    for cls in type(converter).__mro__:
+        read = cls.__dict__.get("read")
+        if read is None:
+            continue
+        params = inspect.signature(read).parameters.values()
+        if not any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params):
+            return {p.name for p in params if p.kind is inspect.Parameter.KEYWORD_ONLY}
     params = inspect.signature(converter.read).parameters.values()
     return {p.name for p in params if p.kind is inspect.Parameter.KEYWORD_ONLY}

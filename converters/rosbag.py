@@ -36,7 +36,7 @@ from .bagstreams import (
 from .bagtrials import TrialParts, build_trials
 from .mcapbulk import McapBulkRecording
 from .msglayout import Decoded, decode_blocks, extract
-from .recordings import Recording, Ros1BulkRecording, RosbagsRecording, Sqlite3BulkRecording
+from .recordings import Db3Recording, Recording, Ros1BulkRecording, RosbagsRecording, Sqlite3BulkRecording
 from .ros1bulk import BulkUnavailable
 from .typebook import one_line
 
@@ -48,6 +48,7 @@ DAMAGE: tuple[type[BaseException], ...] = (
     BulkUnavailable,
 )  # fmt: skip
 MCAP_MAGIC = b"\x89MCAP0\r\n"
+SQLITE_MAGIC = b"SQLite format 3\x00"
 
 
 class _RosbagsConverter:
@@ -277,12 +278,27 @@ class Rosbag1Converter(_RosbagsConverter):
 
 
 class Rosbag2Converter(_RosbagsConverter):
-    """ROS 2 bag folders: metadata.yaml with sqlite3 or MCAP storage, split or compressed."""
+    """ROS 2 bag folders (metadata.yaml; sqlite3 or MCAP storage, split or compressed), bare .db3 files."""
 
     name: str = "rosbag2"
-    suffixes: tuple[str, ...] = ()
+    suffixes: tuple[str, ...] = (".db3",)
+
+    def read(self, path: Path, **options: Any) -> Iterator[Trial]:  # noqa: ANN401 - the base's keywords
+        """Yield the trials of a bag folder; a .db3 of a bag folder is read as the whole bag (and said)."""
+        bag = path.parent
+        whole = path.is_file() and (bag / "metadata.yaml").is_file()
+        if whole and path.name in map(str, _bag2_info(bag).get("relative_file_paths", [])):
+            for trial in super().read(bag, **options):
+                trial.meta.source.notes.append(
+                    f"{path.name} is one file of the ROS 2 bag {bag}: read it whole"
+                )
+                yield trial
+            return
+        yield from super().read(path, **options)
 
     def _open(self, path: Path) -> Recording:
+        if path.is_file():  # a bare .db3 with no bag folder around it: its own tables
+            return Db3Recording(path)
         info = _bag2_info(path)
         files = [path / str(f) for f in info.get("relative_file_paths", [])]
         plain = not info.get("compression_mode") and info.get("storage_identifier") == "mcap"
@@ -301,7 +317,9 @@ class Rosbag2Converter(_RosbagsConverter):
         return RosbagsRecording(path)
 
     def probe(self, path: Path) -> bool:
-        """Return True for a folder with a rosbag2 metadata.yaml."""
+        """Return True for a folder with a rosbag2 metadata.yaml, or an SQLite file ending in .db3."""
+        if path.is_file():
+            return path.suffix.lower() == ".db3" and _starts_with(path, SQLITE_MAGIC)
         metadata = path / "metadata.yaml"
         if not path.is_dir() or not metadata.is_file():
             return False

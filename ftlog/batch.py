@@ -13,8 +13,8 @@ from typing import Any
 from ftlog import meta as metadata
 from ftlog.converters import registry
 from ftlog.dataset import Dataset
-from ftlog.errors import FtlogError
-from ftlog.inputs import Input, find_inputs, read_input
+from ftlog.errors import BugError, FormatError, FtlogError
+from ftlog.inputs import Input, find_inputs, passed_over, read_input
 from ftlog.options import ReadSpec
 
 STAGE_PREFIX = ".stage-"
@@ -28,6 +28,7 @@ class InputResult:
     rows: list[dict[str, Any]] = field(default_factory=list)
     error: str | None = None
     detail: str | None = None  # a traceback, for --debug, when the error is a bug
+    passed_over: str | None = None  # a folder's .txt that is no recording: why, in the skipped list
 
     @property
     def ok(self) -> bool:
@@ -110,6 +111,11 @@ def convert(
     made: dict[str, str] = {}
     try:
         for job, result in zip(todo, _run(todo, executor, jobs), strict=True):
+            if result.passed_over is not None:
+                report.skipped.append(result.passed_over)
+                if on_result is not None:
+                    on_result(result)
+                continue
             _commit(job, result, dataset.root, existing, made)
             report.results.append(result)
             if on_result is not None:
@@ -176,6 +182,11 @@ def convert_one(job: Job) -> InputResult:
         trials = read_input(job.source, job.spec)
         job.stage.mkdir(exist_ok=True)
         result.rows = [Dataset(job.stage).write_file(trial) for trial in trials]
+    except FormatError as exc:
+        if job.source.optional and not isinstance(exc, BugError):
+            result.passed_over = passed_over(job.source, exc)
+        else:
+            result.error = str(exc)
     except FtlogError as exc:
         result.error = str(exc)
     except Exception as exc:  # noqa: BLE001 - a bug in one input must not stop the batch

@@ -16,7 +16,7 @@ from typing import Any
 from ftlog import meta as metadata
 from ftlog.converters import registry
 from ftlog.dataset import INDEX, Dataset, read_trial
-from ftlog.errors import OptionsError
+from ftlog.errors import BugError, FormatError, OptionsError
 from ftlog.options import ReadSpec
 from ftlog.plausible import checked
 from ftlog.pose import relative_to_hole
@@ -74,6 +74,9 @@ def _walk_folder(folder: Path, inputs: list[Path], skipped: list[str], seen: set
         if not child.is_file():
             skipped.append(f"{child} (not a regular file)")
             continue
+        if child.stat().st_size == 0:
+            skipped.append(f"{child} (empty)")
+            continue
         if registry.claims(child) and (
             child.suffix.lower() not in WEAK_SUFFIXES or registry.recognized(child)
         ):
@@ -84,7 +87,7 @@ def _walk_folder(folder: Path, inputs: list[Path], skipped: list[str], seen: set
 
 def _is_folder_format(path: Path) -> bool:
     """Return True for a folder that is one recording itself (e.g. a ROS 2 bag)."""
-    return path.is_dir() and any(c.probe(path) for c in registry.converters().values() if not c.suffixes)
+    return path.is_dir() and any(c.probe(path) for c in registry.converters().values())
 
 
 def _root(stem: str, words: Sequence[str]) -> str | None:
@@ -172,6 +175,9 @@ class Input:
     in_dataset: bool = False
     id_base: str | None = None
     options: Mapping[str, Any] = field(default_factory=dict)  # the spec's, plus a paired pose file
+    # Found in a folder with an ending prose and tables share (.txt, .dat): when it turns out to be no
+    # recording, it is passed over and counted; a file named on the command line fails the run.
+    optional: bool = False
 
 
 def find_inputs(paths: Iterable[Path | str], spec: ReadSpec | None = None) -> tuple[list[Input], list[str]]:
@@ -181,6 +187,7 @@ def find_inputs(paths: Iterable[Path | str], spec: ReadSpec | None = None) -> tu
     found: list[Input] = []
     skipped: list[str] = []
     plain: list[Path] = []
+    named: set[Path] = set()
 
     def flush() -> None:
         inputs = list(plain)
@@ -189,7 +196,8 @@ def find_inputs(paths: Iterable[Path | str], spec: ReadSpec | None = None) -> tu
             inputs, pairs = pair_pose_files(inputs)
         for path, base in zip(inputs, trial_ids(inputs), strict=True):
             options = {**given, "pose_file": pairs[path]} if path in pairs else given
-            found.append(Input(path, id_base=base, options=options))
+            weak = path.suffix.lower() in WEAK_SUFFIXES and path not in named
+            found.append(Input(path, id_base=base, options=options, optional=weak))
         plain.clear()
 
     for raw in paths:
@@ -200,6 +208,8 @@ def find_inputs(paths: Iterable[Path | str], spec: ReadSpec | None = None) -> tu
             found.extend(Input(Dataset(path).file_path(str(f)), in_dataset=True) for f in files)
             continue
         inputs, passed = walk([path])
+        if path.is_file():
+            named.add(path)
         plain.extend(i for i in inputs if i not in plain)
         skipped += passed
     flush()
@@ -226,10 +236,24 @@ def read_all(paths: Iterable[Path | str], spec: ReadSpec | None = None) -> list[
     """Return every trial of some paths, in order; refuse paths that hold none."""
     paths = list(paths)
     found, skipped = find_inputs(paths, spec)
-    if not found:
+    trials: list[Trial] = []
+    for source in found:
+        try:
+            trials += read_input(source, spec)
+        except FormatError as exc:
+            if not source.optional or isinstance(exc, BugError):
+                raise
+            skipped.append(passed_over(source, exc))
+    if not trials:
         extra = f" ({len(skipped)} files passed over, first: {skipped[0]})" if skipped else ""
         raise OptionsError("no recordings ftlog reads in " + ", ".join(map(str, paths)) + extra)
-    return [trial for source in found for trial in read_input(source, spec)]
+    return trials
+
+
+def passed_over(source: Input, exc: Exception) -> str:
+    """Return how a folder's file that is no recording is listed among those passed over."""
+    reason = str(exc).removeprefix(f"{source.path}: ")
+    return f"{source.path} ({reason[:120]})"
 
 
 __all__ = [

@@ -17,6 +17,7 @@ if TYPE_CHECKING:
     from ftlog.batch import ConvertReport, InputResult
 
 # Notes printed without --verbose: choices among candidates and guesses the user may correct.
+SKIPPED_SHOWN = 5  # files passed over listed without -v
 NOTEWORTHY = ("chosen", "guessed", "from ", "sorted", "WARNING")
 
 
@@ -127,11 +128,17 @@ def _print_report(report: ConvertReport, *, verbose: bool) -> None:
         f"{len(report.failed)} of {len(report.results)} inputs failed"
     )
     if report.skipped:
+        shown = report.skipped if verbose else report.skipped[:SKIPPED_SHOWN]
+        more = (
+            "" if len(shown) == len(report.skipped) else f" ({len(report.skipped) - len(shown)} more with -v)"
+        )
         err.print(
-            f"note: {len(report.skipped)} files in the folders are no format ftlog reads, "
-            f"passed over (first: {report.skipped[0]})",
+            f"note: {len(report.skipped)} files in the folders are no recording ftlog reads, "
+            f"passed over{more}:",
             markup=False,
         )
+        for entry in shown:
+            err.print(f"note:   {entry}", markup=False)
     for result in report.failed:
         if state["debug"] and result.detail:
             err.print(result.detail, markup=False)

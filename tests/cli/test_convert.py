@@ -79,7 +79,8 @@ def test_usage_errors_exit_2(cli, tmp_path):
     run = cli("convert", good, "-o", tmp_path / "o", "--format", "xls")
     assert run.code == 2
     assert (
-        run.err.strip() == "ftlog: error: unknown format 'xls'; known: csv, mcap, parquet, rosbag1, rosbag2"
+        run.err.strip()
+        == "ftlog: error: unknown format 'xls'; known: csv, mcap, parquet, rosbag1, rosbag2, rostopic-echo"
     )
 
 

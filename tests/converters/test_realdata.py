@@ -68,9 +68,10 @@ def test_folder_walk_pairs_pose_files_and_reports_the_rest(realdata, tmp_path):
     converted = {r.path.split("/")[-1] for r in report.results if r.ok}
     failed = {r.path.split("/")[-1]: r.error for r in report.failed}
     assert converted == {"1-baseline_wrench.csv", "3-vibrations-contact_wrench.csv", "sarafun_Trial_3.csv"}
-    assert list(failed) == ["lp1.data"]
-    assert "--columns" in failed["lp1.data"]
-    assert [s.split("/")[-1] for s in report.skipped] == ["robotFailureInformation.txt"]
+    assert failed == {}  # in a folder, a .data or .txt file that is no recording as it is: passed over
+    skipped = {s.split(" (")[0].split("/")[-1]: s for s in report.skipped}
+    assert sorted(skipped) == ["lp1.data", "robotFailureInformation.txt"]
+    assert "--columns" in skipped["lp1.data"]  # with what to pass to read it
     ds = Dataset(tmp_path / "ds")
     assert len(ds) == 3
     assert ds["1-baseline_wrench"].has_pose

@@ -64,15 +64,14 @@ def test_builtins_are_registered():
 
 
 def test_every_converter_keyword_is_declared_once():
-    import inspect
-
     from ftlog.converters import converters
     from ftlog.options import CONVERTER_KEYWORDS, FLAGS
 
     taken: set[str] = set()
+    from ftlog.converters.registry import _keywords
+
     for converter in converters().values():
-        params = inspect.signature(converter.read).parameters.values()
-        keywords = {p.name for p in params if p.kind is inspect.Parameter.KEYWORD_ONLY}
+        keywords = _keywords(converter)
         assert keywords <= set(CONVERTER_KEYWORDS), (converter.name, keywords - set(CONVERTER_KEYWORDS))
         taken |= keywords
     assert set(CONVERTER_KEYWORDS) == taken  # no declared option that no converter takes
