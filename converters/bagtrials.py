@@ -79,20 +79,22 @@ def build_trials(
     if len(kept_stamp) == 0:
         raise FormatError(f"{parts.path}: no complete F/T message on {wrench.stream.name} ({dropped})")
     wrench_dropped = sum(dropped.values())
+    kept_log = take(wrench.log_ns, keep)
+    cuts = _marker_cuts(kept_log, splits)
+    segments = _segments(kept_stamp, split_gap, cuts)
+    same = parts.pose is not None and parts.pose.stream.topic == wrench.stream.topic
     pose: dict[str, Array] = {}
-    pose_read, merged = 0, 0
-    if parts.pose is not None and parts.pose.stream.topic == wrench.stream.topic:
+    track: _PoseTrack | None = None
+    if same and parts.pose is not None:
         everything = np.arange(len(stamp)) if keep is None else keep
         pose = _pose_columns(parts.pose.stream, columns, everything)  # the same messages carry the pose
         notes.append(f"pose from the same messages ({parts.pose.stream.name})")
     elif parts.pose is not None:
-        pose, merged, pose_dropped = _pose_onto(parts.pose, kept_stamp, time_source, notes)
-        pose_read = len(parts.pose.log_ns)
-        for reason, pose_count in pose_dropped.items():
-            add(dropped, reason, pose_count)
+        track = _PoseTrack.of(parts.pose, time_source, notes)
+        pose = track.onto(kept_stamp, segments)
     read_per_topic = {wrench.stream.topic: len(stamp)}
-    if parts.pose is not None and pose_read:
-        read_per_topic[parts.pose.stream.topic] = pose_read
+    if track is not None and parts.pose is not None:
+        read_per_topic[parts.pose.stream.topic] = len(parts.pose.log_ns)
     _warn_short(parts, read_per_topic, notes)
     applied = _scale(values, pose, dict(units or {}))
     custom = parts.wrench.stream.msgtype
@@ -101,9 +103,9 @@ def build_trials(
             f"F/T from {parts.wrench.stream.name}, a custom message type ({custom}): its units are "
             "assumed SI (N, N·m); pass --units force=…,torque=… if they are not"
         )
-    segments = _segments(kept_stamp, split_gap, splits)
     stem = parts.path.stem if parts.path.is_file() else parts.path.name
     topics = {c.topic: c.msgtype for c in parts.connections}
+    per_segment = track.counts(kept_stamp, segments) if track is not None else [0] * len(segments)
     trials = []
     for index, (start, stop) in enumerate(segments):
         rows: Array | slice = slice(start, stop) if keep is None else keep[start:stop]
@@ -115,13 +117,16 @@ def build_trials(
             cols[channel] = np.ascontiguousarray(column[rows])
         for channel, column in pose.items():
             cols[channel] = np.ascontiguousarray(column[start:stop])
-        # The file's dropped and pose messages are counted once, on the first trial.
+        # Undecodable and dropped messages have no trial of their own: they are counted on the first.
         first = index == 0
         read = {wrench.stream.topic: len(t_ns) + (wrench_dropped if first else 0)}
-        if first and pose_read:
-            read[parts.pose.stream.topic if parts.pose else ""] = pose_read
-        counts = Counts(read=read, written=len(t_ns), merged=merged if first else 0,
-                        dropped=dict(dropped) if first else {})  # fmt: skip
+        merged = per_segment[index]
+        trial_dropped = dict(dropped) if first else {}
+        if track is not None and parts.pose is not None:
+            read[parts.pose.stream.topic] = merged + (track.failed if first else 0)
+            if first:
+                add(trial_dropped, f"undecodable pose message ({parts.pose.stream.topic})", track.failed)
+        counts = Counts(read=read, written=len(t_ns), merged=merged, dropped=trial_dropped)
         meta = TrialMeta(
             id=stem if len(segments) == 1 else f"{stem}-{index:03d}",
             sensor_frame=parts.sensor_frame,
@@ -134,8 +139,8 @@ def build_trials(
         meta.user["wrench_topic"] = wrench.stream.name
         if parts.pose is not None:
             meta.user["pose_topic"] = parts.pose.stream.name
-        if index < len(split_labels):
-            meta.user["marker"] = split_labels[index]
+        if splits is not None:
+            meta.user["marker"] = _marker_of(kept_log[start], splits, split_labels)
         trials.append(Trial(cols, meta))
     return trials
 
@@ -169,26 +174,53 @@ def _pose_columns(stream: Stream, columns: dict[str, Array], rows: Array | slice
     return out
 
 
-def _pose_onto(
-    pose: Read, at_ns: Array, time_source: str, notes: list[str]
-) -> tuple[dict[str, Array], int, dict[str, int]]:
-    """Interpolate a pose stream onto F/T times (linear position, shortest-arc yaw), never past its ends."""
-    stamp, clock = pose.stamps("log" if time_source == "log" else "auto")
-    columns = pose.decoded.columns
-    known = ~pose.decoded.failed
-    out: dict[str, Array] = {}
-    origin = at_ns[0]
-    times = (stamp - origin).astype(np.float64) / 1e9
-    at = (at_ns - origin).astype(np.float64) / 1e9
-    own = _pose_columns(pose.stream, columns, np.flatnonzero(known))
-    for channel, values in own.items():
-        out[channel] = resample(times[known], values, at, angle=channel == "Az")
-    notes.append(
-        f"pose from {pose.stream.name} ({pose.stream.msgtype}, {clock}), interpolated onto F/T times"
-    )
-    dropped: dict[str, int] = {}
-    add(dropped, f"undecodable pose message ({pose.stream.topic})", int(pose.decoded.failed.sum()))
-    return out, int(known.sum()), dropped
+POSE_GAP = 5.0  # pose periods: two pose messages further apart than this are not interpolated between
+
+
+@dataclass
+class _PoseTrack:
+    """A pose stream as read: its stamps, its channels, which messages decoded."""
+
+    stamp: Array
+    values: dict[str, Array]
+    known: Array
+    max_gap: float  # ns: the longest step between pose messages that is interpolated across
+
+    @classmethod
+    def of(cls, pose: Read, time_source: str, notes: list[str]) -> _PoseTrack:
+        stamp, clock = pose.stamps("log" if time_source == "log" else "auto")
+        known = ~pose.decoded.failed
+        values = _pose_columns(pose.stream, pose.decoded.columns, slice(None))
+        steps = np.diff(np.sort(stamp[known]))
+        period = float(np.median(steps[steps > 0])) if np.any(steps > 0) else np.inf
+        notes.append(
+            f"pose from {pose.stream.name} ({pose.stream.msgtype}, {clock}), interpolated onto F/T times "
+            "within each trial, never across a split or a pause of the pose"
+        )
+        return cls(stamp.astype(np.int64), values, known, POSE_GAP * period)
+
+    @property
+    def failed(self) -> int:
+        """Return the pose messages that could not be decoded."""
+        return int((~self.known).sum())
+
+    def onto(self, at_ns: Array, segments: list[tuple[int, int]]) -> dict[str, Array]:
+        """Return the pose at F/T times, each trial from its own span of pose messages only."""
+        out = {channel: np.full(len(at_ns), np.nan) for channel in self.values}
+        for start, stop in segments:
+            inside = self.known & (self.stamp >= at_ns[start]) & (self.stamp <= at_ns[stop - 1])
+            times = (self.stamp[inside] - at_ns[start]).astype(np.float64)
+            at = (at_ns[start:stop] - at_ns[start]).astype(np.float64)
+            for channel, values in self.values.items():
+                out[channel][start:stop] = resample(times, values[inside], at, angle=channel == "Az",
+                                                    max_gap=self.max_gap)  # fmt: skip
+        return out
+
+    def counts(self, at_ns: Array, segments: list[tuple[int, int]]) -> list[int]:
+        """Return the decoded pose messages of each trial: those up to the next trial's first F/T time."""
+        bounds = np.array([at_ns[start] for start, _ in segments[1:]], dtype=np.int64)
+        which = np.searchsorted(bounds, self.stamp[self.known], side="right")
+        return [int(n) for n in np.bincount(which, minlength=len(segments))]
 
 
 def _warn_short(parts: TrialParts, read: dict[str, int], notes: list[str]) -> None:
@@ -203,14 +235,30 @@ def _warn_short(parts: TrialParts, read: dict[str, int], notes: list[str]) -> No
             )
 
 
-def _segments(stamp: Array, gap: float | None, splits: Array | None) -> list[tuple[int, int]]:
-    """Return [start, stop) index ranges of the trials in one recording."""
-    cuts: list[int] = []
+def _marker_cuts(log_ns: Array, markers: Array | None) -> list[int]:
+    """Return where each marker cuts the F/T rows: before the first row logged at or after it.
+
+    Markers carry log times only, so they are compared with the F/T messages' log times, not
+    their header stamps (which may run on another clock).
+    """
+    if markers is None or not len(markers) or not len(log_ns):
+        return []
+    envelope = np.maximum.accumulate(log_ns)
+    return [int(i) for i in np.searchsorted(envelope, markers, side="left")]
+
+
+def _marker_of(log_ns: int, markers: Array, labels: Sequence[str]) -> str:
+    """Return the text of the last marker logged before a trial's first F/T message ('' when none)."""
+    before = int(np.searchsorted(markers, log_ns, side="right"))
+    return str(labels[before - 1]) if before > 0 and before - 1 < len(labels) else ""
+
+
+def _segments(stamp: Array, gap: float | None, cuts: Sequence[int]) -> list[tuple[int, int]]:
+    """Return [start, stop) index ranges of the trials in one recording: at pauses and at markers."""
+    found: list[int] = [i for i in cuts if 0 < i < len(stamp)]
     if gap is not None:
-        cuts += list(np.flatnonzero(np.diff(stamp) > gap * 1e9) + 1)
-    if splits is not None and len(splits):
-        cuts += [int(i) for i in np.searchsorted(stamp, splits) if 0 < i < len(stamp)]
-    bounds = [0, *sorted(set(cuts)), len(stamp)]
+        found += [int(i) for i in np.flatnonzero(np.diff(stamp) > gap * 1e9) + 1]
+    bounds = [0, *sorted(set(found)), len(stamp)]
     return [(a, b) for a, b in itertools.pairwise(bounds) if b > a]
 
 

@@ -251,7 +251,7 @@ class _Session:
             known = ", ".join(sorted({c.topic for c in self.connections}))
             raise OptionsError(f"{self.path}: --split-topic {topic!r} has no messages; topics: {known}")
         labels.sort()
-        return np.array([t for t, _ in labels], dtype=np.int64), ["", *(text for _, text in labels)]
+        return np.array([t for t, _ in labels], dtype=np.int64), [text for _, text in labels]
 
 
 @dataclass

@@ -24,11 +24,14 @@ def yaw_from_matrix(r11: Array, r21: Array) -> Array:
     return np.arctan2(r21, r11)
 
 
-def resample(times: Array, values: Array, at: Array, *, angle: bool = False) -> Array:
+def resample(
+    times: Array, values: Array, at: Array, *, angle: bool = False, max_gap: float = np.inf
+) -> Array:
     """Interpolate `values` known at `times` onto `at`, linearly; NaN outside the known span.
 
     With `angle`, values are unwrapped first so that the interpolation takes the short way
-    round, and the result is wrapped back into (-pi, pi].
+    round, and the result is wrapped back into (-pi, pi]. Where the two known times around a
+    point are more than `max_gap` apart, the point is NaN: nothing is drawn across a pause.
     """
     known = np.isfinite(values) & np.isfinite(times)
     times, values = times[known], values[known]
@@ -40,6 +43,11 @@ def resample(times: Array, values: Array, at: Array, *, angle: bool = False) -> 
     if angle:
         values = np.unwrap(values)
     inside = (at >= times[0]) & (at <= times[-1])
+    if np.isfinite(max_gap) and len(times) > 1:
+        after = np.clip(np.searchsorted(times, at, side="left"), 1, len(times) - 1)
+        inside &= (
+            (times[after] - times[after - 1] <= max_gap) | (at == times[after]) | (at == times[after - 1])
+        )
     out[inside] = np.interp(at[inside], times, values)
     if angle:
         out[inside] = np.angle(np.exp(1j * out[inside]))
