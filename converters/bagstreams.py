@@ -163,6 +163,25 @@ def pick(
     return best
 
 
+def copy_lag(a: Read, b: Read) -> float | None:
+    """Return how much later (ns, median) b is logged than a when they hold the same samples, else None.
+
+    Same samples: on the header stamps both have (at least half of the shorter stream), every
+    F/T value is equal. A positive lag: b is the copy of a.
+    """
+    sa, _ = a.stamps("auto")
+    sb, _ = b.stamps("auto")
+    common, ia, ib = np.intersect1d(sa, sb, assume_unique=False, return_indices=True)
+    if len(common) < 0.5 * min(len(sa), len(sb)) or not len(common):
+        return None
+    for channel in WRENCH:
+        va = a.decoded.columns[a.stream.channels[channel]][ia]
+        vb = b.decoded.columns[b.stream.channels[channel]][ib]
+        if not np.array_equal(va, vb, equal_nan=True):
+            return None
+    return float(np.median(b.log_ns[ib].astype(np.float64) - a.log_ns[ia].astype(np.float64)))
+
+
 def describe_topics(connections: Iterable[Connection], leave_out: Iterable[str] = ()) -> str:
     """Return 'topic (type, count), …' with the connections of one topic and type added up."""
     skip = set(leave_out)

@@ -28,6 +28,7 @@ from .bagstreams import (
     TIME_SOURCES,
     Read,
     Stream,
+    copy_lag,
     describe_topics,
     no_wrench_error,
     pick,
@@ -144,7 +145,10 @@ class _Session:
             pose = pick(streams, pose_topic, "pose", self.path, notes)
             if pose is not None:
                 pose_read = self._stream(pose).read
-        wrench_read, frame = self._stream(wrench), None
+        wrench_read = self._stream(wrench)
+        if wrench_topic is None:
+            wrench, wrench_read = self._upstream(streams, wrench, wrench_read, notes)
+        frame = None
         if wrench_read.raws_first is not None:
             frame = self._frame(wrench, wrench_read.raws_first)
         splits, labels = self._markers(split_topic) if split_topic else (None, [])
@@ -181,6 +185,37 @@ class _Session:
                 trial.with_columns(**relative_to_hole(trial.to_dict(), (x, y, z, yaw))).with_meta(meta)
             )
         return out
+
+    def _upstream(
+        self, streams: list[Stream], chosen: Stream, read: _StreamRead, notes: list[str]
+    ) -> tuple[Stream, _StreamRead]:
+        """Return the stream a republished copy was made from, where `chosen` is such a copy.
+
+        Two F/T topics are copies when they hold the same samples (header stamps and all six
+        values) on their overlap; the upstream one is logged first for the same stamp. A relay
+        may have a message more or fewer than the driver, so counts do not decide between them.
+        """
+        others = [s for s in streams if s.has_wrench() and s is not chosen and s.stamp is not None]
+        if chosen.stamp is None or not others:
+            return chosen, read
+        best, best_read = chosen, read
+        for other in others:
+            if other.count < 0.5 * chosen.count or other.count > 2 * chosen.count:
+                continue
+            candidate = self._stream(other)
+            lag = copy_lag(best_read.read, candidate.read)
+            if lag is None:
+                continue
+            upstream, copy = (best_read, candidate) if lag > 0 else (candidate, best_read)
+            if upstream is candidate:  # the ranking's note named the copy: the choice is said below instead
+                notes[:] = [n for n in notes if not n.startswith(f"F/T stream {best.name} ")]
+            notes.append(
+                f"F/T topics {upstream.read.stream.name} and {copy.read.stream.name} hold the same samples "
+                f"(a republished copy, logged {abs(lag) / 1e6:.3g} ms later): {upstream.read.stream.name} "
+                "chosen, the upstream one; --wrench-topic NAME picks another"
+            )
+            best, best_read = upstream.read.stream, upstream
+        return best, best_read
 
     def _types_of(self, topic: str) -> list[str]:
         return list(dict.fromkeys(c.msgtype for c in self.connections if c.topic == topic))

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import json
 import os
 import traceback
 from collections.abc import Callable, Iterable, Mapping
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -14,7 +15,7 @@ from ftlog import meta as metadata
 from ftlog.converters import registry
 from ftlog.dataset import Dataset
 from ftlog.errors import BugError, FormatError, FtlogError
-from ftlog.inputs import Input, find_inputs, passed_over, read_input
+from ftlog.inputs import Input, find_inputs, folder_topic, passed_over, read_input
 from ftlog.options import ReadSpec
 
 STAGE_PREFIX = ".stage-"
@@ -43,6 +44,7 @@ class ConvertReport:
     out: Path
     results: list[InputResult] = field(default_factory=list)
     skipped: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)  # about the run as a whole, printed once
 
     @property
     def ok(self) -> bool:
@@ -120,11 +122,45 @@ def convert(
             report.results.append(result)
             if on_result is not None:
                 on_result(result)
+        _same_topic_per_folder(todo, report, dataset.root, existing, made)
     finally:
         for job in todo:
             _discard(job.stage)
     dataset.update_index(report.rows())
     return report
+
+
+def _same_topic_per_folder(
+    todo: list[Job], report: ConvertReport, root: Path, existing: dict[str, str], made: dict[str, str]
+) -> None:
+    """Re-convert the bags of a folder whose F/T topic differs from the one most of the folder's took."""
+    jobs = {str(job.path): job for job in todo}
+    chosen = {
+        str(r.path): str(json.loads(r.rows[0]["meta"])["user"].get("wrench_topic"))
+        for r in report.results
+        if r.ok and r.rows and jobs[str(r.path)].source.options.get("wrench_topic") is None
+    }
+    for result_index, result in enumerate(list(report.results)):
+        topic = folder_topic(chosen, result.path)
+        if topic is None:
+            continue
+        job = jobs[result.path]
+        options = {**job.source.options, "wrench_topic": topic}
+        redo = Job(
+            replace(job.source, options=options), job.stage.with_name(job.stage.name + "-topic"), job.spec
+        )
+        again = convert_one(redo)
+        if not again.ok:
+            continue  # the topic is not in this file (or not readable): the file keeps its own choice
+        for row in result.rows:
+            made.pop(row["id"], None)
+        _commit(redo, again, root, existing, made)
+        _discard(redo.stage)
+        report.results[result_index] = again
+        report.notes.append(
+            f"{Path(result.path).name}: F/T topic {topic} taken, as for most files of its folder "
+            f"(the ranking alone chose {chosen[result.path]})"
+        )
 
 
 def _commit(

@@ -8,15 +8,16 @@ is paired with it, and clashing file stems get their folders in the trial id.
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from ftlog import meta as metadata
 from ftlog.converters import registry
 from ftlog.dataset import INDEX, Dataset, read_trial
-from ftlog.errors import BugError, FormatError, OptionsError
+from ftlog.errors import BugError, FormatError, FtlogError, OptionsError
 from ftlog.options import ReadSpec
 from ftlog.plausible import checked
 from ftlog.pose import relative_to_hole
@@ -236,18 +237,56 @@ def read_all(paths: Iterable[Path | str], spec: ReadSpec | None = None) -> list[
     """Return every trial of some paths, in order; refuse paths that hold none."""
     paths = list(paths)
     found, skipped = find_inputs(paths, spec)
-    trials: list[Trial] = []
+    by_input: dict[str, tuple[Input, list[Trial]]] = {}
     for source in found:
         try:
-            trials += read_input(source, spec)
+            by_input[str(source.path)] = (source, read_input(source, spec))
         except FormatError as exc:
             if not source.optional or isinstance(exc, BugError):
                 raise
             skipped.append(passed_over(source, exc))
+    chosen = {
+        path: str(got[0].meta.user.get("wrench_topic"))
+        for path, (source, got) in by_input.items()
+        if got and "wrench_topic" in got[0].meta.user and source.options.get("wrench_topic") is None
+    }
+    for path, (source, _) in list(by_input.items()):
+        topic = folder_topic(chosen, path)
+        if topic is None:
+            continue
+        redo = replace(source, options={**source.options, "wrench_topic": topic})
+        try:
+            again = read_input(redo, spec)
+        except FtlogError:
+            continue  # the topic is not in this file: it keeps its own choice
+        for trial in again:
+            trial.meta.source.notes.append(
+                f"F/T topic {topic} taken, as for most files of the folder "
+                f"(the ranking alone chose {chosen[path]})"
+            )
+        by_input[path] = (redo, again)
+    trials = [trial for _, got in by_input.values() for trial in got]
     if not trials:
         extra = f" ({len(skipped)} files passed over, first: {skipped[0]})" if skipped else ""
         raise OptionsError("no recordings ftlog reads in " + ", ".join(map(str, paths)) + extra)
     return trials
+
+
+def folder_topic(chosen: Mapping[str, str], path: str) -> str | None:
+    """Return the F/T topic most bags of `path`'s folder chose, where `path` chose another (else None).
+
+    A relay's copy may outnumber the driver's topic in one file of a folder: the folder's files
+    are read with one topic wherever it exists.
+    """
+    folder = Path(path).parent
+    mine = chosen.get(path)
+    votes = Counter(topic for other, topic in chosen.items() if Path(other).parent == folder)
+    if mine is None or sum(votes.values()) < 2:
+        return None
+    (top, count), *rest = votes.most_common()
+    if top == mine or (rest and rest[0][1] == count):
+        return None
+    return top
 
 
 def passed_over(source: Input, exc: Exception) -> str:

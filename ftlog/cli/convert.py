@@ -127,6 +127,8 @@ def _print_report(report: ConvertReport, *, verbose: bool) -> None:
         f"{trials} trials, {samples} samples, {duration:.2f} s written to {report.out}; "
         f"{len(report.failed)} of {len(report.results)} inputs failed"
     )
+    for note in report.notes:
+        err.print(f"note: {note}", markup=False)
     if report.skipped:
         shown = report.skipped if verbose else report.skipped[:SKIPPED_SHOWN]
         more = (

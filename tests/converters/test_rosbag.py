@@ -35,7 +35,8 @@ def rosbags_values(path, topic):
     ("name", "samples", "chosen", "other"),
     [
         ("Test_metal_1.bag", 803, "/netft_data", "/forcetorque"),  # more messages
-        ("Test_st_1.bag", 602, "/forcetorque", "/netft_data"),  # as many: the one that starts first
+        # As many messages, and /forcetorque's first came first, but it is /netft_data's republished copy.
+        ("Test_st_1.bag", 602, "/netft_data", "/forcetorque"),
     ],
 )
 def test_real_ros1_bags_equal_rosbags(realdata, name, samples, chosen, other):
@@ -50,9 +51,7 @@ def test_real_ros1_bags_equal_rosbags(realdata, name, samples, chosen, other):
     assert trial.meta.sensor_frame == "link_ft"
     assert trial.meta.counts.read[chosen] == samples
     notes = " | ".join(trial.meta.source.notes)
-    assert (
-        f"F/T stream {chosen} (geometry_msgs/msg/WrenchStamped, {samples} msgs) chosen over {other}" in notes
-    )
+    assert f"F/T topics {chosen} and {other} hold the same samples (a republished copy" in notes
     assert trial.meta.user["pose_topic"].startswith("/vicon/")
     assert trial.has_pose
     assert 99 < trial.meta.sample_rate < 101
