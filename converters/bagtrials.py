@@ -82,6 +82,8 @@ def build_trials(
     kept_log = take(wrench.log_ns, keep)
     cuts = _marker_cuts(kept_log, splits)
     segments = _segments(kept_stamp, split_gap, cuts)
+    if split_gap is None and splits is None:
+        _note_pauses(kept_stamp, notes)
     same = parts.pose is not None and parts.pose.stream.topic == wrench.stream.topic
     pose: dict[str, Array] = {}
     track: _PoseTrack | None = None
@@ -233,6 +235,26 @@ def _warn_short(parts: TrialParts, read: dict[str, int], notes: list[str]) -> No
                 f"WARNING: the index lists {index[topic]} messages on {topic} but {count} were read "
                 "(a damaged file, or metadata that does not match its storage)"
             )
+
+
+PAUSE = 10.0  # sample periods: a step this much longer than the median one is a pause worth saying
+
+
+def _note_pauses(stamp: Array, notes: list[str]) -> None:
+    """Say, once, how often the F/T stream pauses for much longer than its period (and how to split)."""
+    if len(stamp) < 3:
+        return
+    steps = np.diff(stamp).astype(np.float64)
+    period = float(np.median(steps))
+    if period <= 0:
+        return
+    long = steps[steps > PAUSE * period]
+    if len(long):
+        notes.append(
+            f"the F/T stream pauses {len(long)} times for over {PAUSE:g} times its period of "
+            f"{period / 1e6:.3g} ms (the longest {long.max() / 1e9:.3g} s): --split-gap SECONDS makes a "
+            "trial of each stretch"
+        )
 
 
 def _marker_cuts(log_ns: Array, markers: Array | None) -> list[int]:

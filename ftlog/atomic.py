@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import shutil
 import tempfile
 from collections.abc import Callable
@@ -53,4 +54,17 @@ def write_atomically(path: Path, write: Callable[[Path], object]) -> Path:
     return path
 
 
-__all__ = ["write_atomically"]
+def writable_file(path: Path) -> Path:
+    """Refuse, in one line, an output file that cannot be written: a folder, a missing or read-only parent."""
+    path = Path(path)
+    if path.is_dir():
+        raise OptionsError(f"{path} is a folder; give the name of a file to write")
+    folder = path.parent
+    if not folder.is_dir():
+        raise OptionsError(f"{path}: the folder {folder} does not exist; make it or write elsewhere")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise OptionsError(f"{path}: the folder {folder} is not writable")
+    return path
+
+
+__all__ = ["writable_file", "write_atomically"]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import traceback
 from collections.abc import Callable, Iterable, Mapping
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
@@ -101,9 +102,12 @@ def convert(
     found, skipped = find_inputs(paths, spec)
     target = Path(out).resolve()
     found = [s for s in found if not s.path.resolve().is_relative_to(target)]  # never re-read the output
+    created = not Path(out).exists()
     dataset = Dataset.create(out)
     report = ConvertReport(out=dataset.root, skipped=skipped)
     if not found:
+        if created:
+            shutil.rmtree(dataset.root, ignore_errors=True)
         return report
     existing = {str(r["id"]): str(r["source_file"]) for r in dataset.index().to_pylist()}
     stage = f"{STAGE_PREFIX}{os.getpid()}-"
@@ -126,7 +130,10 @@ def convert(
     finally:
         for job in todo:
             _discard(job.stage)
-    dataset.update_index(report.rows())
+        if created and not report.rows():  # nothing converted: no empty dataset left behind
+            shutil.rmtree(dataset.root, ignore_errors=True)
+    if report.rows() or not created:
+        dataset.update_index(report.rows())
     return report
 
 

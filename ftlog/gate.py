@@ -16,7 +16,7 @@ import pandas as pd
 from ftlog.atomic import write_atomically
 from ftlog.errors import OptionsError
 from ftlog.segment import BOUNDARIES
-from ftlog.vocab import OK
+from ftlog.vocab import LOW_CONFIDENCE, OK
 
 TABLE_SUFFIXES = (".csv", ".json", ".parquet")
 COLUMNS = ("trial", "method", "status", *BOUNDARIES, "confidence", "noise")
@@ -68,7 +68,7 @@ def read_table(path: Path) -> dict[str, dict[str, Any]]:
 def check(row: Mapping[str, Any], *, min_confidence: float) -> list[str]:
     """Return what is wrong with one trial's phases: no contact, phases out of order, low confidence."""
     problems = []
-    if row["status"] != OK:
+    if row["status"] not in (OK, LOW_CONFIDENCE):  # a low confidence is said with its number below
         problems.append(f"status {row['status']}")
     times = [row[name] for name in BOUNDARIES if row.get(name) is not None]
     if any(b <= a for a, b in pairwise(times)):

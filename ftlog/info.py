@@ -80,6 +80,7 @@ def describe_dataset(dataset: Dataset) -> dict[str, Any]:
                 "source": row["source_file"],
                 "format": row["source_format"],
                 "dropped": meta.get("counts", {}).get("dropped", {}),
+                "notes": meta.get("source", {}).get("notes", []),
             }
         )
     return {

@@ -5,7 +5,7 @@ from __future__ import annotations
 import traceback
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -14,6 +14,7 @@ from ftlog.inputs import Input, find_inputs, read_input
 from ftlog.options import ReadSpec
 from ftlog.schema import Trial
 from ftlog.segment import align, apply, segmenter
+from ftlog.vocab import LOW_CONFIDENCE, MIN_CONFIDENCE, OK
 
 
 @dataclass(frozen=True)
@@ -37,6 +38,7 @@ class Settings:
     params: Mapping[str, Any] = field(default_factory=dict)
     keep: bool = False  # return the segmented trials (to write them)
     align: bool = False
+    min_confidence: float = MIN_CONFIDENCE  # under it, a result with three phases is low-confidence
 
 
 @dataclass
@@ -64,6 +66,8 @@ def segment_unit(unit: Unit, settings: Settings) -> UnitResult:
         method = segmenter(settings.method, **settings.params)
         for trial in trials:
             found = method.fit(trial).predict()
+            if found.status == OK and found.confidence < settings.min_confidence:
+                found = replace(found, status=LOW_CONFIDENCE)  # never reported as a plain success
             result.rows.append(found.row())
             if settings.keep:
                 done = apply(trial, found, params=method.params())

@@ -21,7 +21,9 @@ OK = "ok"
 NO_CONTACT = "no-contact"
 CONTACT_AT_START = "contact-at-start"
 NEVER_SETTLED = "never-settled"
-STATUSES = (OK, NO_CONTACT, CONTACT_AT_START, NEVER_SETTLED)
+LOW_CONFIDENCE = "low-confidence"  # three phases found, but with a confidence under the threshold
+STATUSES = (OK, LOW_CONFIDENCE, NO_CONTACT, CONTACT_AT_START, NEVER_SETTLED)
+MIN_CONFIDENCE = 0.5  # the default threshold under which a segmentation is low-confidence
 EXPORT_FORMATS = ("csv", "rosbag1", "rosbag2", "rosbag2-sqlite3", "mcap", "rrd")
 BLUEPRINTS = ("trial", "overview", "sim", "policy")
 VIEW_BLUEPRINTS = ("trial", "overview", "sim")  # the layouts `ftlog view --blueprint` takes
@@ -31,6 +33,8 @@ __all__ = [
     "CONTACT_AT_START",
     "DEFAULT_CHANNELS",
     "EXPORT_FORMATS",
+    "LOW_CONFIDENCE",
+    "MIN_CONFIDENCE",
     "MODELS",
     "NEVER_SETTLED",
     "NO_CONTACT",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -15,10 +16,11 @@ if TYPE_CHECKING:
     from rich.table import Table
 
     from ftlog.batch import ConvertReport, InputResult
+    from ftlog.options import ReadSpec
 
 # Notes printed without --verbose: choices among candidates and guesses the user may correct.
 SKIPPED_SHOWN = 5  # files passed over listed without -v
-NOTEWORTHY = ("chosen", "guessed", "from ", "sorted", "WARNING")
+NOTEWORTHY = ("chosen", "guessed", "assumed", "from ", "sorted", "moved", "pauses", "no pose", "WARNING")
 
 
 @click.command("convert")
@@ -52,14 +54,37 @@ def convert_command(
     file instead, one recording each.
     """
     spec = read_spec(kwargs)
-    if out.suffix == ".rrd":
-        from ftlog.inputs import read_all  # noqa: PLC0415 - the library loads with the command
-        from ftlog.recording import save_rrds  # noqa: PLC0415 - rerun loads only when needed
+    if out.suffix == ".rrd":  # the same conversion, into a dataset of its own that becomes the .rrd
+        from ftlog.atomic import writable_file  # noqa: PLC0415
 
-        trials = read_all(inputs, spec)
-        save_rrds(trials, out)
-        console.print(f"{len(trials)} trials written to {out}, one recording each", markup=False)
-        return 0
+        writable_file(out)
+        with tempfile.TemporaryDirectory(prefix=".ftlog-convert-", dir=out.parent) as scratch:
+            report = _convert(inputs, Path(scratch) / "dataset", spec, jobs)
+            _print_report(report, verbose=verbose, target=out)
+            if report.rows():
+                from ftlog.dataset import Dataset  # noqa: PLC0415
+                from ftlog.recording import save_rrds  # noqa: PLC0415 - rerun loads only when needed
+
+                dataset = Dataset(report.out)
+                save_rrds([dataset[row["id"]] for row in report.rows()], out)
+                console.print(
+                    f"{len(report.rows())} trials written to {out}, one recording each", markup=False
+                )
+        return 0 if report.ok and report.rows() else 1
+    report = _convert(inputs, out, spec, jobs)
+    _print_report(report, verbose=verbose)
+    if rrd_dir is not None:
+        from ftlog.dataset import Dataset  # noqa: PLC0415
+        from ftlog.recording import save_rrd_dir  # noqa: PLC0415 - rerun loads only when needed
+
+        dataset = Dataset(report.out)
+        save_rrd_dir((dataset[row["id"]] for row in report.rows()), rrd_dir)
+        console.print(f"{len(report.rows())} Rerun recordings written to {rrd_dir}", markup=False)
+    return 0 if report.ok else 1
+
+
+def _convert(inputs: tuple[Path, ...], out: Path, spec: ReadSpec, jobs: int | None) -> ConvertReport:
+    """Run the batch conversion with the progress bar."""
     from ftlog.batch import convert  # noqa: PLC0415
 
     progress = progress_bar()
@@ -72,25 +97,16 @@ def convert_command(
         def start(total: int) -> None:
             progress.update(task, total=total)
 
-        report = convert(
+        return convert(
             inputs, out, format=spec.format, options=spec.options, meta=spec.meta, jobs=jobs,
             on_start=start, on_result=done,
         )  # fmt: skip
-    _print_report(report, verbose=verbose)
-    if rrd_dir is not None:
-        from ftlog.dataset import Dataset  # noqa: PLC0415
-        from ftlog.recording import save_rrd_dir  # noqa: PLC0415 - rerun loads only when needed
-
-        dataset = Dataset(report.out)
-        save_rrd_dir((dataset[row["id"]] for row in report.rows()), rrd_dir)
-        console.print(f"{len(report.rows())} Rerun recordings written to {rrd_dir}", markup=False)
-    return 0 if report.ok else 1
 
 
-def _print_report(report: ConvertReport, *, verbose: bool) -> None:
+def _print_report(report: ConvertReport, *, verbose: bool, target: Path | None = None) -> None:
     from rich.table import Table  # noqa: PLC0415
 
-    table = Table(title=f"ftlog convert -> {report.out}", title_justify="left")
+    table = Table(title=f"ftlog convert -> {target or report.out}", title_justify="left")
     for name in ("input", "trials", "samples", "duration s", "dropped"):
         table.add_column(
             name, overflow="fold", justify="right" if name in ("trials", "samples", "duration s") else "left"
@@ -124,7 +140,8 @@ def _print_report(report: ConvertReport, *, verbose: bool) -> None:
     console.print(table)
     trials = len(report.rows())
     console.print(
-        f"{trials} trials, {samples} samples, {duration:.2f} s written to {report.out}; "
+        f"{trials} trials, {samples} samples, {duration:.2f} s "
+        f"{'read' if target else 'written to ' + str(report.out)}; "
         f"{len(report.failed)} of {len(report.results)} inputs failed"
     )
     for note in report.notes:
@@ -150,8 +167,11 @@ def _print_report(report: ConvertReport, *, verbose: bool) -> None:
 @click.command("info")
 @click.argument("path", type=click.Path(exists=True, path_type=Path))
 @click.option("--json", "as_json", is_flag=True, help="Print JSON for machines.")
+@click.option(
+    "-v", "--verbose", is_flag=True, help="Print every note of every trial (else: choices and warnings)."
+)
 @reader_options
-def info_command(path: Path, as_json: bool, **kwargs: Any) -> int:  # noqa: ANN401
+def info_command(path: Path, as_json: bool, verbose: bool, **kwargs: Any) -> int:  # noqa: ANN401
     """Print what a dataset folder or an input file holds: trials, rates, ranges, metadata."""
     from ftlog.info import describe  # noqa: PLC0415
 
@@ -184,9 +204,13 @@ def info_command(path: Path, as_json: bool, **kwargs: Any) -> int:  # noqa: ANN4
             )
         console.print(table)
         console.print(_ranges_table(info["ranges"], "channel ranges over all trials"))
+        for t in info["list"]:
+            for note in t["notes"]:
+                if verbose or any(word in note for word in NOTEWORTHY):
+                    console.print(f"note: {t['id']}: {note}", markup=False)
         return 0
     for trial in info["list"]:
-        _print_trial(trial)
+        _print_trial(trial, verbose=verbose)
     return 0
 
 
@@ -202,7 +226,7 @@ def _ranges_table(ranges: dict[str, list[float] | None], title: str | None = Non
     return table
 
 
-def _print_trial(trial: dict[str, Any]) -> None:
+def _print_trial(trial: dict[str, Any], *, verbose: bool) -> None:
     meta = trial["meta"]
     console.print(
         f"\n[bold]{escape(trial['id'])}[/bold]: {trial['samples']} samples, "
@@ -223,7 +247,8 @@ def _print_trial(trial: dict[str, Any]) -> None:
         if meta.get(key):
             console.print(f"{key}: {meta[key]}", markup=False)
     for note in source["notes"]:
-        console.print(f"note: {note}", markup=False)
+        if verbose or any(word in note for word in NOTEWORTHY):
+            console.print(f"note: {note}", markup=False)
 
 
 __all__ = ["convert_command", "info_command"]

@@ -10,7 +10,7 @@ import click
 
 from ftlog.cli.common import console, err, progress_bar, read_spec, reader_options
 from ftlog.errors import OptionsError
-from ftlog.vocab import SEGMENT_METHODS, STATUSES
+from ftlog.vocab import MIN_CONFIDENCE, SEGMENT_METHODS, STATUSES
 
 if TYPE_CHECKING:
     from ftlog.gate import Verdicts
@@ -63,9 +63,9 @@ TABLE_LIMIT = 40  # rows printed before the table is cut to the trials with prob
 @click.option(
     "--min-confidence",
     type=click.FloatRange(0, 1),
-    default=0.5,
+    default=MIN_CONFIDENCE,
     show_default=True,
-    help="The confidence under which --check fails a trial.",
+    help="The confidence under which a trial is reported low-confidence, not ok (and --check fails it).",
 )
 @click.option(
     "--baseline",
@@ -134,7 +134,7 @@ def segment_command(
             "no inputs to segment" + (f" ({len(skipped)} files passed over)" if skipped else "")
         )
     keep = dataset_out is not None or rrd_dir is not None
-    settings = Settings(method=method, params=params, keep=keep, align=align)
+    settings = Settings(method=method, params=params, keep=keep, align=align, min_confidence=min_confidence)
     segmenter(method, **params)  # refuse unknown parameters before any worker starts
     progress = progress_bar()
     with progress:
