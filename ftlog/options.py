@@ -85,7 +85,7 @@ READER_OPTIONS: tuple[ReaderOption, ...] = (
         converter=False,
     ),
     _O("column_map", "--map", _MAP_HELP, CSV, "CH=COL,…", kind="many", parse=_pairs("--map")),
-    _O("time_col", "--time-col", "The column that holds time.", CSV, "COL"),
+    _O("time_col", "--time-col", "The column that holds time (SEC+NSEC: seconds, nanoseconds).", CSV, "COL"),
     _O(
         "rate",
         "--rate",

@@ -54,6 +54,8 @@ def warnings_of(trial: Trial) -> list[str]:
             f"WARNING: |{at}| reaches {torque:.4g} N·m: pass --units torque=Nmm (or another) "
             "if it is not in N·m"
         )
+    if n == 1:
+        found.append("WARNING: the trial is a single sample (no duration): does its time column advance?")
     if n >= 2:
         t = np.asarray(trial[TIME], dtype=np.float64)
         span = float(t[-1] - t[0])
