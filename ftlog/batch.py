@@ -7,7 +7,7 @@ import os
 import shutil
 import traceback
 from collections.abc import Callable, Iterable, Mapping
-from concurrent.futures import Executor, Future, ProcessPoolExecutor
+from concurrent.futures import Executor, Future
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -18,6 +18,7 @@ from ftlog.dataset import Dataset
 from ftlog.errors import BugError, FormatError, FtlogError
 from ftlog.inputs import Input, find_inputs, folder_topic, passed_over, read_input
 from ftlog.options import ReadSpec
+from ftlog.pool import process_pool
 
 STAGE_PREFIX = ".stage-"
 
@@ -123,22 +124,22 @@ def convert(
                     on_result(result)
                 continue
             _commit(job, result, dataset.root, existing, made)
+            if result.rows:  # each input's trial files and its index rows go in together
+                dataset.update_index(result.rows)
             report.results.append(result)
             if on_result is not None:
                 on_result(result)
-        _same_topic_per_folder(todo, report, dataset.root, existing, made)
+        _same_topic_per_folder(todo, report, dataset, existing, made)
     finally:
         for job in todo:
             _discard(job.stage)
         if created and not report.rows():  # nothing converted: no empty dataset left behind
             shutil.rmtree(dataset.root, ignore_errors=True)
-    if report.rows() or not created:
-        dataset.update_index(report.rows())
     return report
 
 
 def _same_topic_per_folder(
-    todo: list[Job], report: ConvertReport, root: Path, existing: dict[str, str], made: dict[str, str]
+    todo: list[Job], report: ConvertReport, dataset: Dataset, existing: dict[str, str], made: dict[str, str]
 ) -> None:
     """Re-convert the bags of a folder whose F/T topic differs from the one most of the folder's took."""
     jobs = {str(job.path): job for job in todo}
@@ -161,8 +162,9 @@ def _same_topic_per_folder(
             continue  # the topic is not in this file (or not readable): the file keeps its own choice
         for row in result.rows:
             made.pop(row["id"], None)
-        _commit(redo, again, root, existing, made)
+        _commit(redo, again, dataset.root, existing, made)
         _discard(redo.stage)
+        dataset.update_index(again.rows)
         report.results[result_index] = again
         report.notes.append(
             f"{Path(result.path).name}: F/T topic {topic} taken, as for most files of its folder "
@@ -208,7 +210,7 @@ def _run(todo: list[Job], executor: Executor | None, jobs: int | None) -> Iterab
         yield from (convert_one(job) for job in todo)
         return
     own = executor is None
-    pool = executor or ProcessPoolExecutor(max_workers=min(jobs or os.cpu_count() or 1, len(todo)))
+    pool = executor or process_pool(min(jobs or os.cpu_count() or 1, len(todo)))
     try:
         futures: list[Future[InputResult]] = [pool.submit(convert_one, job) for job in todo]
         for future in futures:  # in input order: deterministic reports

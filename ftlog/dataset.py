@@ -15,6 +15,7 @@ import pyarrow.parquet as pq
 
 from ftlog.errors import DatasetError, SchemaError
 from ftlog.names import safe_name
+from ftlog.recovery import locked, remove_stale, temp_prefix
 from ftlog.schema import POSE, Trial, TrialMeta
 
 META_KEY = b"ftlog"
@@ -51,7 +52,7 @@ def file_name(trial_id: str) -> str:
 
 def write_atomic(table: pa.Table, path: Path) -> None:
     """Write a Parquet file under a temporary name in the same folder, then rename it."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=temp_prefix(path.name), suffix=".tmp", dir=path.parent)
     os.close(fd)
     try:
         pq.write_table(table, tmp, compression="zstd", use_dictionary=False)
@@ -60,6 +61,14 @@ def write_atomic(table: pa.Table, path: Path) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def _is_trial(path: Path) -> bool:
+    """Return True for a Parquet file that carries ftlog's trial metadata."""
+    try:
+        return META_KEY in (pq.read_schema(path).metadata or {})
+    except (pa.ArrowInvalid, OSError):
+        return False
 
 
 def trial_table(trial: Trial) -> pa.Table:
@@ -153,13 +162,42 @@ class Dataset:
             raise DatasetError(f"{path} exists and is a file; the output must be a folder")
         if path.is_dir() and not (path / INDEX).exists():
             strangers = [p.name for p in path.iterdir() if not p.name.startswith(".")]
-            if strangers:
+            foreign = [name for name in strangers if not (name.endswith(SUFFIX) and _is_trial(path / name))]
+            if foreign:
                 raise DatasetError(
-                    f"{path} exists and is not an ftlog dataset (it holds {strangers[0]!r}); "
+                    f"{path} exists and is not an ftlog dataset (it holds {foreign[0]!r}); "
                     "choose a new or empty folder"
                 )
-        path.mkdir(parents=True, exist_ok=True)
-        return cls(path)
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise DatasetError(f"{path}: cannot make the dataset folder ({exc.strerror})") from None
+        if not os.access(path, os.W_OK | os.X_OK):
+            raise DatasetError(f"{path}: the dataset folder is not writable")
+        dataset = cls(path)
+        dataset.recover()  # what an interrupted run left: its scratch entries, its unindexed trials
+        return dataset
+
+    def recover(self) -> list[str]:
+        """Clean what crashed writers left and index the trial files they left out; return what changed."""
+        if not self.root.is_dir() or not os.access(self.root, os.W_OK):
+            return []
+        with locked(self.root):
+            changed = [f"removed {name}" for name in remove_stale(self.root)]
+            listed = {str(f) for f in self.index().column("file").to_pylist()}
+            orphans = [
+                p for p in sorted(self.root.glob(f"*{SUFFIX}")) if p.name != INDEX and p.name not in listed
+            ]
+            rows = []
+            for path in orphans:
+                try:
+                    rows.append(index_row(read_trial(path), path.name))
+                except DatasetError:
+                    continue  # not a trial of ours: left as it is
+            if rows:
+                self._merge(rows)
+                changed += [f"indexed {row['file']}" for row in rows]
+        return changed
 
     @classmethod
     def is_dataset(cls, root: Path | str) -> bool:
@@ -173,7 +211,15 @@ class Dataset:
             if not self.root.is_dir():
                 raise DatasetError(f"{self.root}: no such dataset folder")
             return INDEX_SCHEMA.empty_table()
-        return _open(path, lambda p: pq.ParquetFile(p).read())
+        table = _open(path, lambda p: pq.ParquetFile(p).read())
+        missing = [name for name in ("id", "file") if name not in table.column_names]
+        if missing:
+            raise DatasetError(f"{path}: not an ftlog index (no {', '.join(missing)} column)")
+        ids = table.column("id").to_pylist()
+        if len(set(ids)) != len(ids):
+            twice = sorted({i for i in ids if ids.count(i) > 1})
+            raise DatasetError(f"{path}: the index lists trial {twice[0]!r} more than once; it is damaged")
+        return table
 
     def ids(self) -> list[str]:
         """Return the trial ids in index order."""
@@ -189,15 +235,28 @@ class Dataset:
         return self.root / file
 
     def __iter__(self) -> Iterator[Trial]:
-        for file in self.index().column("file").to_pylist():
-            yield read_trial(self.file_path(str(file)))
+        index = self.index()
+        for trial_id, file in zip(
+            index.column("id").to_pylist(), index.column("file").to_pylist(), strict=True
+        ):
+            yield self._read(str(trial_id), str(file))
+
+    def _read(self, trial_id: str, file: str) -> Trial:
+        """Read the trial an index row names, refusing a file that holds another trial."""
+        trial = read_trial(self.file_path(file))
+        if trial.meta.id != trial_id:
+            raise DatasetError(
+                f"{self.root}: the index says {file!r} holds trial {trial_id!r}, but it holds "
+                f"{trial.meta.id!r}; run ftlog info on the folder to rebuild its index"
+            )
+        return trial
 
     def __getitem__(self, trial_id: str) -> Trial:
         index = self.index()
         ids = index.column("id").to_pylist()
         if trial_id not in ids:
             raise DatasetError(f"{self.root}: no trial {trial_id!r}")
-        return read_trial(self.file_path(str(index.column("file")[ids.index(trial_id)])))
+        return self._read(trial_id, str(index.column("file")[ids.index(trial_id)]))
 
     def write(self, trials: Iterable[Trial]) -> list[dict[str, Any]]:
         """Write trials (replacing those with the same id) and update the index."""
@@ -212,7 +271,12 @@ class Dataset:
         return index_row(trial, name)
 
     def update_index(self, rows: Sequence[dict[str, Any]]) -> None:
-        """Merge rows into index.parquet (same id replaces), atomically."""
+        """Merge rows into index.parquet (same id replaces), atomically, under the commit lock."""
+        with locked(self.root):
+            self._merge(rows)
+
+    def _merge(self, rows: Sequence[dict[str, Any]]) -> None:
+        """Merge rows into the index as it is now (the caller holds the lock)."""
         old = self.index().to_pylist()
         new_ids = {row["id"] for row in rows}
         merged = [row for row in old if row["id"] not in new_ids] + list(rows)
@@ -227,10 +291,11 @@ class Dataset:
 
     def reindex(self) -> int:
         """Rebuild index.parquet from the trial files' footers; return the number of trials."""
-        rows = []
-        for path in sorted(self.root.glob(f"*{SUFFIX}")):
-            if path.name == INDEX:
-                continue
-            rows.append(index_row(read_trial(path), path.name))
-        write_atomic(pa.Table.from_pylist(rows, schema=INDEX_SCHEMA), self.root / INDEX)
+        with locked(self.root):
+            rows = []
+            for path in sorted(self.root.glob(f"*{SUFFIX}")):
+                if path.name == INDEX:
+                    continue
+                rows.append(index_row(read_trial(path), path.name))
+            write_atomic(pa.Table.from_pylist(rows, schema=INDEX_SCHEMA), self.root / INDEX)
         return len(rows)

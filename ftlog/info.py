@@ -104,7 +104,9 @@ def describe(path: Path | str, spec: ReadSpec | None = None) -> dict[str, Any]:
     """Describe a dataset folder (from its index), or any input ftlog reads (converted in memory)."""
     path = Path(path)
     if Dataset.is_dataset(path):
-        return describe_dataset(Dataset(path))
+        dataset = Dataset(path)
+        dataset.recover()  # what an interrupted or crashed writer left is cleaned before it is described
+        return describe_dataset(dataset)
     trials = read_all([path], spec)
     return {
         "kind": "file" if path.is_file() else "inputs",

@@ -36,6 +36,7 @@ from ftlog.entities import (
     WRENCH_ARROW,
 )
 from ftlog.errors import OptionsError
+from ftlog.recovery import scratch_prefix, temp_prefix
 from ftlog.schema import PHASE, PHASES, POSE, STAMP, TIME, Offset, Trial
 from ftlog.sim.scene import SceneParams, peg_outline, wall_boxes
 from ftlog.viewer import rerun_binary
@@ -256,7 +257,7 @@ def recording_file(path: Path | str, recording_id: str, blueprint: Any) -> Itera
     if path.suffix != ".rrd":
         raise OptionsError(f"{path}: a Rerun recording must end in .rrd")
     rec = rr.RecordingStream(APPLICATION, recording_id=recording_id)
-    tmp = path.with_name(f".{path.name}.tmp")
+    tmp = path.with_name(f"{temp_prefix(path.name)}part.tmp")
     rec.save(tmp, default_blueprint=blueprint)
     try:
         yield rec
@@ -293,7 +294,7 @@ def save_rrds(trials: Sequence[Trial], path: Path | str, *, blueprint: str = "tr
         return save_rrd(trials[0], path, blueprint=blueprint)
     if path.suffix != ".rrd":
         raise OptionsError(f"{path}: a Rerun recording must end in .rrd")
-    with tempfile.TemporaryDirectory(prefix=".ftlog-rrd-", dir=path.parent) as folder:
+    with tempfile.TemporaryDirectory(prefix=scratch_prefix("rrd"), dir=path.parent) as folder:
         parts = [
             save_rrd(t, Path(folder) / f"{i:05d}.rrd", blueprint=blueprint) for i, t in enumerate(trials)
         ]

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import traceback
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -12,6 +11,7 @@ from typing import Any
 from ftlog.errors import FtlogError
 from ftlog.inputs import Input, find_inputs, read_input
 from ftlog.options import ReadSpec
+from ftlog.pool import process_pool
 from ftlog.schema import Trial
 from ftlog.segment import align, apply, segmenter
 from ftlog.vocab import LOW_CONFIDENCE, MIN_CONFIDENCE, OK
@@ -97,7 +97,7 @@ def run(
             yield result
         return
     chunk = max(1, len(work) // (8 * (jobs or 1)))
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
+    with process_pool(jobs or 1) as pool:
         for result in pool.map(_one, work, chunksize=chunk):
             if on_done:
                 on_done(result)

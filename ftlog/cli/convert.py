@@ -58,7 +58,9 @@ def convert_command(
         from ftlog.atomic import writable_file  # noqa: PLC0415
 
         writable_file(out)
-        with tempfile.TemporaryDirectory(prefix=".ftlog-convert-", dir=out.parent) as scratch:
+        from ftlog.recovery import scratch_prefix  # noqa: PLC0415
+
+        with tempfile.TemporaryDirectory(prefix=scratch_prefix("convert"), dir=out.parent) as scratch:
             report = _convert(inputs, Path(scratch) / "dataset", spec, jobs)
             _print_report(report, verbose=verbose, target=out)
             if report.rows():

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from concurrent.futures import Executor, as_completed
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from ftlog.dataset import SUFFIX, Dataset, file_name
+from ftlog.pool import process_pool
 from ftlog.sim.protocol import Protocol, simulate, trial_name
 from ftlog.sim.scene import SHAPES, SceneParams
 
@@ -97,9 +98,7 @@ def run_grid(
     scene = scene or SceneParams()
     protocol = protocol or Protocol()
     own = executor is None and len(todo) > 1 and jobs != 1
-    pool = executor or (
-        ProcessPoolExecutor(max_workers=min(jobs or os.cpu_count() or 1, len(todo))) if own else None
-    )
+    pool = executor or (process_pool(min(jobs or os.cpu_count() or 1, len(todo))) if own else None)
     try:
         if pool is None:
             for point in todo:

@@ -1,0 +1,114 @@
+"""Datasets that never lose a trial: eight converts at once, kill -9 at random points, then re-runs."""
+
+from __future__ import annotations
+
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pyarrow.parquet as pq
+import pytest
+
+import ftlog
+from ftlog.dataset import INDEX
+
+pytestmark = pytest.mark.slow  # whole processes, killed and raced: run by make test and .ci/run
+
+HEADER = "t,Fx,Fy,Fz,Mx,My,Mz\n"
+
+
+def _inputs(folder: Path, n: int, rows: int = 400) -> list[Path]:
+    folder.mkdir(parents=True)
+    paths = []
+    for k in range(n):
+        path = folder / f"{folder.name}-{k:03d}.csv"
+        path.write_text(HEADER + "".join(f"{i / 100},{k},{i},-30,0,0,0\n" for i in range(rows)))
+        paths.append(path)
+    return paths
+
+
+def _ftlog(*args: str | Path) -> list[str]:
+    return [sys.executable, "-m", "ftlog", *map(str, args)]
+
+
+def _check(dataset: Path) -> set[str]:
+    """Return the ids of a dataset after checking that every index row reads back as its trial."""
+    ds = ftlog.Dataset(dataset)
+    ids = ds.ids()
+    assert len(ids) == len(set(ids))
+    for trial in ds:  # each row's file holds its own trial
+        assert trial.meta.id in ids
+    return set(ids)
+
+
+def _wait_for_group_to_end(pgid: int, timeout: float = 10.0) -> None:
+    """Wait until no process of the group is left (the killed convert's workers end with it)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            os.killpg(pgid, 0)
+        except ProcessLookupError:
+            return
+        time.sleep(0.05)
+    os.killpg(pgid, signal.SIGKILL)
+    pytest.fail("pool workers outlived the killed convert")
+
+
+def test_eight_converts_into_one_dataset_lose_nothing(tmp_path: Path) -> None:
+    out = tmp_path / "ds"
+    folders = [tmp_path / f"lab{k}" for k in range(8)]
+    expected = {p.stem for f in folders for p in _inputs(f, 4)}
+    runs = [subprocess.Popen(_ftlog("convert", f, "-o", out, "-j", "1"), stdout=subprocess.DEVNULL,
+                             stderr=subprocess.PIPE) for f in folders]  # fmt: skip
+    for run in runs:
+        _, err = run.communicate(timeout=300)
+        assert run.returncode == 0, err.decode()
+    assert _check(out) == expected
+    assert pq.read_table(out / INDEX).num_rows == len(expected)
+    assert not [p.name for p in out.iterdir() if p.name.startswith(".")]  # no scratch left
+
+
+def test_kill_9_at_random_points_then_every_rerun_succeeds(tmp_path: Path) -> None:
+    out = tmp_path / "ds"
+    inputs = _inputs(tmp_path / "lab", 150)
+    rng = random.Random(13)  # noqa: S311 - seeded kill times, not secrets
+    kills = 0
+    for _ in range(12):
+        command = _ftlog("convert", tmp_path / "lab", "-o", out, "-j", "2")
+        run = subprocess.Popen(
+            command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+        )
+        time.sleep(rng.uniform(0.4, 1.8))
+        if run.poll() is None:
+            os.kill(run.pid, signal.SIGKILL)  # the convert alone: its pool workers must die with it
+            kills += 1
+        run.wait(timeout=60)
+        _wait_for_group_to_end(run.pid)
+        if out.exists():
+            info = subprocess.run(
+                _ftlog("info", out), capture_output=True, text=True, check=False, timeout=120
+            )
+            assert info.returncode == 0, info.stderr  # the interrupted dataset opens (and is repaired)
+            _check(out)
+    assert kills >= 10
+    final = subprocess.run(_ftlog("convert", tmp_path / "lab", "-o", out), capture_output=True, text=True,
+                           check=False, timeout=300)  # fmt: skip
+    assert final.returncode == 0, final.stderr
+    assert _check(out) == {p.stem for p in inputs}
+    assert not [p.name for p in out.iterdir() if p.name.startswith(".")]
+
+
+def test_an_interrupted_dataset_is_repaired_not_refused(tmp_path: Path) -> None:
+    out = tmp_path / "ds"
+    ftlog.convert(_inputs(tmp_path / "lab", 3), out)
+    (out / INDEX).unlink()  # a crash after the trial files were moved in, before any index
+    (out / ".stage-999999-0").mkdir()  # and a stage folder of a process long gone
+    (out / ".index.parquet.999999.abc.tmp").write_bytes(b"half")
+    again = ftlog.convert(_inputs(tmp_path / "more", 1), out)
+    assert again.ok
+    assert len(_check(out)) == 4
+    assert not [p.name for p in out.iterdir() if p.name.startswith(".")]
