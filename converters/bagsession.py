@@ -81,6 +81,7 @@ class Session:
         unused = describe_topics(sorted(self.connections, key=lambda c: c.topic), used)
         if unused:
             notes.append(f"topics not read: {unused}")
+        notes += self.recording.integrity_notes()
         parts = TrialParts(
             self.path, self.format, wrench_read.read, pose_read, self.connections, frame, notes
         )

@@ -5,17 +5,18 @@ from __future__ import annotations
 import json
 import mmap
 import struct
+import zlib
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from lz4.frame import decompress as lz4_decompress  # type: ignore[import-untyped]
 from mcap.reader import make_reader
 from rosbags.typesys import Stores
 from rosbags.typesys.msg import normalize_msgtype
 
 from .bagstreams import Connection
+from .inflate import inflate
 from .msglayout import Leaf, Messages, flat_leaves, gather, leaves
 from .ros1bulk import BulkUnavailable
 from .typebook import TypeBook
@@ -73,6 +74,8 @@ class _File:
             self._map.close()
             raise BulkUnavailable("the MCAP file has no summary with chunk indexes")
         self.summary = summary
+        self.checked = 0  # chunks whose CRC was checked
+        self.unchecked = 0  # chunks that carry none
 
     def close(self) -> None:
         self._map.close()
@@ -92,16 +95,17 @@ class _File:
             msg = f"the chunk at offset {pos} runs past the end of the file"
             raise ValueError(msg)
         data = self._map[start : start + length]
-        if compression == "":
-            return data
-        if compression == "zstd":
-            import zstandard  # noqa: PLC0415 - only files that need it pay for the import
-
-            return zstandard.ZstdDecompressor().decompress(data, max_output_size=index.uncompressed_size)
-        if compression == "lz4":
-            return bytes(lz4_decompress(data))
-        msg = f"the chunk at offset {pos} has unknown compression {compression!r}"
-        raise ValueError(msg)
+        (crc,) = struct.unpack_from("<I", self._map, body - 4)
+        (declared,) = struct.unpack_from("<Q", self._map, body - 12)
+        chunk = inflate(compression, data, declared, f"the chunk at offset {pos}")
+        if crc:
+            self.checked += 1
+            if zlib.crc32(chunk) != crc:
+                msg = f"the chunk at offset {pos} fails its CRC check (its bytes are damaged)"
+                raise ValueError(msg)
+        else:
+            self.unchecked += 1
+        return chunk
 
     def index(self, offset: int) -> tuple[int, Array]:
         """Return (channel id, entries) of the message index record at `offset`."""
@@ -207,6 +211,17 @@ class McapBulkRecording:
                     except ValueError as exc:
                         self._unreadable[key] = f"first message is not JSON ({exc})"
                     return
+
+    def integrity_notes(self) -> list[str]:
+        """Say when the chunks read carry no CRC, so that damage to their bytes goes unseen."""
+        unchecked = sum(f.unchecked for f in self.files)
+        if unchecked and not sum(f.checked for f in self.files):
+            return [
+                f"the MCAP file carries no chunk CRCs ({unchecked} chunks read): damaged bytes cannot be told"
+            ]
+        if unchecked:
+            return [f"{unchecked} chunks carry no CRC; the others passed their CRC check"]
+        return []
 
     @property
     def unreadable(self) -> dict[str, str]:

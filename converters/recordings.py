@@ -66,6 +66,10 @@ class Recording(Protocol):
         """Release the file."""
         ...
 
+    def integrity_notes(self) -> list[str]:
+        """Return what the reading found about the file's own checks (indexes, CRCs), as notes."""
+        ...
+
 
 class _OneEncoding:
     """What the recordings whose messages share one encoding have in common: a type book per file."""
@@ -85,6 +89,10 @@ class _OneEncoding:
     def leaves(self, msgtype: str) -> tuple[list[Leaf], bool]:
         """Return the fields of a message type and whether its shape is fixed (KeyError: unknown)."""
         return leaves(self.fielddefs_of(msgtype), msgtype)
+
+    def integrity_notes(self) -> list[str]:
+        """Return what the reading found about the file's own checks (none to report by default)."""
+        return []
 
     def deserializer(self, msgtype: str) -> Callable[[bytes], Any]:
         """Return a function that decodes one raw message of `msgtype` with its own definitions."""
@@ -183,6 +191,22 @@ class Ros1BulkRecording(_OneEncoding):
 
     def _ids(self, topic: str, msgtype: str) -> set[int]:
         return {c.id for c in self.bag.connections.values() if c.topic == topic and c.msgtype == msgtype}
+
+    def integrity_notes(self) -> list[str]:
+        """Say where a chunk's chunk-info record disagrees with the index the chunk itself carries."""
+        off: dict[str, int] = {}
+        for _, listed, held in self.bag.mismatches:
+            for conn in set(listed) | set(held):
+                topic = (
+                    self.bag.connections[conn].topic if conn in self.bag.connections else f"connection {conn}"
+                )
+                off[topic] = off.get(topic, 0) + held.get(conn, 0) - listed.get(conn, 0)
+        return [
+            f"WARNING: the chunk infos of the bag list {abs(n)} {'fewer' if n > 0 else 'more'} messages on "
+            f"{topic} than its chunks' own indexes hold (a damaged index): the chunks' indexes were read"
+            for topic, n in off.items()
+            if n
+        ]
 
     def messages(self, topic: str, msgtype: str) -> Messages:
         """Return the raw messages of one topic and type in log-time order."""

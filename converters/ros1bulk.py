@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import bz2
 import mmap
 import struct
 from dataclasses import dataclass
@@ -10,10 +9,10 @@ from pathlib import Path
 from typing import Any, Self
 
 import numpy as np
-from lz4.frame import decompress as lz4_decompress  # type: ignore[import-untyped]
 from rosbags.typesys import Stores
 from rosbags.typesys.msg import normalize_msgtype
 
+from .inflate import inflate
 from .msglayout import Messages, gather
 from .typebook import TypeBook
 
@@ -80,12 +79,17 @@ class Bag1:
                 conn, fields["topic"].decode(), msgtype, info.get("message_definition", b"").decode()
             )
         self.chunks: list[tuple[int, dict[int, int]]] = []
+        self.mismatches: list[tuple[int, dict[int, int], dict[int, int]]] = []  # chunk, listed, held
         for _ in range(chunk_count):
             fields, data, pos = self._record(pos)
             if fields.get("op") != bytes([OP_CHUNK_INFO]):
                 raise BulkUnavailable("unexpected record among the chunk infos")
-            counts = dict(struct.iter_unpack("<II", data))
-            self.chunks.append((struct.unpack("<Q", fields["chunk_pos"])[0], counts))
+            listed = dict(struct.iter_unpack("<II", data))
+            chunk_pos = struct.unpack("<Q", fields["chunk_pos"])[0]
+            counts = self._index_counts(chunk_pos)  # what the chunk's own index holds, not its chunk info
+            if counts != listed:
+                self.mismatches.append((chunk_pos, listed, counts))
+            self.chunks.append((chunk_pos, counts))
         self.types = TypeBook(Stores.ROS1_NOETIC)  # each connection's own definitions
         for connection in self.connections.values():
             self.types.add(connection.msgtype, connection.msgdef)
@@ -115,6 +119,33 @@ class Bag1:
             start + data_len,
         )  # a copy: no view outlives the map
 
+    def _header(self, pos: int) -> tuple[dict[str, bytes], int]:
+        """Return (header fields, next position) of the record at `pos`, skipping its data."""
+        (header_len,) = struct.unpack_from("<I", self._map, pos)
+        header = _fields(self._map[pos + 4 : pos + 4 + header_len])
+        (data_len,) = struct.unpack_from("<I", self._map, pos + 4 + header_len)
+        end = pos + 8 + header_len + data_len
+        if end > len(self._map):
+            msg = f"record at offset {pos} runs past the end of the file"
+            raise ValueError(msg)
+        return header, end
+
+    def _index_counts(self, chunk_pos: int) -> dict[int, int]:
+        """Return messages per connection of a chunk, from the index data records that follow it."""
+        fields, pos = self._header(chunk_pos)
+        if fields.get("op") != bytes([OP_CHUNK]):
+            msg = f"no chunk record at offset {chunk_pos}"
+            raise ValueError(msg)
+        counts: dict[int, int] = {}
+        while pos < len(self._map):
+            fields, after = self._header(pos)
+            if fields.get("op") != bytes([OP_INDEX_DATA]):
+                break
+            conn = struct.unpack("<I", fields["conn"])[0]
+            counts[conn] = counts.get(conn, 0) + struct.unpack("<I", fields["count"])[0]
+            pos = after
+        return counts
+
     def messages(self, ids: set[int]) -> Messages:
         """Return the raw messages of connections `ids` in log-time order."""
         parts = [self.messages_of_chunk(pos, counts, ids) for pos, counts in self.chunks if ids & set(counts)]
@@ -126,12 +157,15 @@ class Bag1:
         if fields.get("op") != bytes([OP_CHUNK]):
             msg = f"no chunk record at offset {chunk_pos}"
             raise ValueError(msg)
-        chunk = self._decompress(fields.get("compression", b"none").decode(), data, chunk_pos)
+        declared = struct.unpack("<I", fields["size"])[0] if "size" in fields else len(data)
+        chunk = inflate(
+            fields.get("compression", b"none").decode(), data, declared, f"the chunk at offset {chunk_pos}"
+        )
         buffer = np.frombuffer(chunk, dtype=np.uint8)
         starts: list[Array] = []
         lengths: list[Array] = []
         times: list[Array] = []
-        for _ in counts:  # one index data record per connection in the chunk
+        for _ in counts:  # one index data record per connection the chunk's index holds
             index_fields, index, pos = self._record(pos)
             if index_fields.get("op") != bytes([OP_INDEX_DATA]):
                 msg = f"no index data record after the chunk at offset {chunk_pos}"
@@ -149,17 +183,6 @@ class Bag1:
         start, length = np.concatenate(starts), np.concatenate(lengths)
         offsets = np.concatenate([[0], np.cumsum(length)[:-1]]).astype(np.int64)
         return Messages(gather(buffer, start, length), offsets, length, np.concatenate(times))
-
-    @staticmethod
-    def _decompress(compression: str, data: bytes, pos: int) -> bytes:
-        if compression == "none":
-            return data
-        if compression == "bz2":
-            return bz2.decompress(data)
-        if compression == "lz4":
-            return bytes(lz4_decompress(data))
-        msg = f"chunk at offset {pos} has unknown compression {compression!r}"
-        raise ValueError(msg)
 
 
 def _u32(buffer: Array, at: Array) -> Array:

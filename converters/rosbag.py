@@ -30,6 +30,7 @@ from .ros1bulk import BulkUnavailable
 from .typebook import one_line
 
 ROSBAG1_MAGIC = b"#ROSBAG V2.0"
+MAX_METADATA = 16 << 20  # bytes of a metadata.yaml: a bag of 10^4 topics needs a few MB
 # What damaged bytes raise on the way through the readers: anything else is a bug of ftlog's.
 DAMAGE: tuple[type[BaseException], ...] = (
     struct.error, EOFError, ValueError, OSError, RuntimeError, sqlite3.DatabaseError, yaml.YAMLError,
@@ -183,13 +184,25 @@ class McapConverter(_RosbagsConverter):
 
 def _bag2_info(path: Path) -> dict[str, Any]:
     """Return the rosbag2_bagfile_information mapping of a ROS 2 bag's metadata.yaml."""
+    metadata = path / "metadata.yaml"
     try:
-        data = yaml.safe_load((path / "metadata.yaml").read_text())
+        if metadata.stat().st_size > MAX_METADATA:
+            raise FormatError(
+                f"{metadata}: {metadata.stat().st_size:,} bytes, past the {MAX_METADATA:,} of any bag's"
+            )
+        text = metadata.read_text(errors="replace")
+        if any(isinstance(event, yaml.AliasEvent) for event in yaml.parse(text)):
+            raise FormatError(f"{metadata}: YAML aliases (*name) are refused: a bag's metadata has none")
+        data = yaml.safe_load(text)
     except (OSError, yaml.YAMLError) as exc:
-        raise FormatError(f"{path}: unreadable metadata.yaml ({exc})") from exc
+        raise FormatError(f"{path}: unreadable metadata.yaml ({one_line(exc)})") from exc
     info = data.get("rosbag2_bagfile_information") if isinstance(data, dict) else None
     if not isinstance(info, dict):
         raise FormatError(f"{path}: metadata.yaml has no rosbag2_bagfile_information")
+    for name in info.get("relative_file_paths") or []:
+        inside = (path / str(name)).resolve().is_relative_to(path.resolve())
+        if not isinstance(name, str) or Path(name).is_absolute() or ".." in Path(name).parts or not inside:
+            raise FormatError(f"{path}: metadata.yaml names the storage file {name!r} outside the bag folder")
     return info
 
 
