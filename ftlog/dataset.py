@@ -212,6 +212,12 @@ class Dataset:
                 raise DatasetError(f"{self.root}: no such dataset folder")
             return INDEX_SCHEMA.empty_table()
         table = _open(path, lambda p: pq.ParquetFile(p).read())
+        try:
+            table.validate(full=True)  # invalid UTF-8 and the like, found here rather than later
+        except pa.ArrowInvalid as exc:
+            raise DatasetError(
+                f"{path}: a damaged index ({exc}); rebuild it with Dataset.reindex()"
+            ) from None
         missing = [name for name in ("id", "file") if name not in table.column_names]
         if missing:
             raise DatasetError(f"{path}: not an ftlog index (no {', '.join(missing)} column)")

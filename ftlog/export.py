@@ -32,7 +32,12 @@ def export(trials: Sequence[Trial], out: Path | str, fmt: str) -> list[Path]:
     out = Path(out)
     if fmt not in FORMATS:
         raise OptionsError(f"unknown export format {fmt!r}; known: {', '.join(FORMATS)}")
-    out.mkdir(parents=True, exist_ok=True)
+    if out.exists() and not out.is_dir():
+        raise OptionsError(f"{out} is a file, not a folder: give the folder to export into")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OptionsError(f"{out}: cannot make the folder ({exc.strerror})") from None
     written = []
     names = NameBook()
     for trial in trials:

@@ -8,9 +8,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ftlog.dataset import Dataset
+from ftlog.errors import DatasetError
 from ftlog.inputs import read_all
 from ftlog.options import ReadSpec
 from ftlog.schema import POSE, STAMP, WRENCH, Trial
@@ -43,7 +45,10 @@ def footer_ranges(paths: list[Path]) -> dict[str, list[float] | None]:
     """Return min and max of every F/T and pose channel over trial files, from their footers."""
     spans: dict[str, list[float]] = {}
     for path in paths:
-        metadata = pq.ParquetFile(path).metadata
+        try:
+            metadata = pq.ParquetFile(path).metadata
+        except (OSError, pa.ArrowInvalid) as exc:
+            raise DatasetError(f"{path}: a trial file of the dataset is missing or damaged ({exc})") from None
         names = metadata.schema.names
         for group in range(metadata.num_row_groups):
             for name in (*WRENCH, *POSE):
@@ -65,7 +70,12 @@ def describe_dataset(dataset: Dataset) -> dict[str, Any]:
     rows = dataset.index().to_pylist()
     trials = []
     for row in rows:
-        meta = json.loads(row["meta"])
+        try:
+            meta = json.loads(row["meta"])
+        except (TypeError, ValueError):
+            raise DatasetError(
+                f"{dataset.root}: the index row of {row['id']!r} holds damaged metadata"
+            ) from None
         trials.append(
             {
                 "id": row["id"],
@@ -95,7 +105,7 @@ def describe_dataset(dataset: Dataset) -> dict[str, Any]:
             for k, v in sorted(Counter(r["shape_sides"] for r in rows).items(), key=lambda kv: kv[0] or 1e9)
         },
         "formats": dict(Counter(str(r["source_format"]) for r in rows)),
-        "ranges": footer_ranges([dataset.root / str(r["file"]) for r in rows]),
+        "ranges": footer_ranges([dataset.file_path(str(r["file"])) for r in rows]),
         "list": trials,
     }
 
@@ -105,8 +115,10 @@ def describe(path: Path | str, spec: ReadSpec | None = None) -> dict[str, Any]:
     path = Path(path)
     if Dataset.is_dataset(path):
         dataset = Dataset(path)
-        dataset.recover()  # what an interrupted or crashed writer left is cleaned before it is described
-        return describe_dataset(dataset)
+        repaired = dataset.recover()  # what an interrupted or crashed writer left, cleaned first
+        described = describe_dataset(dataset)
+        described["repaired"] = repaired
+        return described
     trials = read_all([path], spec)
     return {
         "kind": "file" if path.is_file() else "inputs",

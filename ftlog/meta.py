@@ -63,6 +63,12 @@ def parse_values(values: Mapping[str, Any]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for key, raw in values.items():
         out[key] = _typed(key, raw)
+        try:
+            json.dumps(out[key], allow_nan=False)
+        except (TypeError, ValueError):
+            raise OptionsError(
+                f"metadata {key}={raw!r}: not a value a dataset can store (NaN, infinity or an object)"
+            ) from None
     return out
 
 

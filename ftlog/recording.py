@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 import rerun as rr
 
+from ftlog.atomic import writable_file
 from ftlog.entities import (
     APPLICATION,
     ARROW_SCALE,
@@ -253,7 +254,7 @@ def log_trial(
 @contextmanager
 def recording_file(path: Path | str, recording_id: str, blueprint: Any) -> Iterator[rr.RecordingStream]:  # noqa: ANN401
     """Yield a recording that streams to a temporary sibling of `path`, renamed to it when done."""
-    path = Path(path)
+    path = writable_file(Path(path))
     if path.suffix != ".rrd":
         raise OptionsError(f"{path}: a Rerun recording must end in .rrd")
     rec = rr.RecordingStream(APPLICATION, recording_id=recording_id)

@@ -15,7 +15,7 @@ import click
 
 from ftlog import __version__
 from ftlog.cli import convert, learn, segment, tools, view
-from ftlog.cli.common import err, state
+from ftlog.cli.common import err, say, state
 from ftlog.errors import FtlogError
 
 
@@ -62,7 +62,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except FtlogError as exc:
         if state["debug"]:
             traceback.print_exc()
-        err.print(f"ftlog: error: {exc}", markup=False)
+        say(f"ftlog: error: {exc}")
         return exc.exit_code
     return code if isinstance(code, int) else 0
 

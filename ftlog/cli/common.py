@@ -24,6 +24,24 @@ console = Console(highlight=False, soft_wrap=True, width=_WIDTH)
 err = Console(stderr=True, highlight=False, soft_wrap=True, width=_WIDTH)
 
 
+def safe_text(text: object) -> str:
+    """Return text fit for a terminal: control and escape bytes, and undecodable file-name bytes, escaped."""
+    out = []
+    for char in str(text):
+        if 0xDC80 <= ord(char) <= 0xDCFF:  # a file-name byte that is no UTF-8 (surrogateescape)
+            out.append(f"\\x{ord(char) - 0xDC00:02x}")
+        elif char in "\n\t" or char.isprintable():
+            out.append(char)
+        else:
+            out.append(repr(char)[1:-1])
+    return "".join(out)
+
+
+def say(message: object) -> None:
+    """Print one line on stderr, made safe for the terminal."""
+    err.print(safe_text(message), markup=False, highlight=False)
+
+
 def _click_option(option: ReaderOption) -> Callable[[F], F]:
     """Return the click option of one reader option's declaration."""
     kinds: dict[str, dict[str, Any]] = {
@@ -67,4 +85,4 @@ def progress_bar() -> Progress:
     return Progress(*columns, console=err, transient=True, disable=not err.is_terminal)
 
 
-__all__ = ["console", "err", "progress_bar", "read_spec", "reader_options", "state"]
+__all__ = ["console", "err", "progress_bar", "read_spec", "reader_options", "safe_text", "say", "state"]

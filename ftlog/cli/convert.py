@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 import click
 from rich.markup import escape
 
-from ftlog.cli.common import console, err, progress_bar, read_spec, reader_options, state
+from ftlog.cli.common import console, err, progress_bar, read_spec, reader_options, safe_text, say, state
 
 if TYPE_CHECKING:
     from rich.table import Table
@@ -117,7 +117,7 @@ def _print_report(report: ConvertReport, *, verbose: bool, target: Path | None =
     duration = 0.0
     for result in report.results:
         if not result.ok:
-            table.add_row(result.path, "-", "-", "-", "[red]failed[/red]")
+            table.add_row(safe_text(result.path), "-", "-", "-", "[red]failed[/red]")
             continue
         metas = [json.loads(row["meta"]) for row in result.rows]
         dropped: dict[str, int] = {}
@@ -129,7 +129,7 @@ def _print_report(report: ConvertReport, *, verbose: bool, target: Path | None =
         samples += n
         duration += d
         table.add_row(
-            result.path,
+            safe_text(result.path),
             str(len(result.rows)),
             str(n),
             f"{d:.2f}",
@@ -137,7 +137,7 @@ def _print_report(report: ConvertReport, *, verbose: bool, target: Path | None =
         )
         for note in dict.fromkeys(n for meta in metas for n in meta["source"]["notes"]):
             if verbose or any(word in note for word in NOTEWORTHY):
-                err.print(f"note: {Path(result.path).name}: {note}", markup=False)
+                say(f"note: {Path(result.path).name}: {note}")
     err.file.flush()
     console.print(table)
     trials = len(report.rows())
@@ -147,7 +147,7 @@ def _print_report(report: ConvertReport, *, verbose: bool, target: Path | None =
         f"{len(report.failed)} of {len(report.results)} inputs failed"
     )
     for note in report.notes:
-        err.print(f"note: {note}", markup=False)
+        say(f"note: {note}")
     if report.skipped:
         shown = report.skipped if verbose else report.skipped[:SKIPPED_SHOWN]
         more = (
@@ -159,11 +159,11 @@ def _print_report(report: ConvertReport, *, verbose: bool, target: Path | None =
             markup=False,
         )
         for entry in shown:
-            err.print(f"note:   {entry}", markup=False)
+            say(f"note:   {entry}")
     for result in report.failed:
         if state["debug"] and result.detail:
             err.print(result.detail, markup=False)
-        err.print(f"ftlog: error: {result.error}", markup=False)
+        say(f"ftlog: error: {result.error}")
 
 
 @click.command("info")
@@ -178,6 +178,8 @@ def info_command(path: Path, as_json: bool, verbose: bool, **kwargs: Any) -> int
     from ftlog.info import describe  # noqa: PLC0415
 
     info = describe(path, read_spec(kwargs))
+    for change in info.get("repaired", []):
+        say(f"note: repaired: {change}")
     if as_json:
         console.print_json(json.dumps(info, default=str))
         return 0

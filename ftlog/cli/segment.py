@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Any
 
 import click
 
-from ftlog.cli.common import console, err, progress_bar, read_spec, reader_options
+from ftlog.cli.common import console, err, progress_bar, read_spec, reader_options, say
 from ftlog.errors import OptionsError
 from ftlog.vocab import MIN_CONFIDENCE, SEGMENT_METHODS, STATUSES
 
@@ -145,7 +145,7 @@ def segment_command(
     rows = [row for r in results for row in r.rows]
     failed = [r for r in results if r.error]
     for r in failed:
-        err.print(f"ftlog: error: {str(r.error).splitlines()[0]}", markup=False)
+        say(f"ftlog: error: {str(r.error).splitlines()[0]}")
     verdicts = judge(rows, checks=do_check, min_confidence=min_confidence, baseline=base, tolerance=tol)
     if table is not None:
         write_table(rows, table)

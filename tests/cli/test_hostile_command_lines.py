@@ -1,0 +1,124 @@
+"""Hostile command lines and inputs: one line on stderr, a non-zero exit, never a traceback."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+
+import ftlog
+from ftlog.synthetic import make_trial
+
+from ..conftest import SAMPLES
+
+CSV = SAMPLES / "rostopic" / "push_rostopic_wrench.csv"
+
+
+def _run(*args: str | Path, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[bytes]:
+    return subprocess.run([sys.executable, "-m", "ftlog", *map(str, args)], capture_output=True, check=False,
+                          timeout=120, env=env)  # fmt: skip
+
+
+def _one_line(done: subprocess.CompletedProcess[bytes]) -> str:
+    err = done.stderr.decode("utf-8", "replace")
+    assert done.returncode != 0, err
+    assert "Traceback" not in err, err
+    assert "internal error" not in err, err
+    lines = [line for line in err.splitlines() if line.strip() and not line.startswith("note:")]
+    assert lines, err
+    assert lines[-1].startswith(("ftlog: error:", "Error:")), err
+    return lines[-1]
+
+
+def _dataset(tmp_path: Path) -> Path:
+    ftlog.save([make_trial(seed=1, duration=0.5)], tmp_path / "ds")
+    return tmp_path / "ds"
+
+
+def test_a_fifo_and_a_device_as_input(tmp_path: Path) -> None:
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    assert "FIFO or device" in _one_line(_run("convert", fifo, "-o", tmp_path / "ds"))
+    assert "FIFO or device" in _one_line(_run("info", "/dev/zero"))
+
+
+def test_rrd_outputs_in_missing_folders_or_on_folders(tmp_path: Path) -> None:
+    assert "does not exist" in _one_line(_run("convert", CSV, "-o", tmp_path / "no" / "x.rrd"))
+    (tmp_path / "d.rrd").mkdir()
+    assert "is a folder" in _one_line(_run("convert", CSV, "-o", tmp_path / "d.rrd"))
+    assert "does not exist" in _one_line(_run("view", CSV, "--save", tmp_path / "no" / "x.rrd"))
+    assert "is a file, not a folder" in _one_line(_run("export", CSV, "-o", CSV, "--to", "csv"))
+
+
+@pytest.mark.parametrize(
+    "damage",
+    ["bad json", "invalid utf-8", "duplicate", "outside", "not parquet"],
+)
+def test_a_damaged_index(tmp_path: Path, damage: str) -> None:
+    ds = _dataset(tmp_path)
+    table = pq.read_table(ds / "index.parquet")
+    rows = table.to_pylist()
+    if damage == "bad json":
+        rows[0]["meta"] = "{not json"
+    elif damage == "invalid utf-8":
+        pass  # written below, byte by byte
+    elif damage == "duplicate":
+        rows = rows * 2
+    elif damage == "outside":
+        rows[0]["file"] = "../../etc/passwd"
+    if damage == "not parquet":
+        (ds / "index.parquet").write_bytes(b"PAR1 nonsense")
+    elif damage == "invalid utf-8":
+        damaged = pa.Table.from_pylist([{**rows[0], "id": "caf\u00e9"}], schema=table.schema)
+        pq.write_table(damaged, ds / "index.parquet", compression="none", write_statistics=False)
+        data = (ds / "index.parquet").read_bytes().replace("caf\u00e9".encode(), b"caf\xff\xfe")
+        (ds / "index.parquet").write_bytes(data)
+    else:
+        pq.write_table(pa.Table.from_pylist(rows, schema=table.schema), ds / "index.parquet")
+    if damage != "bad json":  # the samples do not need the index's metadata column
+        for command in (("segment", ds), ("export", ds, "-o", tmp_path / "out", "--to", "csv")):
+            _one_line(_run(*command))
+    info = _run("info", ds)
+    if damage == "outside" and info.returncode == 0:  # info repairs the index from the trial files
+        assert "repaired" in info.stderr.decode()
+        assert ftlog.Dataset(ds).ids() == ["synthetic-n4-s1"]
+    else:
+        _one_line(info)
+
+
+@pytest.mark.parametrize(
+    "content",
+    [b"1,2\n", b"t,Fx,Fy,Fz,Mx,My,Mz\n0,1\x1b[31m,2,3,4,5,6\n0.01,1,2,3,4,5,6\n", b"\xff\xfe\x00\x00garbage"],
+)
+def test_odd_csv_content(tmp_path: Path, content: bytes) -> None:
+    path = tmp_path / "odd.csv"
+    path.write_bytes(content)
+    done = _run("convert", path, "-o", tmp_path / "ds")
+    err = done.stderr.decode("utf-8", "replace")
+    assert "Traceback" not in err
+    assert "internal error" not in err
+    assert "\x1b" not in err  # control bytes are escaped before they reach the terminal
+    if done.returncode == 0:  # a row dropped, one sample left: said, not silent
+        assert "WARNING" in err
+    else:
+        _one_line(done)
+
+
+def test_nan_in_meta_is_refused(tmp_path: Path) -> None:
+    assert "label.t1" in _one_line(_run("convert", CSV, "-o", tmp_path / "ds", "--meta", "label.t1=NaN"))
+
+
+def test_names_with_control_bytes_and_invalid_utf8(tmp_path: Path) -> None:
+    odd = tmp_path / "a\x1b[2Jb.csv"
+    odd.write_bytes(b"not,a,recording\n1,2\n")
+    line = _one_line(_run("convert", odd, "-o", tmp_path / "ds"))
+    assert "\x1b" not in line
+    odd_name = Path(os.fsdecode(os.fsencode(tmp_path) + b"/caf\xe9.csv"))
+    odd_name.write_bytes(b"1,2\n")
+    line = _one_line(_run("convert", odd_name, "-o", tmp_path / "ds2"))
+    assert "\udce9" not in line
