@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import io
 import json
 import mmap
 import struct
 import zlib
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 from mcap.reader import make_reader
@@ -22,7 +23,7 @@ from .ros1bulk import BulkUnavailable
 from .typebook import TypeBook
 
 Array = np.ndarray[Any, Any]
-OP_CHUNK, OP_MESSAGE_INDEX = 0x06, 0x07
+OP_MESSAGE, OP_CHUNK, OP_MESSAGE_INDEX = 0x05, 0x06, 0x07
 ENCODINGS = {"cdr": "cdr", "ros1": "ros1"}  # MCAP message encodings of ROS messages
 INDEX_ENTRY = np.dtype([("log_time", "<u8"), ("offset", "<u8")])
 MESSAGE_HEADER = 1 + 8 + 2 + 4 + 8 + 8  # opcode, length, channel, sequence, log time, publish time
@@ -62,13 +63,36 @@ def _protobuf_leaves(descriptor: Any, prefix: str = "") -> list[Leaf]:  # noqa: 
     return found
 
 
+class _Bounded:
+    """A file whose reads never ask for more than it holds: a damaged length allocates nothing."""
+
+    def __init__(self, stream: BinaryIO, size: int) -> None:
+        self._stream, self._size = stream, size
+
+    def readable(self) -> bool:
+        return True
+
+    def seekable(self) -> bool:
+        return True
+
+    def seek(self, offset: int, whence: int = io.SEEK_SET) -> int:
+        return self._stream.seek(offset, whence)
+
+    def tell(self) -> int:
+        return self._stream.tell()
+
+    def read(self, size: int = -1) -> bytes:
+        left = max(0, self._size - self._stream.tell())
+        return self._stream.read(left if size is None or size < 0 else min(size, left))
+
+
 class _File:
     """One MCAP file: its summary, and its chunks read on demand."""
 
     def __init__(self, path: Path) -> None:
         self.path = path
         with path.open("rb") as stream:
-            summary = make_reader(stream).get_summary()
+            summary = make_reader(_Bounded(stream, path.stat().st_size)).get_summary()  # type: ignore[arg-type]
             self._map = mmap.mmap(stream.fileno(), 0, access=mmap.ACCESS_READ)
         if summary is None or not summary.chunk_indexes:
             self._map.close()
@@ -273,14 +297,30 @@ class McapBulkRecording:
             msg = f"a message index entry points outside the chunk at offset {index.chunk_start_offset}"
             raise ValueError(msg)
         lengths = buffer[(at + 1)[:, None] + np.arange(8)].copy().view("<u8")[:, 0].astype(np.int64) - 22
+        # The index lies outside the chunk's CRC: each entry must land on a message record of its
+        # channel, and the record's own log time (inside the CRC) is the one taken.
+        opcodes = buffer[at]
+        channels = buffer[(at + 9)[:, None] + np.arange(2)].copy().view("<u2")[:, 0]
+        if len(at) and (np.any(opcodes != OP_MESSAGE) or np.any(channels != channel)):
+            msg = (
+                f"the message index of channel {channel} does not match the records of the chunk at offset "
+                f"{index.chunk_start_offset} (a damaged index)"
+            )
+            raise ValueError(msg)
+        log_times = buffer[(at + 15)[:, None] + np.arange(8)].copy().view("<u8")[:, 0].astype(np.int64)
+        same_times = np.array_equal(log_times, entries["log_time"].astype(np.int64))
+        if len(np.unique(at)) != len(at) or not same_times:
+            msg = (
+                f"the message index of channel {channel} lists a record twice or with another log time than "
+                f"the record's, in the chunk at offset {index.chunk_start_offset} (a damaged index)"
+            )
+            raise ValueError(msg)
         starts = at + MESSAGE_HEADER
         if len(at) and ((starts + lengths).max() > len(buffer) or lengths.min() < 0):
             msg = f"a message in the chunk at offset {index.chunk_start_offset} runs past the chunk"
             raise ValueError(msg)
         offsets = np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64)
-        return Messages(
-            gather(buffer, starts, lengths), offsets, lengths, entries["log_time"].astype(np.int64)
-        )
+        return Messages(gather(buffer, starts, lengths), offsets, lengths, log_times)
 
     def deserializer(self, msgtype: str) -> Callable[[bytes], Any]:
         """Return a function that decodes one raw message of `msgtype`."""

@@ -52,6 +52,14 @@ class Bag1:
     """An indexed ROS 1 bag opened for bulk reading; `messages` returns one topic at a time."""
 
     def __init__(self, path: Path) -> None:
+        try:
+            self._open(path)
+        except (KeyError, IndexError, struct.error, UnicodeDecodeError) as exc:  # a record lacks a field
+            self.close()
+            msg = f"a damaged record in the bag's header or index ({type(exc).__name__}: {exc})"
+            raise ValueError(msg) from exc
+
+    def _open(self, path: Path) -> None:
         self.path = path
         with path.open("rb") as stream:
             self._map = mmap.mmap(stream.fileno(), 0, access=mmap.ACCESS_READ)
@@ -96,7 +104,8 @@ class Bag1:
 
     def close(self) -> None:
         """Release the file mapping."""
-        self._map.close()
+        if hasattr(self, "_map") and not self._map.closed:
+            self._map.close()
 
     def __enter__(self) -> Self:
         return self
@@ -153,6 +162,15 @@ class Bag1:
 
     def messages_of_chunk(self, chunk_pos: int, counts: dict[int, int], ids: set[int]) -> Messages:
         """Return the raw messages of connections `ids` in one chunk, in index order."""
+        try:
+            return self._messages_of_chunk(chunk_pos, counts, ids)
+        except (KeyError, IndexError, struct.error) as exc:  # a record that lacks a field: damage
+            msg = (
+                f"a damaged record in or after the chunk at offset {chunk_pos} ({type(exc).__name__}: {exc})"
+            )
+            raise ValueError(msg) from exc
+
+    def _messages_of_chunk(self, chunk_pos: int, counts: dict[int, int], ids: set[int]) -> Messages:
         fields, data, pos = self._record(chunk_pos)
         if fields.get("op") != bytes([OP_CHUNK]):
             msg = f"no chunk record at offset {chunk_pos}"

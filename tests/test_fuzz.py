@@ -1,0 +1,27 @@
+"""A seeded slice of the fuzz harness (benchmarks/fuzz.py): no bug, no hang, no silent loss in any reader."""
+
+from __future__ import annotations
+
+import sys
+
+import pytest
+
+from .conftest import ROOT
+
+sys.path.insert(0, str(ROOT / "benchmarks"))
+import fuzz  # noqa: E402
+
+CASES = 25  # per reader here; `python benchmarks/fuzz.py` runs 1000
+
+
+@pytest.mark.parametrize("reader", fuzz.READERS)
+def test_a_seeded_slice_of_mutations(reader: str) -> None:
+    counts = fuzz.fuzz(reader, CASES, seed=7)
+    assert sum(counts.values()) == CASES
+    assert counts["other exception"] == 0, counts
+    assert counts["hang or out of memory"] == 0, counts
+    if reader in fuzz.FRAMED:
+        assert counts["silent loss"] == 0, counts
+    if reader in ("mcap", "mcap-zstd"):  # chunks with CRCs, indexes cross-checked: nothing changes unseen
+        assert counts["changed values"] == 0, counts
+    assert counts["clean error"] > 0  # the mutations did damage something
