@@ -9,7 +9,7 @@ import pytest
 from .conftest import ROOT
 
 sys.path.insert(0, str(ROOT / "benchmarks"))
-import fuzz  # noqa: E402
+import fuzz
 
 CASES = 25  # per reader here; `python benchmarks/fuzz.py` runs 1000
 
