@@ -51,7 +51,7 @@ from tests.bags import (  # noqa: E402
 from tests.bags import signal as ft_signal  # noqa: E402
 
 TIME_LIMIT = 20  # s per case
-MEMORY_LIMIT = 2 << 30  # bytes of address space per case
+MEMORY_LIMIT = 2 << 30  # bytes of address space a case may map beyond what the harness had
 OUTCOMES = (
     "clean error",
     "balanced",
@@ -166,6 +166,14 @@ def classify(path: Path, original: dict[str, Any]) -> tuple[str, str]:
     return ("balanced", "") if same else ("changed values", "")
 
 
+def _address_space() -> int:
+    """Return the bytes of address space this process has mapped now (Linux /proc)."""
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmSize:"):
+            return int(line.split()[1]) * 1024
+    return 0
+
+
 def run_case(path: Path, original: dict[str, Any]) -> tuple[str, str]:
     """Read one mutant in a forked child under the time and memory limits."""
     read, write = os.pipe()
@@ -173,7 +181,8 @@ def run_case(path: Path, original: dict[str, Any]) -> tuple[str, str]:
     if pid == 0:  # the child: limits, read, report, exit
         os.close(read)
         try:
-            resource.setrlimit(resource.RLIMIT_AS, (MEMORY_LIMIT, MEMORY_LIMIT))
+            limit = _address_space() + MEMORY_LIMIT  # on top of what the parent had mapped
+            resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
             signal.alarm(TIME_LIMIT)
             outcome = classify(path, original)
         except MemoryError:

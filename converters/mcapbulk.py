@@ -107,7 +107,7 @@ class _File:
     def chunk(self, index: Any) -> bytes:  # noqa: ANN401 - an mcap ChunkIndex
         """Return the uncompressed records of a chunk."""
         pos = index.chunk_start_offset
-        if self._map[pos] != OP_CHUNK:
+        if not 0 <= pos < len(self._map) or self._map[pos] != OP_CHUNK:
             msg = f"no chunk record at offset {pos}"
             raise ValueError(msg)
         body = pos + 9 + 8 + 8 + 8 + 4  # opcode, length, start, end, uncompressed size, crc
@@ -133,7 +133,7 @@ class _File:
 
     def index(self, offset: int) -> tuple[int, Array]:
         """Return (channel id, entries) of the message index record at `offset`."""
-        if self._map[offset] != OP_MESSAGE_INDEX:
+        if not 0 <= offset < len(self._map) - 15 or self._map[offset] != OP_MESSAGE_INDEX:
             msg = f"no message index record at offset {offset}"
             raise ValueError(msg)
         channel, size = struct.unpack_from("<HI", self._map, offset + 9)

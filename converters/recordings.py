@@ -22,6 +22,16 @@ Array = np.ndarray[Any, Any]
 NO_TIME = 2**63 - 1
 
 
+def _blob(value: object) -> bytes:
+    """Return a message row's data; a damaged row (NULL, text) gives no bytes, counted as undecodable."""
+    return bytes(value) if isinstance(value, bytes | bytearray | memoryview) else b""
+
+
+def _stamp(value: object) -> int:
+    """Return a message row's log time; a damaged one (NULL, text) is 0."""
+    return int(value) if isinstance(value, int) else 0
+
+
 class Recording(Protocol):
     """What the bag converters need of an open file."""
 
@@ -251,8 +261,8 @@ class Sqlite3BulkRecording(RosbagsRecording):
                 for (topic_id,) in db.execute(query, (topic, msgtype)).fetchall():
                     query = "SELECT timestamp, data FROM messages WHERE topic_id = ? ORDER BY timestamp"
                     rows = db.execute(query, (topic_id,)).fetchall()
-                    times = np.fromiter((row[0] for row in rows), dtype=np.int64, count=len(rows))
-                    parts.append(Messages.from_list([row[1] for row in rows], times))
+                    times = np.fromiter((_stamp(row[0]) for row in rows), dtype=np.int64, count=len(rows))
+                    parts.append(Messages.from_list([_blob(row[1]) for row in rows], times))
         messages = Messages.concat(parts).sorted_by_time()
         self.read += len(messages)
         return messages
@@ -300,8 +310,8 @@ class Db3Recording(_OneEncoding):
         for topic_id in self._ids.get((topic, msgtype), []):
             query = "SELECT timestamp, data FROM messages WHERE topic_id = ? ORDER BY timestamp"
             rows = self.db.execute(query, (topic_id,)).fetchall()
-            times = np.fromiter((row[0] for row in rows), dtype=np.int64, count=len(rows))
-            parts.append(Messages.from_list([row[1] for row in rows], times))
+            times = np.fromiter((_stamp(row[0]) for row in rows), dtype=np.int64, count=len(rows))
+            parts.append(Messages.from_list([_blob(row[1]) for row in rows], times))
         messages = Messages.concat(parts).sorted_by_time()
         self.read += len(messages)
         return messages

@@ -67,7 +67,7 @@ def _is_trial(path: Path) -> bool:
     """Return True for a Parquet file that carries ftlog's trial metadata."""
     try:
         return META_KEY in (pq.read_schema(path).metadata or {})
-    except (pa.ArrowInvalid, OSError):
+    except (pa.ArrowException, OSError, UnicodeDecodeError):
         return False
 
 
@@ -108,7 +108,7 @@ def _open(path: Path, reader: Any) -> Any:  # noqa: ANN401 - pyarrow is untyped
         return reader(path)
     except FileNotFoundError:
         raise DatasetError(f"{path}: no such file") from None
-    except (pa.ArrowInvalid, OSError) as exc:
+    except (pa.ArrowException, OSError, UnicodeDecodeError) as exc:
         raise DatasetError(f"{path}: not a readable Parquet file ({exc})") from exc
 
 
@@ -214,7 +214,7 @@ class Dataset:
         table = _open(path, lambda p: pq.ParquetFile(p).read())
         try:
             table.validate(full=True)  # invalid UTF-8 and the like, found here rather than later
-        except pa.ArrowInvalid as exc:
+        except (pa.ArrowException, UnicodeDecodeError) as exc:
             raise DatasetError(
                 f"{path}: a damaged index ({exc}); rebuild it with Dataset.reindex()"
             ) from None
