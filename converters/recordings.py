@@ -32,6 +32,14 @@ def _stamp(value: object) -> int:
     return int(value) if isinstance(value, int) else 0
 
 
+def _topic_messages(db: sqlite3.Connection, topic_id: int) -> Messages:
+    """Return the messages of one topic of a ROS 2 sqlite3 file, with one query."""
+    query = "SELECT timestamp, data FROM messages WHERE topic_id = ? ORDER BY timestamp"
+    rows = db.execute(query, (topic_id,)).fetchall()
+    times = np.fromiter((_stamp(row[0]) for row in rows), dtype=np.int64, count=len(rows))
+    return Messages.from_list([_blob(row[1]) for row in rows], times)
+
+
 class Recording(Protocol):
     """What the bag converters need of an open file."""
 
@@ -259,10 +267,7 @@ class Sqlite3BulkRecording(RosbagsRecording):
             with closing(sqlite3.connect(f"file:{file}?mode=ro&immutable=1", uri=True)) as db:
                 query = "SELECT id FROM topics WHERE name = ? AND type = ?"
                 for (topic_id,) in db.execute(query, (topic, msgtype)).fetchall():
-                    query = "SELECT timestamp, data FROM messages WHERE topic_id = ? ORDER BY timestamp"
-                    rows = db.execute(query, (topic_id,)).fetchall()
-                    times = np.fromiter((_stamp(row[0]) for row in rows), dtype=np.int64, count=len(rows))
-                    parts.append(Messages.from_list([_blob(row[1]) for row in rows], times))
+                    parts.append(_topic_messages(db, int(topic_id)))
         messages = Messages.concat(parts).sorted_by_time()
         self.read += len(messages)
         return messages
@@ -306,12 +311,7 @@ class Db3Recording(_OneEncoding):
 
     def messages(self, topic: str, msgtype: str) -> Messages:
         """Return the raw messages of one topic and type in log-time order."""
-        parts = []
-        for topic_id in self._ids.get((topic, msgtype), []):
-            query = "SELECT timestamp, data FROM messages WHERE topic_id = ? ORDER BY timestamp"
-            rows = self.db.execute(query, (topic_id,)).fetchall()
-            times = np.fromiter((_stamp(row[0]) for row in rows), dtype=np.int64, count=len(rows))
-            parts.append(Messages.from_list([_blob(row[1]) for row in rows], times))
+        parts = [_topic_messages(self.db, topic_id) for topic_id in self._ids.get((topic, msgtype), [])]
         messages = Messages.concat(parts).sorted_by_time()
         self.read += len(messages)
         return messages
