@@ -309,7 +309,8 @@ class McapBulkRecording:
             raise ValueError(msg)
         log_times = buffer[(at + 15)[:, None] + np.arange(8)].copy().view("<u8")[:, 0].astype(np.int64)
         same_times = np.array_equal(log_times, entries["log_time"].astype(np.int64))
-        if len(np.unique(at)) != len(at) or not same_times:
+        distinct = bool(np.all(np.diff(at) > 0)) or len(np.unique(at)) == len(at)  # in file order: no sort
+        if not distinct or not same_times:
             msg = (
                 f"the message index of channel {channel} lists a record twice or with another log time than "
                 f"the record's, in the chunk at offset {index.chunk_start_offset} (a damaged index)"

@@ -13,6 +13,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from ftlog.arrow import table_from_columns, table_from_rows
 from ftlog.errors import DatasetError, SchemaError
 from ftlog.names import safe_name
 from ftlog.recovery import locked, remove_stale, temp_prefix
@@ -74,7 +75,7 @@ def _is_trial(path: Path) -> bool:
 def trial_table(trial: Trial) -> pa.Table:
     """Return the trial as an Arrow table with its metadata in the key-value metadata."""
     arrays = trial.to_dict()
-    table = pa.table({k: pa.array(v) for k, v in arrays.items()})
+    table = table_from_columns(arrays)
     meta = json.dumps(trial.meta.to_dict(), allow_nan=False, sort_keys=True)
     return table.replace_schema_metadata({META_KEY: meta.encode()})
 
@@ -210,7 +211,7 @@ class Dataset:
         if not path.exists():
             if not self.root.is_dir():
                 raise DatasetError(f"{self.root}: no such dataset folder")
-            return INDEX_SCHEMA.empty_table()
+            return table_from_rows([], INDEX_SCHEMA)
         table = _open(path, lambda p: pq.ParquetFile(p).read())
         try:
             table.validate(full=True)  # invalid UTF-8 and the like, found here rather than later
@@ -290,7 +291,7 @@ class Dataset:
             str(row["file"]) for row in merged
         }
         merged.sort(key=lambda row: str(row["id"]))
-        write_atomic(pa.Table.from_pylist(merged, schema=INDEX_SCHEMA), self.root / INDEX)
+        write_atomic(table_from_rows(merged, INDEX_SCHEMA), self.root / INDEX)
         for name in stale:  # a trial's file under an older naming rule, replaced by the new one
             if Path(name).name == name and name.endswith(SUFFIX):
                 (self.root / name).unlink(missing_ok=True)
@@ -303,5 +304,5 @@ class Dataset:
                 if path.name == INDEX:
                     continue
                 rows.append(index_row(read_trial(path), path.name))
-            write_atomic(pa.Table.from_pylist(rows, schema=INDEX_SCHEMA), self.root / INDEX)
+            write_atomic(table_from_rows(rows, INDEX_SCHEMA), self.root / INDEX)
         return len(rows)

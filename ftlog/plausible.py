@@ -7,6 +7,7 @@ so the command line prints them without -v.
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import numpy as np
@@ -23,12 +24,21 @@ EPOCH_2100_NS = 4_102_444_800 * 10**9
 
 
 def _peak(trial: Trial, names: tuple[str, ...]) -> tuple[float, str]:
+    """Return the largest |value| of some channels (NaN and infinity left out) and its channel."""
     best, where = 0.0, names[0]
     for name in names:
         values = np.asarray(trial[name], dtype=np.float64)
-        finite = values[np.isfinite(values)]
-        if len(finite) and float(np.abs(finite).max()) > best:
-            best, where = float(np.abs(finite).max()), name
+        if not len(values):
+            continue
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # an all-NaN channel (no pose) is no news
+            high, low = float(np.nanmax(values)), float(np.nanmin(values))  # two passes, no temporaries
+        if not (np.isfinite(high) and np.isfinite(low)):
+            finite = values[np.isfinite(values)]
+            high, low = (float(finite.max()), float(finite.min())) if len(finite) else (0.0, 0.0)
+        peak = max(high, -low)
+        if peak > best:
+            best, where = peak, name
     return best, where
 
 
@@ -69,8 +79,10 @@ def warnings_of(trial: Trial) -> list[str]:
                 f"WARNING: the trial spans {span / 86_400:.4g} days: the time unit is likely wrong "
                 "(pass --units time=ms, us or ns)"
             )
-        wrench = np.asarray(trial.wrench, dtype=np.float64)
-        if np.isfinite(wrench).all() and bool((np.ptp(wrench, axis=0) == 0).all()):
+        starts = [float(trial[name][0]) for name in (*FORCE, *TORQUE)]
+        if all(np.isfinite(starts)) and all(
+            bool(np.all(trial[name] == value)) for name, value in zip((*FORCE, *TORQUE), starts, strict=True)
+        ):
             found.append(f"WARNING: all six F/T channels are constant over the {n} samples (a stuck sensor?)")
     if STAMP in trial and n:
         first = int(trial[STAMP][0])
