@@ -9,13 +9,6 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-import zstandard
-from mcap.exceptions import McapError
-from rosbags.highlevel.anyreader import AnyReaderError
-from rosbags.rosbag1.reader import ReaderError as ReaderError1
-from rosbags.rosbag2.errors import ReaderError as ReaderError2
-from rosbags.serde import SerdeError
-from rosbags.typesys.base import TypesysError
 
 from ftlog.errors import BugError, FormatError, FtlogError, OptionsError
 from ftlog.schema import Trial
@@ -25,18 +18,26 @@ from .bagstreams import (
     TIME_SOURCES,
 )
 from .mcapbulk import McapBulkRecording
-from .recordings import Db3Recording, Recording, Ros1BulkRecording, RosbagsRecording, Sqlite3BulkRecording
+from .recordings import Db3Recording, Recording, Ros1BulkRecording
 from .ros1bulk import BulkUnavailable
 from .typebook import one_line
 
 ROSBAG1_MAGIC = b"#ROSBAG V2.0"
 MAX_METADATA = 16 << 20  # bytes of a metadata.yaml: a bag of 10^4 topics needs a few MB
-# What damaged bytes raise on the way through the readers: anything else is a bug of ftlog's.
+# What damaged bytes raise on the way through the readers: anything else is a bug of ftlog's. The
+# readers' own exception types (rosbags, mcap, zstandard) count as damage too, by their module.
 DAMAGE: tuple[type[BaseException], ...] = (
     struct.error, EOFError, ValueError, OSError, RuntimeError, sqlite3.DatabaseError, yaml.YAMLError,
-    McapError, ReaderError1, ReaderError2, AnyReaderError, TypesysError, SerdeError, zstandard.ZstdError,
     BulkUnavailable,
 )  # fmt: skip
+DAMAGE_MODULES = ("rosbags.", "mcap.", "zstandard")
+
+
+def is_damage(exc: BaseException) -> bool:
+    """Return True for what damaged bytes raise (as opposed to a bug of ftlog's)."""
+    return isinstance(exc, DAMAGE) or type(exc).__module__.startswith(DAMAGE_MODULES)
+
+
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 SQLITE_MAGIC = b"SQLite format 3\x00"
 
@@ -48,6 +49,8 @@ class _RosbagsConverter:
     suffixes: tuple[str, ...] = ()
 
     def _open(self, path: Path) -> Recording:
+        from .rosbagsreader import RosbagsRecording  # noqa: PLC0415 - rosbags' AnyReader loads on use
+
         return RosbagsRecording(path)
 
     def read(
@@ -79,13 +82,13 @@ class _RosbagsConverter:
                 trials = session.relative_to_hole_frame(trials, hole_frame)
         except FtlogError:
             raise
-        except DAMAGE as exc:
-            read = recording.read if recording is not None else 0
-            raise FormatError(
-                f"{path}: damaged or unreadable {self.name} ({one_line(exc)}); "
-                f"{read} messages were read before it, nothing was written"
-            ) from exc
         except Exception as exc:
+            read = recording.read if recording is not None else 0
+            if is_damage(exc):
+                raise FormatError(
+                    f"{path}: damaged or unreadable {self.name} ({one_line(exc)}); "
+                    f"{read} messages were read before it, nothing was written"
+                ) from exc
             raise BugError(
                 f"{path}: an ftlog bug while reading this {self.name} ({one_line(exc)}); nothing was "
                 "written; run with --debug for the traceback and report it"
@@ -106,6 +109,8 @@ class Rosbag1Converter(_RosbagsConverter):
         try:
             return Ros1BulkRecording(path)
         except BulkUnavailable:  # unindexed or unusual: rosbags reads (or reindexes) it
+            from .rosbagsreader import RosbagsRecording  # noqa: PLC0415
+
             return RosbagsRecording(path)
 
     def probe(self, path: Path) -> bool:
@@ -149,7 +154,11 @@ class Rosbag2Converter(_RosbagsConverter):
                 pass
         sqlite = not info.get("compression_mode") and info.get("storage_identifier") == "sqlite3"
         if sqlite and files and all(f.suffix == ".db3" and f.is_file() for f in files):
+            from .rosbagsreader import RosbagsRecording, Sqlite3BulkRecording  # noqa: PLC0415
+
             return Sqlite3BulkRecording(path, files)
+        from .rosbagsreader import RosbagsRecording, Sqlite3BulkRecording  # noqa: PLC0415
+
         return RosbagsRecording(path)
 
     def probe(self, path: Path) -> bool:
@@ -175,6 +184,8 @@ class McapConverter(_RosbagsConverter):
         try:
             return McapBulkRecording([path])
         except BulkUnavailable:  # no summary, or other encodings: rosbags reads what it can
+            from .rosbagsreader import RosbagsRecording  # noqa: PLC0415
+
             return RosbagsRecording(path)
 
     def probe(self, path: Path) -> bool:

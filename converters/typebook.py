@@ -45,7 +45,10 @@ def _names(detail: Any) -> list[str]:  # noqa: ANN401 - rosbags' nested field tu
 
 
 def missing_from(fielddefs: dict[str, Any], msgtype: str, source: dict[str, Any]) -> dict[str, Any]:
-    """Return the definitions in `source` of the types `msgtype` needs that `fielddefs` lacks."""
+    """Return the definitions in `source` of the types `msgtype` needs that `fielddefs` lacks.
+
+    With an empty `source`, any name missing (and not found) is returned with the value None.
+    """
     found: dict[str, Any] = {}
     todo = [msgtype]
     while todo:
@@ -53,6 +56,8 @@ def missing_from(fielddefs: dict[str, Any], msgtype: str, source: dict[str, Any]
         spec = fielddefs.get(name) or found.get(name)
         if spec is None:
             if name not in source:
+                if not source:
+                    found[name] = None  # only asked whether something is missing
                 continue  # left for the store to report
             spec = found[name] = source[name]
         for _, detail in spec[1]:
@@ -95,7 +100,9 @@ class TypeBook:
                     if kind == "idl"
                     else get_types_from_msg(definition, msgtype)
                 )
-            store.register(missing_from(dict(store.fielddefs), msgtype, builtin(self.fallback)))
+            have = dict(store.fielddefs)
+            if missing_from(have, msgtype, {}) or msgtype not in have:  # the built-in store only when needed
+                store.register(missing_from(have, msgtype, builtin(self.fallback)))
         except Exception as exc:  # noqa: BLE001 - whatever the parser raises, only this type is lost
             self.unreadable[msgtype] = one_line(exc)
             raise KeyError(msgtype) from None
