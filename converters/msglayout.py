@@ -169,6 +169,8 @@ class Messages:
         if not parts:
             empty = np.zeros(0, np.int64)
             return cls(np.zeros(0, np.uint8), empty, empty, empty)
+        if len(parts) == 1:  # nothing to join: no copy of the raw bytes
+            return parts[0]
         shifts = np.cumsum([0] + [len(p.data) for p in parts[:-1]])
         return cls(
             np.concatenate([p.data for p in parts]),
@@ -179,6 +181,8 @@ class Messages:
 
     def sorted_by_time(self) -> Messages:
         """Return the messages in log-time order (stable)."""
+        if np.all(self.log_ns[1:] >= self.log_ns[:-1]):  # already in order: no sort
+            return self
         order = np.argsort(self.log_ns, kind="stable")
         if not np.any(np.diff(order) < 0):
             return self

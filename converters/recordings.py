@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sqlite3
 from collections.abc import Callable, Iterator
+from operator import itemgetter
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -33,8 +34,14 @@ def topic_messages(db: sqlite3.Connection, topic_id: int) -> Messages:
     """Return the messages of one topic of a ROS 2 sqlite3 file, with one query."""
     query = "SELECT timestamp, data FROM messages WHERE topic_id = ? ORDER BY timestamp"
     rows = db.execute(query, (topic_id,)).fetchall()
-    times = np.fromiter((_stamp(row[0]) for row in rows), dtype=np.int64, count=len(rows))
-    return Messages.from_list([_blob(row[1]) for row in rows], times)
+    if not rows:
+        return Messages.from_list([], np.zeros(0, dtype=np.int64))
+    try:  # columns picked in C, no Python call per row
+        stamps = np.fromiter(map(itemgetter(0), rows), dtype=np.int64, count=len(rows))
+        return Messages.from_list(list(map(itemgetter(1), rows)), stamps)
+    except (TypeError, ValueError, OverflowError):  # a damaged row (NULL, text): the careful way
+        times = np.fromiter((_stamp(row[0]) for row in rows), dtype=np.int64, count=len(rows))
+        return Messages.from_list([_blob(row[1]) for row in rows], times)
 
 
 class Recording(Protocol):
