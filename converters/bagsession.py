@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -22,7 +23,7 @@ from .bagstreams import (
     pick,
     read_streams,
 )
-from .bagtrials import TrialParts, build_trials
+from .bagtrials import TrialParts, iter_trials
 from .msglayout import Decoded, decode_blocks, extract
 from .recordings import Recording
 
@@ -47,8 +48,8 @@ class Session:
         units: dict[str, str],
         *,
         reorder: bool = False,
-    ) -> list[Trial]:
-        """Return the trials of the recording: the F/T and pose streams chosen, read, split, counted."""
+    ) -> Iterator[Trial]:
+        """Yield the trials of the recording: the F/T and pose streams chosen, read, split, counted."""
         notes: list[str] = []
         streams = read_streams(self.connections, self.recording.leaves)
         unreadable = getattr(self.recording, "unreadable", {})
@@ -85,7 +86,7 @@ class Session:
         parts = TrialParts(
             self.path, self.format, wrench_read.read, pose_read, self.connections, frame, notes
         )
-        return build_trials(
+        return iter_trials(
             parts,
             time_source=time_source,
             split_gap=split_gap,
@@ -95,22 +96,18 @@ class Session:
             reorder=reorder,
         )
 
-    def relative_to_hole_frame(self, trials: list[Trial], frame: str) -> list[Trial]:
+    def relative_to_hole_frame(self, trials: Iterable[Trial], frame: str) -> Iterator[Trial]:
         """Express the pose of every trial in the frame of the hole, a /tf child frame (its median pose)."""
         hole = self._tf(frame, option="--hole-frame")
         columns = hole.decoded.columns
         x, y, z = (float(np.median(columns[c])) for c in ("Px", "Py", "Pz"))
         yaw = float(np.median(yaw_from_quaternion(*(columns[c] for c in ("qx", "qy", "qz", "qw")))))
-        out = []
         for trial in trials:
             meta = trial.meta.replaced()
             meta.user["hole_pose"] = [x, y, z, yaw]
             where = f"{x:.6g}, {y:.6g}, {z:.6g}, {yaw:.6g} (median of {len(hole.log_ns)} transforms)"
             meta.source.notes.append(f"pose made relative to the hole frame {frame!r} at x,y,z,yaw = {where}")
-            out.append(
-                trial.with_columns(**relative_to_hole(trial.to_dict(), (x, y, z, yaw))).with_meta(meta)
-            )
-        return out
+            yield trial.with_columns(**relative_to_hole(trial.to_dict(), (x, y, z, yaw))).with_meta(meta)
 
     def _upstream(
         self, streams: list[Stream], chosen: Stream, read: StreamRead, notes: list[str]

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import itertools
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -24,7 +24,7 @@ Array = np.ndarray[Any, Any]
 
 @dataclass
 class TrialParts:
-    """What a bag converter hands to `build_trials`: the streams read and the file's facts."""
+    """What a bag converter hands to `iter_trials`: the streams read and the file's facts."""
 
     path: Path
     format: str
@@ -35,7 +35,7 @@ class TrialParts:
     notes: list[str] = field(default_factory=list)
 
 
-def build_trials(
+def iter_trials(
     parts: TrialParts,
     *,
     time_source: str = "auto",
@@ -44,8 +44,8 @@ def build_trials(
     split_labels: Sequence[str] = (),
     units: Mapping[str, str] | None = None,
     reorder: bool = False,
-) -> list[Trial]:
-    """Turn decoded streams into trials: times, duplicates, order, pose onto F/T times, splits, counts.
+) -> Iterator[Trial]:
+    """Yield the trials of decoded streams one at a time: times, duplicates, order, pose, splits, counts.
 
     ROS messages are in SI units (REP 103); `units` ({'force': 'kN', …}) says otherwise for a
     custom message, and the F/T and position columns are scaled once here.
@@ -108,7 +108,6 @@ def build_trials(
     stem = parts.path.stem if parts.path.is_file() else parts.path.name
     topics = {c.topic: c.msgtype for c in parts.connections}
     per_segment = track.counts(kept_stamp, segments) if track is not None else [0] * len(segments)
-    trials = []
     for index, (start, stop) in enumerate(segments):
         rows: Array | slice = slice(start, stop) if keep is None else keep[start:stop]
         t_ns = stamp[rows]
@@ -143,8 +142,7 @@ def build_trials(
             meta.user["pose_topic"] = parts.pose.stream.name
         if splits is not None:
             meta.user["marker"] = _marker_of(kept_log[start], splits, split_labels)
-        trials.append(Trial(cols, meta))
-    return trials
+        yield Trial(cols, meta)
 
 
 def _scale(values: list[Array], pose: dict[str, Array], units: dict[str, str]) -> dict[str, str]:

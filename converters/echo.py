@@ -19,7 +19,7 @@ from ftlog.errors import FormatError
 from ftlog.schema import Trial
 
 from .bagstreams import Connection, Read, no_wrench_error, pick, streams_of
-from .bagtrials import TrialParts, build_trials
+from .bagtrials import TrialParts, iter_trials
 from .msglayout import Decoded, Leaf
 
 Array = np.ndarray[Any, Any]
@@ -132,9 +132,7 @@ class EchoConverter:
         )
         frame = first.get("header.frame_id") or None
         parts = TrialParts(path, self.name, read, pose, [connection], frame, notes)
-        yield from build_trials(
-            parts, time_source="header", split_gap=split_gap, units=units, reorder=reorder
-        )
+        yield from iter_trials(parts, time_source="header", split_gap=split_gap, units=units, reorder=reorder)
 
 
 def _columns(messages: list[dict[str, str]], paths: list[str]) -> Decoded:

@@ -80,6 +80,7 @@ class _RosbagsConverter:
             )  # fmt: skip
             if hole_frame is not None:
                 trials = session.relative_to_hole_frame(trials, hole_frame)
+            yield from trials  # one trial at a time: each is written before the next is built
         except FtlogError:
             raise
         except Exception as exc:
@@ -96,7 +97,6 @@ class _RosbagsConverter:
         finally:
             if recording is not None:
                 recording.close()
-        yield from trials
 
 
 class Rosbag1Converter(_RosbagsConverter):

@@ -16,7 +16,7 @@ from ftlog import meta as metadata
 from ftlog.converters import registry
 from ftlog.dataset import Dataset
 from ftlog.errors import BugError, FormatError, FtlogError
-from ftlog.inputs import Input, find_inputs, folder_topic, passed_over, read_input
+from ftlog.inputs import Input, find_inputs, folder_topic, passed_over, stream_input
 from ftlog.options import ReadSpec
 from ftlog.pool import process_pool
 
@@ -224,9 +224,9 @@ def convert_one(job: Job) -> InputResult:
     """Convert one input into trial files in its stage folder; never raises."""
     result = InputResult(path=str(job.path))
     try:
-        trials = read_input(job.source, job.spec)
         job.stage.mkdir(exist_ok=True)
-        result.rows = [Dataset(job.stage).write_file(trial) for trial in trials]
+        stage = Dataset(job.stage)
+        result.rows = [stage.write_file(trial) for trial in stream_input(job.source, job.spec)]  # one by one
     except FormatError as exc:
         if job.source.optional and not isinstance(exc, BugError):
             result.passed_over = passed_over(job.source, exc)

@@ -142,16 +142,27 @@ def read_trials(
     id_base: str | None = None,
 ) -> list[Trial]:
     """Read all trials of one input, with ids and user metadata applied."""
+    return list(stream_trials(path, format=format, options=options, meta=meta, id_base=id_base))
+
+
+def stream_trials(
+    path: Path,
+    *,
+    format: str | None = None,  # noqa: A002 - the option is called --format
+    options: Mapping[str, Any] | None = None,
+    meta: metadata.MetaSpec | None = None,
+    id_base: str | None = None,
+) -> Iterator[Trial]:
+    """Yield the trials of one input as the converter makes them, with ids and user metadata applied."""
     fields = (meta or metadata.MetaSpec()).fields_for(path)
     given = dict(options or {})
     hole = given.pop("hole_pose", None)
     source_units = fields.pop("units", None)
     if isinstance(source_units, dict) and not given.get("units"):
         given["units"] = metadata.unit_map(source_units)
-    raw = list(registry.read(path, format, **given))
+    raw = registry.read(path, format, **given)
     stem = path.stem if path.is_file() else path.name
     base = str(fields.pop("id", id_base or stem))
-    trials = []
     for trial in raw:
         suffix = trial.meta.id[len(stem) :] if trial.meta.id.startswith(stem) else ("-" + trial.meta.id)
         changed = metadata.apply(trial.meta, fields).replaced(id=base + suffix)
@@ -160,12 +171,9 @@ def read_trials(
         if hole is not None:
             changed.user["hole_pose"] = list(hole)
             changed.source.notes.append(f"pose made relative to the hole at x,y,z,yaw = {hole}")
-            trials.append(
-                checked(trial.with_columns(**relative_to_hole(trial.to_dict(), hole)).with_meta(changed))
-            )
+            yield checked(trial.with_columns(**relative_to_hole(trial.to_dict(), hole)).with_meta(changed))
         else:
-            trials.append(checked(trial.with_meta(changed)))
-    return trials
+            yield checked(trial.with_meta(changed))
 
 
 @dataclass(frozen=True)
@@ -219,11 +227,17 @@ def find_inputs(paths: Iterable[Path | str], spec: ReadSpec | None = None) -> tu
 
 def read_input(source: Input, spec: ReadSpec | None = None) -> list[Trial]:
     """Read the trials of one source (a dataset's trial as it is stored)."""
+    return list(stream_input(source, spec))
+
+
+def stream_input(source: Input, spec: ReadSpec | None = None) -> Iterator[Trial]:
+    """Yield the trials of one source one at a time (a long recording's trials are never all held)."""
     if source.in_dataset:
-        return [read_trial(source.path)]
+        yield read_trial(source.path)
+        return
     spec = spec or ReadSpec()
-    return read_trials(source.path, format=spec.format, options=source.options, meta=spec.meta,
-                       id_base=source.id_base)  # fmt: skip
+    yield from stream_trials(source.path, format=spec.format, options=source.options, meta=spec.meta,
+                             id_base=source.id_base)  # fmt: skip
 
 
 def iter_trials(paths: Iterable[Path | str], spec: ReadSpec | None = None) -> Iterator[Trial]:

@@ -111,7 +111,7 @@ def test_an_unexpected_exception_is_called_a_bug_not_damage(
     def broken(*_args, **_kwargs):
         raise ZeroDivisionError("boom")
 
-    monkeypatch.setattr("ftlog.converters.bagsession.build_trials", broken)
+    monkeypatch.setattr("ftlog.converters.bagsession.iter_trials", broken)
     assert bagtrials  # the module the converter builds trials with
     with pytest.raises(FormatError) as caught:
         ftlog.load(path)
