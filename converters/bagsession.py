@@ -148,7 +148,7 @@ class Session:
         topic, msgtype = stream.topic, stream.msgtype
         decoded, log, first = decode_blocks(
             self.recording.fielddefs_of(msgtype), msgtype, self.recording.blocks(topic, msgtype),
-            stream.paths(), encoding, self.recording.deserializer(msgtype),
+            stream.paths(), encoding, self.recording.deserializer(msgtype), expected=stream.count,
         )  # fmt: skip
         return StreamRead(Read(stream, log, decoded, encoding), first)
 

@@ -268,6 +268,36 @@ class Decoded:
     errors: list[str]
 
 
+MAX_EXPECTED = 1 << 24  # messages allocated up front at the most (address space, not memory, until used)
+
+
+class _Columns:
+    """Columns filled block by block into arrays allocated once (grown only past the expected size)."""
+
+    def __init__(self, paths: Sequence[str], expected: int) -> None:
+        self.size = min(max(0, expected), MAX_EXPECTED)  # an index's count is a hint, not a promise
+        self.arrays = {p: np.empty(self.size) for p in paths}
+        self.failed = np.zeros(self.size, dtype=bool)
+        self.log = np.empty(self.size, dtype=np.int64)
+        self.count = 0
+
+    def add(self, columns: dict[str, Array], failed: Array, log: Array) -> None:
+        end = self.count + len(log)
+        if end > self.size:  # more messages than the index said: grow (rare), doubling
+            self.size = max(end, 2 * self.size)
+            self.arrays = {p: np.resize(v, self.size) for p, v in self.arrays.items()}
+            self.failed, self.log = np.resize(self.failed, self.size), np.resize(self.log, self.size)
+        for path, values in columns.items():
+            self.arrays[path][self.count : end] = values
+        self.failed[self.count : end] = failed
+        self.log[self.count : end] = log
+        self.count = end
+
+    def done(self) -> tuple[dict[str, Array], Array, Array]:
+        n = self.count
+        return {p: v[:n] for p, v in self.arrays.items()}, self.failed[:n], self.log[:n]
+
+
 def decode_blocks(
     fielddefs: dict[str, Any],
     msgtype: str,
@@ -275,41 +305,34 @@ def decode_blocks(
     paths: Sequence[str],
     encoding: str,
     deserialize: Callable[[bytes], object],
+    expected: int = 0,
 ) -> tuple[Decoded, Array, bytes | None]:
     """Decode blocks of messages (one chunk at a time, so memory follows the chunk size).
 
-    The layout is planned once from the first message. Return the decoded columns in log-time
+    The layout is planned once from the first message; `expected` (the index's count) sizes the
+    columns once, so they are never joined at the end. Return the decoded columns in log-time
     order, the sorted log times and the first raw message (for its frame id).
     """
     layout: Layout | None = None
     first: bytes | None = None
-    columns: dict[str, list[Array]] = {p: [] for p in paths}
-    failed: list[Array] = []
-    logs: list[Array] = []
+    filled = _Columns(paths, expected)
     errors: list[str] = []
     one_by_one = 0
-    seen = 0
     for block in blocks:
         if not len(block):
             continue
         if first is None:
             first = block.raw(0)
             layout = plan(fielddefs, msgtype, first, encoding)
-        part = _decode_block(layout, block, paths, deserialize, seen, errors)
-        for path in paths:
-            columns[path].append(part.columns[path])
-        failed.append(part.failed)
-        logs.append(block.log_ns)
+        part = _decode_block(layout, block, paths, deserialize, filled.count, errors)
+        filled.add(part.columns, part.failed, block.log_ns)
         one_by_one += part.one_by_one
-        seen += len(block)
-    if not logs:
+    if first is None:
         empty = np.zeros(0)
         return Decoded(dict.fromkeys(paths, empty), 0, np.zeros(0, bool), []), np.zeros(0, np.int64), None
-    log = np.concatenate(logs)
-    out = {p: np.concatenate(columns[p]) for p in paths}
-    bad = np.concatenate(failed)
-    order = np.argsort(log, kind="stable")
-    if np.any(np.diff(order) < 0):  # chunks that overlap in time
+    out, bad, log = filled.done()
+    if not np.all(log[1:] >= log[:-1]):  # chunks that overlap in time
+        order = np.argsort(log, kind="stable")
         log, bad = log[order], bad[order]
         out = {p: v[order] for p, v in out.items()}
     return Decoded(out, one_by_one, bad, errors), log, first
