@@ -2,9 +2,9 @@
 
 import numpy as np
 import pytest
-from ftlog.converters import detect
 
 import ftlog
+from ftlog.converters import detect
 from ftlog.errors import OptionsError
 from ftlog.export import FORMATS, export
 from ftlog.synthetic import make_trial

@@ -3,6 +3,7 @@
 import importlib.util
 
 import numpy as np
+
 from ftlog.converters import read
 
 from .conftest import SAMPLES

@@ -2,9 +2,9 @@
 
 import numpy as np
 import pytest
-from ftlog.converters import read
 from rerun.chunk import RrdReader
 
+from ftlog.converters import read
 from ftlog.dataset import Dataset
 from ftlog.sim import Protocol
 from ftlog.sim.grid import grid, offsets, run_grid

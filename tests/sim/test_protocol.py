@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
-from ftlog.converters import read
 
+from ftlog.converters import read
 from ftlog.errors import OptionsError
 from ftlog.export import export
 from ftlog.sim import SHAPES, Protocol, SceneParams, simulate
