@@ -201,6 +201,24 @@ class Dataset:
         return changed
 
     @classmethod
+    def is_interrupted(cls, root: Path | str) -> bool:
+        """Return True for a folder a convert was killed in before its first index commit.
+
+        It holds ftlog's scratch entries or trial files, and nothing else that is not hidden.
+        """
+        path = Path(root)
+        if not path.is_dir() or (path / INDEX).exists():
+            return False
+        try:
+            entries = list(path.iterdir())
+        except OSError:
+            return False
+        visible = [p for p in entries if not p.name.startswith(".")]
+        if any(not (p.name.endswith(SUFFIX) and _is_trial(p)) for p in visible):
+            return False
+        return bool(visible) or any(p.name.startswith((".stage-", ".ftlog-")) for p in entries)
+
+    @classmethod
     def is_dataset(cls, root: Path | str) -> bool:
         """Return True when `root` is a dataset folder."""
         return (Path(root) / INDEX).is_file()

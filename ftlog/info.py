@@ -113,6 +113,8 @@ def describe_dataset(dataset: Dataset) -> dict[str, Any]:
 def describe(path: Path | str, spec: ReadSpec | None = None) -> dict[str, Any]:
     """Describe a dataset folder (from its index), or any input ftlog reads (converted in memory)."""
     path = Path(path)
+    if Dataset.is_interrupted(path):  # a convert killed before its first commit: repaired, then shown
+        Dataset.create(path).update_index([])
     if Dataset.is_dataset(path):
         dataset = Dataset(path)
         repaired = dataset.recover()  # what an interrupted or crashed writer left, cleaned first

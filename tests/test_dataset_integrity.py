@@ -88,7 +88,7 @@ def test_kill_9_at_random_points_then_every_rerun_succeeds(tmp_path: Path) -> No
             kills += 1
         run.wait(timeout=60)
         _wait_for_group_to_end(run.pid)
-        if out.exists():
+        if out.exists() and any(out.iterdir()):  # (an empty folder is no dataset: nothing to check)
             info = subprocess.run(
                 _ftlog("info", out), capture_output=True, text=True, check=False, timeout=120
             )
@@ -111,4 +111,13 @@ def test_an_interrupted_dataset_is_repaired_not_refused(tmp_path: Path) -> None:
     again = ftlog.convert(_inputs(tmp_path / "more", 1), out)
     assert again.ok
     assert len(_check(out)) == 4
+    assert not [p.name for p in out.iterdir() if p.name.startswith(".")]
+
+
+def test_info_on_a_dataset_killed_before_its_first_commit(tmp_path: Path) -> None:
+    out = tmp_path / "ds"
+    (out / ".stage-999999-0").mkdir(parents=True)  # all a convert killed at once leaves
+    info = subprocess.run(_ftlog("info", out), capture_output=True, text=True, check=False, timeout=120)
+    assert info.returncode == 0, info.stderr
+    assert "0 trials" in info.stdout
     assert not [p.name for p in out.iterdir() if p.name.startswith(".")]
