@@ -121,3 +121,22 @@ def test_info_on_a_dataset_killed_before_its_first_commit(tmp_path: Path) -> Non
     assert info.returncode == 0, info.stderr
     assert "0 trials" in info.stdout
     assert not [p.name for p in out.iterdir() if p.name.startswith(".")]
+
+
+def test_ctrl_c_stops_a_conversion_within_a_second_and_leaves_no_partial_file(tmp_path: Path) -> None:
+    out = tmp_path / "ds"
+    _inputs(tmp_path / "lab", 150)
+    command = _ftlog("convert", tmp_path / "lab", "-o", out, "-j", "2")
+    run = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+    time.sleep(1.0)
+    assert run.poll() is None  # still converting
+    asked = time.monotonic()
+    os.killpg(run.pid, signal.SIGINT)  # what Ctrl-C sends to the terminal's foreground group
+    _, err = run.communicate(timeout=30)
+    assert time.monotonic() - asked < 2.0, "the conversion did not stop within a second or so"
+    assert run.returncode != 0
+    assert "Traceback" not in err.decode()
+    _wait_for_group_to_end(run.pid)
+    if out.exists():  # what was committed reads back whole; no scratch of the run is left
+        _check(out)
+        assert not [p.name for p in out.iterdir() if p.name.startswith(".")]
