@@ -120,20 +120,33 @@ def log_geometry(rec: rr.RecordingStream, trial: Trial) -> None:
 
 
 def _log_pose(rec: rr.RecordingStream, trial: Trial) -> None:
-    known = np.isfinite(np.column_stack([trial[c] for c in POSE])).all(axis=1)
-    rows = np.flatnonzero(known)
-    if not len(rows):
+    known = np.ones(len(trial), dtype=bool)
+    for name in POSE:  # channel by channel: no N x 4 copy
+        known &= np.isfinite(trial[name])
+    if not known.any():
         return
+    rows = None if known.all() else np.flatnonzero(known)  # None: every row, no fancy indexing
+
+    def pick(name: str) -> np.ndarray[Any, Any]:
+        values = np.asarray(trial[name])
+        return values if rows is None else values[rows]
+
     index = time_columns(trial, rows)
-    yaw = np.asarray(trial["Az"])[rows]
-    quats = np.column_stack([np.zeros(len(rows)), np.zeros(len(rows)), np.sin(yaw / 2), np.cos(yaw / 2)])
-    translation = np.column_stack([np.asarray(trial[c])[rows] for c in ("Px", "Py", "Pz")])
+    n = len(trial) if rows is None else len(rows)
+    half = pick("Az") / 2
+    quats = np.zeros((n, 4))
+    quats[:, 2], quats[:, 3] = np.sin(half), np.cos(half)
+    translation = np.empty((n, 3))
+    for k, name in enumerate(("Px", "Py", "Pz")):
+        translation[:, k] = pick(name)
     rec.send_columns(
         PEG, indexes=index, columns=rr.Transform3D.columns(translation=translation, quaternion=quats)
     )
     rec.log(PATH, rr.LineStrips3D([translation], colors=(240, 200, 80, 255), radii=0.0004), static=True)
     # The force on the peg (the opposite of the sensor's reading), drawn from the peg's top.
-    vectors = -trial.wrench[rows, :3] * ARROW_SCALE
+    vectors = np.empty((n, 3))
+    for k, name in enumerate(("Fx", "Fy", "Fz")):
+        vectors[:, k] = pick(name) * -ARROW_SCALE
     rec.log(
         WRENCH_ARROW,
         rr.Arrows3D.from_fields(origins=[(0.0, 0.0, PEG_HEIGHT)], colors=(250, 220, 60, 255), radii=0.0015),
