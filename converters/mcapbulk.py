@@ -16,6 +16,8 @@ from mcap.reader import make_reader
 from rosbags.typesys import Stores
 from rosbags.typesys.msg import normalize_msgtype
 
+from ftlog.progress import report
+
 from .bagstreams import Connection
 from .inflate import inflate
 from .msglayout import Leaf, Messages, flat_leaves, gather, leaves
@@ -282,6 +284,7 @@ class McapBulkRecording:
                 if offset is not None:
                     block = self._from_chunk(file, index, channel, offset)
                     self.read += len(block)
+                    report(len(block))
                     yield block
 
     @staticmethod

@@ -11,6 +11,8 @@ from typing import Any, Protocol
 import numpy as np
 from rosbags.typesys import Stores
 
+from ftlog.progress import report
+
 from .bagstreams import Connection
 from .msglayout import Leaf, Messages, leaves
 from .ros1bulk import Bag1, BulkUnavailable
@@ -175,6 +177,7 @@ class Ros1BulkRecording(_OneEncoding):
             if ids & set(counts):
                 block = self.bag.messages_of_chunk(chunk_pos, counts, ids)
                 self.read += len(block)
+                report(len(block))
                 yield block
 
     def first_time(self, topic: str, msgtype: str) -> int:
@@ -228,6 +231,7 @@ class Db3Recording(_OneEncoding):
         parts = [topic_messages(self.db, topic_id) for topic_id in self._ids.get((topic, msgtype), [])]
         messages = Messages.concat(parts).sorted_by_time()
         self.read += len(messages)
+        report(len(messages))
         return messages
 
     def blocks(self, topic: str, msgtype: str) -> Iterator[Messages]:

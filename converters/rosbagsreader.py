@@ -13,10 +13,14 @@ from rosbags.highlevel import AnyReader
 from rosbags.interfaces import MessageDefinitionFormat
 from rosbags.typesys import Stores, get_typestore
 
+from ftlog.progress import report
+
 from .bagstreams import Connection
 from .msglayout import Messages
 from .recordings import NO_TIME, _OneEncoding, topic_messages
 from .typebook import TypeBook
+
+REPORT_EVERY = 10_000  # messages between progress reports of the message-by-message reader
 
 
 class _FileTypesReader(AnyReader):
@@ -66,6 +70,8 @@ class RosbagsRecording(_OneEncoding):
             raws.append(raw)
             times.append(timestamp)
             self.read += 1
+            if self.read % REPORT_EVERY == 0:
+                report(REPORT_EVERY)
         return Messages.from_list(raws, np.array(times, dtype=np.int64))
 
     def blocks(self, topic: str, msgtype: str) -> Iterator[Messages]:
@@ -102,6 +108,7 @@ class Sqlite3BulkRecording(RosbagsRecording):
                     parts.append(topic_messages(db, int(topic_id)))
         messages = Messages.concat(parts).sorted_by_time()
         self.read += len(messages)
+        report(len(messages))
         return messages
 
     def blocks(self, topic: str, msgtype: str) -> Iterator[Messages]:

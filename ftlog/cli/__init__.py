@@ -25,6 +25,7 @@ from ftlog.errors import FtlogError
 def app(debug: bool) -> None:
     """Force/torque recordings of robot contact tasks: convert, inspect, analyse."""
     state["debug"] = debug
+    state["quiet"] = False  # a command sets it (convert -q); never carried from one run to the next
 
 
 COMMANDS: tuple[click.Command, ...] = (

@@ -17,7 +17,7 @@ if TYPE_CHECKING:
     from rich.progress import Progress
 
 F = TypeVar("F", bound=Callable[..., Any])
-state = {"debug": False}
+state = {"debug": False, "quiet": False}
 # Off a terminal (pipes, CI logs) tables get a fixed, wide width instead of rich's 80 columns.
 _WIDTH = None if sys.stdout.isatty() else 140
 console = Console(highlight=False, soft_wrap=True, width=_WIDTH)
@@ -38,8 +38,11 @@ def safe_text(text: object) -> str:
 
 
 def say(message: object) -> None:
-    """Print one line on stderr, made safe for the terminal."""
-    err.print(safe_text(message), markup=False, highlight=False)
+    """Print one line on stderr, made safe for the terminal (notes are left out with -q)."""
+    text = safe_text(message)
+    if state["quiet"] and text.startswith("note:"):
+        return
+    err.print(text, markup=False, highlight=False)
 
 
 def _click_option(option: ReaderOption) -> Callable[[F], F]:
@@ -78,11 +81,35 @@ def read_spec(kwargs: dict[str, Any]) -> ReadSpec:
 
 
 def progress_bar() -> Progress:
-    """Return the progress bar of the batch commands (on stderr, only on a terminal)."""
+    """Return the progress bar of the batch commands (on stderr, only on a terminal, not with -q)."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn  # noqa: PLC0415
 
-    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
-    return Progress(*columns, console=err, transient=True, disable=not err.is_terminal)
+    columns = (
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("{task.fields[rate]}"),
+        TimeElapsedColumn(),
+    )
+    return Progress(*columns, console=err, transient=True, disable=state["quiet"] or not err.is_terminal)
 
 
-__all__ = ["console", "err", "progress_bar", "read_spec", "reader_options", "safe_text", "say", "state"]
+def rate_of(done: float, seconds: float, unit: str) -> str:
+    """Return a rate for the progress bar: '1.2 M messages/s'."""
+    if seconds <= 0 or done <= 0:
+        return ""
+    per = done / seconds
+    return f"{per / 1e6:.2f} M {unit}/s" if per >= 1e5 else f"{per:,.0f} {unit}/s"
+
+
+__all__ = [
+    "console",
+    "err",
+    "progress_bar",
+    "rate_of",
+    "read_spec",
+    "reader_options",
+    "safe_text",
+    "say",
+    "state",
+]

@@ -4,13 +4,24 @@ from __future__ import annotations
 
 import json
 import tempfile
+import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import click
 from rich.markup import escape
 
-from ftlog.cli.common import console, err, progress_bar, read_spec, reader_options, safe_text, say, state
+from ftlog.cli.common import (
+    console,
+    err,
+    progress_bar,
+    rate_of,
+    read_spec,
+    reader_options,
+    safe_text,
+    say,
+    state,
+)
 
 if TYPE_CHECKING:
     from rich.table import Table
@@ -36,6 +47,7 @@ NOTEWORTHY = ("chosen", "guessed", "assumed", "from ", "sorted", "moved", "pause
     "-j", "--jobs", type=click.IntRange(min=1), default=None, help="Worker processes (default: one per core)."
 )
 @click.option("-v", "--verbose", is_flag=True, help="Print every note about every trial.")
+@click.option("-q", "--quiet", is_flag=True, help="No progress bar and no notes (the table and errors stay).")
 @click.option("--rrd", "rrd_dir", type=click.Path(file_okay=False, path_type=Path),
               help="Also write each trial converted as a Rerun recording DIR/ID.rrd.")  # fmt: skip
 @reader_options
@@ -44,6 +56,7 @@ def convert_command(
     out: Path,
     jobs: int | None,
     verbose: bool,
+    quiet: bool,
     rrd_dir: Path | None,
     **kwargs: Any,  # noqa: ANN401 - the shared input options
 ) -> int:
@@ -54,6 +67,7 @@ def convert_command(
     file instead, one recording each.
     """
     spec = read_spec(kwargs)
+    state["quiet"] = quiet
     if out.suffix == ".rrd":  # the same conversion, into a dataset of its own that becomes the .rrd
         from ftlog.atomic import writable_file  # noqa: PLC0415
 
@@ -88,10 +102,13 @@ def convert_command(
 def _convert(inputs: tuple[Path, ...], out: Path, spec: ReadSpec, jobs: int | None) -> ConvertReport:
     """Run the batch conversion with the progress bar."""
     from ftlog.batch import convert  # noqa: PLC0415
+    from ftlog.progress import reporting  # noqa: PLC0415
 
     progress = progress_bar()
+    began = time.monotonic()
     with progress:
-        task = progress.add_task("converting", total=None)
+        task = progress.add_task("inputs", total=None, rate="")
+        read = progress.add_task("messages read", total=None, rate="")  # inputs read in this process
 
         def done(result: InputResult) -> None:
             progress.update(task, advance=1, description=Path(result.path).name)
@@ -99,10 +116,16 @@ def _convert(inputs: tuple[Path, ...], out: Path, spec: ReadSpec, jobs: int | No
         def start(total: int) -> None:
             progress.update(task, total=total)
 
-        return convert(
-            inputs, out, format=spec.format, options=spec.options, meta=spec.meta, jobs=jobs,
-            on_start=start, on_result=done,
-        )  # fmt: skip
+        def advance(messages: int) -> None:
+            progress.update(read, advance=messages)
+            got = progress.tasks[read].completed
+            progress.update(read, rate=rate_of(got, time.monotonic() - began, "messages"))
+
+        with reporting(advance):
+            return convert(
+                inputs, out, format=spec.format, options=spec.options, meta=spec.meta, jobs=jobs,
+                on_start=start, on_result=done,
+            )  # fmt: skip
 
 
 def _print_report(report: ConvertReport, *, verbose: bool, target: Path | None = None) -> None:

@@ -247,7 +247,7 @@ def experiment_paper(
     steps = plan(exp)
     progress = progress_bar()
     with progress:
-        task = progress.add_task("experiment", total=len(steps))
+        task = progress.add_task("experiment", total=len(steps), rate="")
         for step in steps:
             progress.update(task, description=step[0].split(" (")[0])
             exp.evaluate(*step)
@@ -316,7 +316,7 @@ def policy_command(
     done = []
     progress = progress_bar()
     with progress:
-        task = progress.add_task("episodes", total=episodes)
+        task = progress.add_task("episodes", total=episodes, rate="")
         for k in range(episodes):
             episode = run_episode(t1, t2, shape=shape, seed=seed + k, params=params)
             done.append(episode)

@@ -138,7 +138,7 @@ def segment_command(
     segmenter(method, **params)  # refuse unknown parameters before any worker starts
     progress = progress_bar()
     with progress:
-        task = progress.add_task("segmenting", total=len(units))
+        task = progress.add_task("segmenting", total=len(units), rate="")
         workers = jobs or min(len(units), os.cpu_count() or 1)
         advance = lambda _: progress.update(task, advance=1)  # noqa: E731
         results: list[UnitResult] = list(run(units, settings, jobs=workers, on_done=advance))

@@ -129,7 +129,7 @@ def simulate_command(
         points = [GridPoint(shape, x, y, math.radians(angle), seed)]
     progress = progress_bar()
     with progress:
-        task = progress.add_task("simulating", total=None)
+        task = progress.add_task("simulating", total=None, rate="")
         made, skipped = run_grid(
             points, out, scene=scene, protocol=protocol, jobs=jobs,
             on_start=lambda total, _: progress.update(task, total=total),

@@ -152,3 +152,25 @@ def test_meta_options_and_name_pattern(cli, tmp_path):
     run = cli("convert", path, "-o", tmp_path / "ds2", "--name-pattern", "cyl{shape_sides}")
     assert run.code == 1
     assert "does not match --name-pattern 'cyl{shape_sides}'" in run.err
+
+
+def test_progress_counts_every_message_and_quiet_silences_the_notes(cli, tmp_path):
+    from ftlog.batch import convert
+    from ftlog.progress import reporting
+
+    from ..bags import push, write_ros1
+
+    messages, _, _ = push(300, ros1=True)
+    bag = write_ros1(tmp_path / "p.bag", messages)
+    seen: list[int] = []
+    with reporting(seen.append):
+        assert convert([bag], tmp_path / "ds", jobs=1).ok
+    assert sum(seen) == len(messages)  # every message of both topics read, reported as it was
+    loud = cli("convert", bag, "-o", tmp_path / "ds2")
+    quiet = cli("convert", bag, "-o", tmp_path / "ds3", "-q")
+    assert loud.code == quiet.code == 0
+    assert "note:" in loud.err
+    assert "note:" not in quiet.err
+    assert "ftlog convert ->" in quiet.out
+    again = cli("convert", bag, "-o", tmp_path / "ds4")
+    assert "note:" in again.err  # -q is not carried to the next run
