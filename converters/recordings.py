@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sqlite3
+from collections import Counter
 from collections.abc import Callable, Iterator
 from operator import itemgetter
 from pathlib import Path
@@ -195,56 +196,77 @@ class Ros1BulkRecording(_OneEncoding):
 
 
 class Db3Recording(_OneEncoding):
-    """A bare ROS 2 .db3 file with no metadata.yaml beside it: its own tables say what it holds.
+    """ROS 2 .db3 files (a bag folder's, or a bare one) read from their own tables, without rosbags.
 
-    Topics and types come from the `topics` table, definitions from `message_definitions` where
-    the file has one (rosbags' built-in store otherwise), messages from one query per topic.
+    Topics and types come from each file's `topics` table, definitions from `message_definitions`
+    where the file has one (rosbags' built-in store otherwise), messages from one query per topic.
     """
 
     encoding = "cdr"
 
-    def __init__(self, path: Path) -> None:
-        self.path = path
+    def __init__(self, paths: Path | list[Path], counts: dict[str, int] | None = None) -> None:
+        """Open the files; `counts` (messages per topic, from a bag's metadata) is what the index claims."""
+        self.paths = [paths] if isinstance(paths, Path) else list(paths)
         self.read = 0
-        self.db = sqlite3.connect(f"file:{path}?mode=ro&immutable=1", uri=True)
-        tables = {row[0] for row in self.db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
-        if not {"topics", "messages"} <= tables:
-            self.db.close()
-            raise BulkUnavailable(f"{path}: an SQLite file without the topics and messages of a ROS 2 bag")
         self.types = TypeBook(Stores.LATEST)
+        self.dbs: list[sqlite3.Connection] = []
+        self._ids: dict[tuple[str, str], list[tuple[sqlite3.Connection, int]]] = {}
+        totals: dict[tuple[str, str], int] = {}
+        try:
+            for path in self.paths:
+                db = sqlite3.connect(f"file:{path}?mode=ro&immutable=1", uri=True)
+                self.dbs.append(db)
+                self._add(path, db, totals)
+        except BaseException:
+            self.close()
+            raise
+        claimed = counts or {}
+        types_of = Counter(topic for topic, _ in self._ids)  # a topic of one type: the metadata's count
+        self.connections = [
+            Connection(
+                topic,
+                msgtype,
+                claimed.get(topic, totals[key]) if types_of[topic] == 1 else totals[key],
+                "cdr",
+            )
+            for key in self._ids
+            for topic, msgtype in [key]
+        ]
+
+    def _add(self, path: Path, db: sqlite3.Connection, totals: dict[tuple[str, str], int]) -> None:
+        tables = {row[0] for row in db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+        if not {"topics", "messages"} <= tables:
+            raise BulkUnavailable(f"{path}: an SQLite file without the topics and messages of a ROS 2 bag")
         if "message_definitions" in tables:
             query = "SELECT topic_type, encoding, encoded_message_definition FROM message_definitions"
-            for msgtype, encoding, text in self.db.execute(query):
+            for msgtype, encoding, text in db.execute(query):
                 self.types.add(str(msgtype), str(text), "idl" if "idl" in str(encoding) else "msg")
-        counts = dict(self.db.execute("SELECT topic_id, COUNT(*) FROM messages GROUP BY topic_id").fetchall())
-        self._ids: dict[tuple[str, str], list[int]] = {}
-        for topic_id, name, msgtype in self.db.execute("SELECT id, name, type FROM topics"):
-            self._ids.setdefault((str(name), str(msgtype)), []).append(int(topic_id))
+        counts = dict(db.execute("SELECT topic_id, COUNT(*) FROM messages GROUP BY topic_id").fetchall())
+        for topic_id, name, msgtype in db.execute("SELECT id, name, type FROM topics"):
+            key = (str(name), str(msgtype))
+            self._ids.setdefault(key, []).append((db, int(topic_id)))
+            totals[key] = totals.get(key, 0) + int(counts.get(topic_id, 0))
             self.types.add(str(msgtype), "")
-        self.connections = [
-            Connection(topic, msgtype, sum(int(counts.get(i, 0)) for i in ids), "cdr")
-            for (topic, msgtype), ids in self._ids.items()
-        ]
 
     def messages(self, topic: str, msgtype: str) -> Messages:
         """Return the raw messages of one topic and type in log-time order."""
-        parts = [topic_messages(self.db, topic_id) for topic_id in self._ids.get((topic, msgtype), [])]
+        parts = [topic_messages(db, topic_id) for db, topic_id in self._ids.get((topic, msgtype), [])]
         messages = Messages.concat(parts).sorted_by_time()
         self.read += len(messages)
         report(len(messages))
         return messages
 
     def blocks(self, topic: str, msgtype: str) -> Iterator[Messages]:
-        """Yield the raw messages of one topic and type (one query)."""
+        """Yield the raw messages of one topic and type (one query per file)."""
         yield self.messages(topic, msgtype)
 
     def first_time(self, topic: str, msgtype: str) -> int:
         """Return the log time of the first message of a topic."""
-        ids = self._ids.get((topic, msgtype), [])
-        found = [self.db.execute("SELECT MIN(timestamp) FROM messages WHERE topic_id = ?", (i,)).fetchone()[0]
-                 for i in ids]  # fmt: skip
+        found = [db.execute("SELECT MIN(timestamp) FROM messages WHERE topic_id = ?", (i,)).fetchone()[0]
+                 for db, i in self._ids.get((topic, msgtype), [])]  # fmt: skip
         return min((int(f) for f in found if f is not None), default=NO_TIME)
 
     def close(self) -> None:
-        """Release the file."""
-        self.db.close()
+        """Release the files."""
+        for db in self.dbs:
+            db.close()

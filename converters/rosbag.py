@@ -142,22 +142,20 @@ class Rosbag2Converter(_RosbagsConverter):
             return Db3Recording(path)
         info = _bag2_info(path)
         files = [path / str(f) for f in info.get("relative_file_paths", [])]
+        counts: dict[str, int] = {}  # what the metadata says each topic holds, to check against
+        for entry in info.get("topics_with_message_count", []) or []:
+            topic = str(entry["topic_metadata"]["name"])
+            counts[topic] = counts.get(topic, 0) + int(entry.get("message_count", 0))
         plain = not info.get("compression_mode") and info.get("storage_identifier") == "mcap"
         if plain and files and all(f.suffix == ".mcap" and f.is_file() for f in files):
-            counts: dict[str, int] = {}
-            for entry in info.get("topics_with_message_count", []):
-                topic = entry["topic_metadata"]["name"]
-                counts[topic] = counts.get(topic, 0) + int(entry.get("message_count", 0))
             try:
                 return McapBulkRecording(files, counts)
             except BulkUnavailable:
                 pass
         sqlite = not info.get("compression_mode") and info.get("storage_identifier") == "sqlite3"
         if sqlite and files and all(f.suffix == ".db3" and f.is_file() for f in files):
-            from .rosbagsreader import RosbagsRecording, Sqlite3BulkRecording  # noqa: PLC0415
-
-            return Sqlite3BulkRecording(path, files)
-        from .rosbagsreader import RosbagsRecording, Sqlite3BulkRecording  # noqa: PLC0415
+            return Db3Recording(files, counts)  # the files' own tables: no rosbags reader to open
+        from .rosbagsreader import RosbagsRecording  # noqa: PLC0415
 
         return RosbagsRecording(path)
 

@@ -1,10 +1,8 @@
-"""Recordings that rosbags' AnyReader opens (unindexed ROS 1, compressed ROS 2, sqlite3): loaded on use."""
+"""Recordings that rosbags' AnyReader opens (unindexed ROS 1 bags, compressed ROS 2 bags): loaded on use."""
 
 from __future__ import annotations
 
-import sqlite3
 from collections.abc import Iterator
-from contextlib import closing
 from pathlib import Path
 from typing import Any
 
@@ -17,7 +15,7 @@ from ftlog.progress import report
 
 from .bagstreams import Connection
 from .msglayout import Messages
-from .recordings import NO_TIME, _OneEncoding, topic_messages
+from .recordings import NO_TIME, _OneEncoding
 from .typebook import TypeBook
 
 REPORT_EVERY = 10_000  # messages between progress reports of the message-by-message reader
@@ -91,29 +89,4 @@ class RosbagsRecording(_OneEncoding):
         self.reader.close()
 
 
-class Sqlite3BulkRecording(RosbagsRecording):
-    """A ROS 2 bag with sqlite3 storage: rosbags for the types, one SQL query per topic for the messages."""
-
-    def __init__(self, path: Path, files: list[Path]) -> None:
-        super().__init__(path)
-        self.files = files
-
-    def messages(self, topic: str, msgtype: str) -> Messages:
-        """Return the raw messages of one topic and type in log-time order."""
-        parts = []
-        for file in self.files:
-            with closing(sqlite3.connect(f"file:{file}?mode=ro&immutable=1", uri=True)) as db:
-                query = "SELECT id FROM topics WHERE name = ? AND type = ?"
-                for (topic_id,) in db.execute(query, (topic, msgtype)).fetchall():
-                    parts.append(topic_messages(db, int(topic_id)))
-        messages = Messages.concat(parts).sorted_by_time()
-        self.read += len(messages)
-        report(len(messages))
-        return messages
-
-    def blocks(self, topic: str, msgtype: str) -> Iterator[Messages]:
-        """Yield the raw messages of one topic and type (one query)."""
-        yield self.messages(topic, msgtype)
-
-
-__all__ = ["RosbagsRecording", "Sqlite3BulkRecording"]
+__all__ = ["RosbagsRecording"]
