@@ -9,12 +9,14 @@ amount of memory and time and is reported as damage.
 from __future__ import annotations
 
 import bz2
+import mmap
 
 import lz4.frame  # type: ignore[import-untyped]
 import zstandard
 
 MAX_RATIO = 256  # no real chunk compresses F/T data better than this (measured: ~3-20)
 MAX_CHUNK = 1 << 30  # bytes one chunk may unpack to at the most, whatever it declares
+RELEASE_FROM = 1 << 16  # bytes of a record copied out of a file mapping past which its pages are dropped
 
 
 def bound(declared: int, compressed: int) -> int:
@@ -46,4 +48,15 @@ def inflate(compression: str, data: bytes, declared: int, where: str) -> bytes:
     return bytes(out)
 
 
-__all__ = ["MAX_CHUNK", "MAX_RATIO", "bound", "inflate"]
+def release(mapped: mmap.mmap, start: int, length: int) -> None:
+    """Drop the pages of a read-only file mapping that were just copied out: RSS stays one chunk's."""
+    if length < RELEASE_FROM or not hasattr(mmap, "MADV_DONTNEED"):
+        return
+    first = start - start % mmap.PAGESIZE
+    try:
+        mapped.madvise(mmap.MADV_DONTNEED, first, min(len(mapped), start + length) - first)
+    except (OSError, ValueError):  # an odd mapping: the pages stay, nothing is wrong with the data
+        return
+
+
+__all__ = ["MAX_CHUNK", "MAX_RATIO", "bound", "inflate", "release"]

@@ -19,7 +19,7 @@ from rosbags.typesys.msg import normalize_msgtype
 from ftlog.progress import report
 
 from .bagstreams import Connection
-from .inflate import inflate
+from .inflate import inflate, release
 from .msglayout import Leaf, Messages, flat_leaves, gather, leaves
 from .ros1bulk import BulkUnavailable
 from .typebook import TypeBook
@@ -120,7 +120,8 @@ class _File:
         if start + length > len(self._map):
             msg = f"the chunk at offset {pos} runs past the end of the file"
             raise ValueError(msg)
-        data = self._map[start : start + length]
+        data = self._map[start : start + length]  # a copy: the file's pages are let go below
+        release(self._map, start, length)
         (crc,) = struct.unpack_from("<I", self._map, body - 4)
         (declared,) = struct.unpack_from("<Q", self._map, body - 12)
         chunk = inflate(compression, data, declared, f"the chunk at offset {pos}")

@@ -12,7 +12,7 @@ import numpy as np
 from rosbags.typesys import Stores
 from rosbags.typesys.msg import normalize_msgtype
 
-from .inflate import inflate
+from .inflate import inflate, release
 from .msglayout import Messages, gather
 from .typebook import TypeBook
 
@@ -122,11 +122,9 @@ class Bag1:
         if start + data_len > len(self._map):
             msg = f"record at offset {pos} runs past the end of the file"
             raise ValueError(msg)
-        return (
-            header,
-            self._map[start : start + data_len],
-            start + data_len,
-        )  # a copy: no view outlives the map
+        data = self._map[start : start + data_len]  # a copy: no view outlives the map
+        release(self._map, start, data_len)  # and the file's pages are let go (RSS stays one chunk's)
+        return header, data, start + data_len
 
     def _header(self, pos: int) -> tuple[dict[str, bytes], int]:
         """Return (header fields, next position) of the record at `pos`, skipping its data."""
