@@ -97,13 +97,6 @@ def read(path: Path, format: str | None = None, **options: Any) -> Iterator[Tria
 
 
 def _keywords(converter: Converter) -> set[str]:
-    """Return the keyword-only options of `read` (of the base class's, where it passes **options on)."""
-    for cls in type(converter).__mro__:
-        read = cls.__dict__.get("read")
-        if read is None:
-            continue
-        params = inspect.signature(read).parameters.values()
-        if not any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params):
-            return {p.name for p in params if p.kind is inspect.Parameter.KEYWORD_ONLY}
+    """Return the keyword-only options `read` takes."""
     params = inspect.signature(converter.read).parameters.values()
     return {p.name for p in params if p.kind is inspect.Parameter.KEYWORD_ONLY}

@@ -53,6 +53,10 @@ class _RosbagsConverter:
 
         return RosbagsRecording(path)
 
+    def _resolve(self, path: Path) -> tuple[Path, str | None]:
+        """Return what to open for `path`, and a note when it is not `path` itself."""
+        return path, None
+
     def read(
         self,
         path: Path,
@@ -71,6 +75,7 @@ class _RosbagsConverter:
         if time_source not in TIME_SOURCES:
             raise OptionsError(f"--time-source {time_source!r}: choose one of {', '.join(TIME_SOURCES)}")
         recording: Recording | None = None
+        path, redirected = self._resolve(path)
         try:
             recording = self._open(path)
             session = Session(path, recording, self.name)
@@ -80,7 +85,10 @@ class _RosbagsConverter:
             )  # fmt: skip
             if hole_frame is not None:
                 trials = session.relative_to_hole_frame(trials, hole_frame)
-            yield from trials  # one trial at a time: each is written before the next is built
+            for trial in trials:  # one trial at a time: each is written before the next is built
+                if redirected is not None:
+                    trial.meta.source.notes.append(redirected)
+                yield trial
         except FtlogError:
             raise
         except Exception as exc:
@@ -124,18 +132,13 @@ class Rosbag2Converter(_RosbagsConverter):
     name: str = "rosbag2"
     suffixes: tuple[str, ...] = (".db3",)
 
-    def read(self, path: Path, **options: Any) -> Iterator[Trial]:  # noqa: ANN401 - the base's keywords
-        """Yield the trials of a bag folder; a .db3 of a bag folder is read as the whole bag (and said)."""
+    def _resolve(self, path: Path) -> tuple[Path, str | None]:
+        """Return a .db3's bag folder when it lies in one (the whole bag is read, and said)."""
         bag = path.parent
         whole = path.is_file() and (bag / "metadata.yaml").is_file()
         if whole and path.name in map(str, _bag2_info(bag).get("relative_file_paths", [])):
-            for trial in super().read(bag, **options):
-                trial.meta.source.notes.append(
-                    f"{path.name} is one file of the ROS 2 bag {bag}: read it whole"
-                )
-                yield trial
-            return
-        yield from super().read(path, **options)
+            return bag, f"{path.name} is one file of the ROS 2 bag {bag}: read it whole"
+        return path, None
 
     def _open(self, path: Path) -> Recording:
         if path.is_file():  # a bare .db3 with no bag folder around it: its own tables

@@ -105,11 +105,12 @@ def load_state(path: Path) -> dict[str, Any]:
     """Read a skops file whose every node is on the allow-list; refuse any other, naming its types."""
     import skops.io as sio  # noqa: PLC0415 - only to load models
 
-    refused = refused_types(schema_types(path))
+    nodes = schema_types(path)  # the zip read once: its sizes checked, every node listed
+    refused = refused_types(nodes)
     if refused:
         named = ", ".join(refused[:3]) + (f" and {len(refused) - 3} more" if len(refused) > 3 else "")
         raise OptionsError(f"{path}: the model file holds types ftlog does not trust: {named}")
-    trusted = sorted({f"{m}.{c}" for m, c, _ in schema_types(path) if m != "builtins"})
+    trusted = sorted({f"{m}.{c}" for m, c, _ in nodes if m != "builtins"})
     try:
         state = sio.load(path, trusted=trusted)
     except Exception as exc:  # noqa: BLE001 - whatever skops raises, the file is not one of ours

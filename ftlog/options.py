@@ -207,9 +207,4 @@ class ReadSpec:
         return cls(format=values.get("format"), options=options, meta=meta)
 
 
-def option_named(keyword: str) -> ReaderOption:
-    """Return the declaration of the option with this keyword."""
-    return next(o for o in READER_OPTIONS if o.keyword == keyword)
-
-
-__all__ = ["CONVERTER_KEYWORDS", "FLAGS", "READER_OPTIONS", "ReadSpec", "ReaderOption", "option_named"]
+__all__ = ["CONVERTER_KEYWORDS", "FLAGS", "READER_OPTIONS", "ReadSpec", "ReaderOption"]

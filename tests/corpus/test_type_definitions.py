@@ -106,13 +106,11 @@ def test_an_unexpected_exception_is_called_a_bug_not_damage(
     messages, _ = _cdr_wrenches(50)
     path = write_mcap(tmp_path / "ok.mcap", [
         ("/ft", "cdr", WRENCH, "ros2msg", ros2_schema(WRENCH), messages)])  # fmt: skip
-    from ftlog.converters import bagtrials
 
     def broken(*_args, **_kwargs):
         raise ZeroDivisionError("boom")
 
     monkeypatch.setattr("ftlog.converters.bagsession.iter_trials", broken)
-    assert bagtrials  # the module the converter builds trials with
     with pytest.raises(FormatError) as caught:
         ftlog.load(path)
     assert "damaged" not in str(caught.value)
