@@ -266,6 +266,11 @@ class Dataset:
         ):
             yield self._read(str(trial_id), str(file))
 
+    def read_rows(self, rows: Iterable[dict[str, Any]]) -> Iterator[Trial]:
+        """Yield the trials of some index rows (those a convert returned), without re-reading the index."""
+        for row in rows:
+            yield self._read(str(row["id"]), str(row["file"]))
+
     def _read(self, trial_id: str, file: str) -> Trial:
         """Read the trial an index row names, refusing a file that holds another trial."""
         trial = read_trial(self.file_path(file))

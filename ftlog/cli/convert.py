@@ -82,7 +82,7 @@ def convert_command(
                 from ftlog.recording import save_rrds  # noqa: PLC0415 - rerun loads only when needed
 
                 dataset = Dataset(report.out)
-                save_rrds([dataset[row["id"]] for row in report.rows()], out)
+                save_rrds(list(dataset.read_rows(report.rows())), out)
                 console.print(
                     f"{len(report.rows())} trials written to {out}, one recording each", markup=False
                 )
@@ -94,7 +94,7 @@ def convert_command(
         from ftlog.recording import save_rrd_dir  # noqa: PLC0415 - rerun loads only when needed
 
         dataset = Dataset(report.out)
-        save_rrd_dir((dataset[row["id"]] for row in report.rows()), rrd_dir)
+        save_rrd_dir(dataset.read_rows(report.rows()), rrd_dir)
         console.print(f"{len(report.rows())} Rerun recordings written to {rrd_dir}", markup=False)
     return 0 if report.ok else 1
 

@@ -65,8 +65,6 @@ def test_a_damaged_index(tmp_path: Path, damage: str) -> None:
     rows = table.to_pylist()
     if damage == "bad json":
         rows[0]["meta"] = "{not json"
-    elif damage == "invalid utf-8":
-        pass  # written below, byte by byte
     elif damage == "duplicate":
         rows = rows * 2
     elif damage == "outside":
