@@ -19,6 +19,7 @@ MAX_POSITION = 5.0  # m: a robot's workspace; 300 "m" is 300 mm
 MAX_FORCE = 5_000.0  # N: past any F/T sensor of a contact task (the FT-150 reads ±150 N)
 MAX_TORQUE = 500.0  # N·m
 MAX_DURATION = 366 * 86_400.0  # s: a trial of over a year is a time unit mistake
+MIN_RATE, MAX_RATE = 1.0, 100_000.0  # Hz: F/T sensors sample between these; outside, the time unit is off
 EPOCH_2000_NS = 946_684_800 * 10**9
 EPOCH_2100_NS = 4_102_444_800 * 10**9
 
@@ -79,6 +80,13 @@ def warnings_of(trial: Trial) -> list[str]:
                 f"WARNING: the trial spans {span / 86_400:.4g} days: the time unit is likely wrong "
                 "(pass --units time=ms, us or ns)"
             )
+        else:
+            rate = (n - 1) / span
+            if not MIN_RATE <= rate <= MAX_RATE:
+                found.append(
+                    f"WARNING: {rate:.4g} samples a second, outside the {MIN_RATE:g}-{MAX_RATE:g} Hz of any "
+                    "F/T sensor: the time unit is likely wrong (--units time=s, ms, us or ns, or --rate HZ)"
+                )
         starts = [float(trial[name][0]) for name in (*FORCE, *TORQUE)]
         if all(np.isfinite(starts)) and all(
             bool(np.all(trial[name] == value)) for name, value in zip((*FORCE, *TORQUE), starts, strict=True)

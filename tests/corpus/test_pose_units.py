@@ -89,6 +89,8 @@ def test_the_command_line_prints_the_warning_and_the_assumption(tmp_path: Path, 
         ({"Mx": 2e3}, "--units torque"),
         ({"t": 0.0}, "does not advance"),
         ({"t": 1e8}, "days"),
+        ({"t": 10.0}, "samples a second"),  # ms read as s: 0.1 Hz
+        ({"t": 1e-7}, "samples a second"),  # ns read as us: 10 MHz
     ],
 )
 def test_implausible_channels_are_warned(change, words) -> None:
