@@ -19,6 +19,7 @@ from ftlog.errors import BugError, FormatError, FtlogError
 from ftlog.inputs import Input, find_inputs, folder_topic, passed_over, stream_input
 from ftlog.options import ReadSpec
 from ftlog.pool import process_pool
+from ftlog.recovery import remove_own
 
 STAGE_PREFIX = ".stage-"
 
@@ -133,6 +134,7 @@ def convert(
     finally:
         for job in todo:
             _discard(job.stage)
+        remove_own(dataset.root)  # an index write cut short by Ctrl-C leaves no temporary file
         if created and not report.rows():  # nothing converted: no empty dataset left behind
             shutil.rmtree(dataset.root, ignore_errors=True)
     return report

@@ -53,14 +53,16 @@ def file_name(trial_id: str) -> str:
 
 def write_atomic(table: pa.Table, path: Path) -> None:
     """Write a Parquet file under a temporary name in the same folder, then rename it."""
-    fd, tmp = tempfile.mkstemp(prefix=temp_prefix(path.name), suffix=".tmp", dir=path.parent)
-    os.close(fd)
+    tmp: str | None = None
     try:
+        fd, tmp = tempfile.mkstemp(prefix=temp_prefix(path.name), suffix=".tmp", dir=path.parent)
+        os.close(fd)
         pq.write_table(table, tmp, compression="zstd", use_dictionary=False)
         Path(tmp).chmod(0o666 & ~_UMASK)
         Path(tmp).replace(path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+    except BaseException:  # Ctrl-C included: no temporary file is left behind
+        if tmp is not None:
+            Path(tmp).unlink(missing_ok=True)
         raise
 
 

@@ -76,6 +76,18 @@ def stale_entries(root: Path) -> list[Path]:
     return found
 
 
+def remove_own(root: Path) -> None:
+    """Remove this process's scratch entries of `root` (what an interrupted write of ours left)."""
+    for entry in root.iterdir() if root.is_dir() else []:
+        match = _SCRATCH.match(entry.name)
+        if match is None or int(next(g for g in match.groups() if g is not None)) != os.getpid():
+            continue
+        if entry.is_dir() and not entry.is_symlink():
+            shutil.rmtree(entry, ignore_errors=True)
+        else:
+            entry.unlink(missing_ok=True)
+
+
 def remove_stale(root: Path) -> list[str]:
     """Remove what crashed writers left in `root`; return the names removed."""
     removed = []
@@ -88,4 +100,4 @@ def remove_stale(root: Path) -> list[str]:
     return removed
 
 
-__all__ = ["locked", "remove_stale", "scratch_prefix", "stale_entries", "temp_prefix"]
+__all__ = ["locked", "remove_own", "remove_stale", "scratch_prefix", "stale_entries", "temp_prefix"]
