@@ -33,25 +33,25 @@ MSGTYPE = "geometry_msgs/msg/WrenchStamped"
 FRAME = b"ft_sensor_link"
 
 
-def ros1_records(n: int) -> list[bytes]:
+def ros1_records(n: int, trial: int | None = None) -> list[bytes]:
     """Serialized ROS 1 WrenchStamped messages, built with numpy (the layout rosbags writes)."""
     dtype = np.dtype([("seq", "<u4"), ("sec", "<u4"), ("nsec", "<u4"), ("len", "<u4"),
                       ("frame", f"S{len(FRAME)}"), ("w", "<f8", 6)])  # fmt: skip
-    return _records(n, dtype)
+    return _records(n, dtype, trial)
 
 
-def cdr_records(n: int) -> list[bytes]:
+def cdr_records(n: int, trial: int | None = None) -> list[bytes]:
     """Serialized CDR WrenchStamped messages (encapsulation, stamp, frame_id + NUL, padding, wrench)."""
     frame = len(FRAME) + 1
     pad = -(8 + 4 + frame) % 8
     fields = [("enc", "<u4"), ("sec", "<i4"), ("nsec", "<u4"), ("len", "<u4"), ("frame", f"S{frame}")]
     fields += [("pad", f"S{pad}" if pad else "V0"), ("w", "<f8", 6)]
     dtype = np.dtype(fields)
-    return _records(n, dtype)
+    return _records(n, dtype, trial)
 
 
-def _records(n: int, dtype: np.dtype) -> list[bytes]:
-    stamps = 1_700_000_000_000_000_000 + np.arange(n, dtype=np.int64) * 10_000_000
+def _records(n: int, dtype: np.dtype, trial: int | None = None) -> list[bytes]:
+    stamps = stamps_of(n, trial)
     rows = np.zeros(n, dtype)
     if "seq" in dtype.names:
         rows["seq"] = np.arange(n)
@@ -70,10 +70,22 @@ def _records(n: int, dtype: np.dtype) -> list[bytes]:
     return [raw[i * size : (i + 1) * size] for i in range(n)]
 
 
-def write_files(folder: Path, n: int) -> dict[str, Path]:
+PAUSE_NS = 2_000_000_000  # the pause between two trials of a split recording
+
+
+def stamps_of(n: int, trial: int | None = None) -> np.ndarray:
+    """Header stamps at 100 Hz, with a 2 s pause after every `trial` messages (None: one trial)."""
+    stamps = 1_700_000_000_000_000_000 + np.arange(n, dtype=np.int64) * 10_000_000
+    if trial is not None:
+        stamps += (np.arange(n, dtype=np.int64) // trial) * PAUSE_NS
+    return stamps
+
+
+def write_files(folder: Path, n: int, trial: int | None = None) -> dict[str, Path]:
+    """Write n messages as the four files; with `trial`, a 2 s pause after every `trial` messages."""
     store1 = get_typestore(Stores.ROS1_NOETIC)
     store2 = get_typestore(Stores.ROS2_HUMBLE)
-    stamps = 1_700_000_000_000_000_000 + np.arange(n, dtype=np.int64) * 10_000_000 + 500_000
+    stamps = stamps_of(n, trial) + 500_000
     files = {
         "ros1 bag": folder / "push.bag",
         "ros2 mcap": folder / "push_mcap",
@@ -81,9 +93,9 @@ def write_files(folder: Path, n: int) -> dict[str, Path]:
     }
     with Writer1(files["ros1 bag"]) as writer:
         connection = writer.add_connection("/ft", MSGTYPE, typestore=store1)
-        for stamp, raw in zip(stamps.tolist(), ros1_records(n), strict=True):
+        for stamp, raw in zip(stamps.tolist(), ros1_records(n, trial), strict=True):
             writer.write(connection, stamp, raw)
-    cdr = cdr_records(n)
+    cdr = cdr_records(n, trial)
     for key, plugin in (("ros2 mcap", StoragePlugin.MCAP), ("ros2 db3", StoragePlugin.SQLITE3)):
         with Writer2(files[key], version=8, storage_plugin=plugin) as writer2:
             connection2 = writer2.add_connection("/ft", MSGTYPE, typestore=store2)

@@ -1,11 +1,13 @@
 """Whole-process conversion time and peak memory at 1 M, 4 M, … messages, beside the anchors, in one run.
 
-Run: python benchmarks/bench_stream.py [--sizes 1,4] [--repeat 3]. For each size (millions of
-WrenchStamped messages at 100 Hz) it writes a ROS 1 bag, a ROS 2 bag with MCAP storage, a ROS 2
-bag with sqlite3 storage and a standalone MCAP, then runs each command as a fresh process under
-/usr/bin/time -v (wall time, user+system CPU, peak RSS), the median of --repeat runs:
+Run: python benchmarks/bench_stream.py [--sizes 1,4,16] [--repeat 3]. For each size (millions of
+WrenchStamped messages at 100 Hz, a 2 s pause after every 500 k) it writes a ROS 1 bag, a ROS 2
+bag with MCAP storage, a ROS 2 bag with sqlite3 storage and a standalone MCAP, then runs each
+command as a fresh process under /usr/bin/time -v (wall time, user+system CPU, peak RSS), the
+median of --repeat runs:
 
-  ftlog convert FILE -o DIR          (every file)
+  ftlog convert FILE -o DIR          (every file: one trial of all the messages, read whole)
+  ftlog convert FILE -o DIR --split-gap 1  (every file: trials of 500 k, read as a stream)
   ftlog convert X.mcap -o x.rrd      (the MCAP)
   rerun mcap convert X.mcap -o x.rrd (the anchor on the MCAP: Rust, an opaque struct per message)
   the rosbags AnyReader loop         (the anchor on every file: deserialize each message, no output)
@@ -30,6 +32,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_bags import write_files
 
 BIN = Path(sys.executable).parent
+TRIAL = 500_000  # messages between two 2 s pauses: the trials of --split-gap 1
 ROSBAGS_LOOP = """
 import sys
 from pathlib import Path
@@ -86,18 +89,20 @@ def main() -> None:
         n = int(size * 1_000_000)
         with tempfile.TemporaryDirectory(prefix="ftlog-bench-") as scratch:
             work = Path(scratch)
-            files = write_files(work, n)
+            files = write_files(work, n, TRIAL)
             rows: list[tuple[str, str, tuple[float, float, float]]] = []
             for name, path in files.items():
                 out = work / "out"
-                convert = [ftlog, "convert", str(path), "-o", str(out)]
+                convert = [ftlog, "convert", str(path), "-o", str(out), "-q"]
                 rows.append((name, "ftlog convert -o DIR", median_of(convert, args.repeat, out)))
+                split = [*convert, "--split-gap", "1"]
+                rows.append((name, "ftlog convert --split-gap 1", median_of(split, args.repeat, out)))
                 rows.append(
                     (name, "rosbags loop", median_of([sys.executable, "-c", ROSBAGS_LOOP, str(path)], 1))
                 )
             mcap = files["mcap"]
             rrd = work / "x.rrd"
-            to_rrd = [ftlog, "convert", str(mcap), "-o", str(rrd)]
+            to_rrd = [ftlog, "convert", str(mcap), "-o", str(rrd), "-q"]
             rows.append(("mcap", "ftlog convert -o x.rrd", median_of(to_rrd, args.repeat, rrd)))
             anchor = [rerun, "mcap", "convert", str(mcap), "-o", str(rrd)]
             rows.append(("mcap", "rerun mcap convert", median_of(anchor, args.repeat, rrd)))

@@ -13,6 +13,7 @@ from ftlog.errors import OptionsError
 from ftlog.pose import relative_to_hole, yaw_from_quaternion
 from ftlog.schema import Trial
 
+from .bagsplit import Recipe, split_trials
 from .bagstreams import (
     TF_TYPES,
     Read,
@@ -63,14 +64,28 @@ class Session:
                 raise OptionsError(f"{self.path}: --wrench-topic {wrench.name} has no force/torque fields")
             raise no_wrench_error(self.path, self.connections)
         pose_read: Read | None = None
+        pose: Stream | None = None
+        if pose_frame is None:
+            pose = pick(streams, pose_topic, "pose", self.path, notes)
+            if pose is None:
+                notes.append(self._no_pose_note())
+        split = split_gap is not None or bool(split_topic)
+        if split and pose_frame is None and self._streamable(streams, wrench, pose, wrench_topic):
+            splits, labels = self._markers(split_topic) if split_topic else (None, [])
+            used = {wrench.topic, pose.topic if pose else "", split_topic or ""}
+            unused = describe_topics(sorted(self.connections, key=lambda c: c.topic), used)
+            if unused:
+                notes.append(f"topics not read: {unused}")
+            ft = wrench
+            recipe = Recipe(
+                self.recording, self.path, self.format, self.connections, ft, pose, notes,
+                lambda raw: self._frame(ft, raw), time_source, split_gap, splits, labels, units, reorder,
+            )  # fmt: skip
+            return split_trials(recipe)
         if pose_frame is not None:
             pose_read = self._tf(pose_frame)
-        else:
-            pose = pick(streams, pose_topic, "pose", self.path, notes)
-            if pose is not None:
-                pose_read = self._stream(pose).read
-            else:
-                notes.append(self._no_pose_note())
+        elif pose is not None:
+            pose_read = self._stream(pose).read
         wrench_read = self._stream(wrench)
         if wrench_topic is None:
             wrench, wrench_read = self._upstream(streams, wrench, wrench_read, notes)
@@ -139,6 +154,23 @@ class Session:
             )
             best, best_read = upstream.read.stream, upstream
         return best, best_read
+
+    def _streamable(
+        self, streams: list[Stream], wrench: Stream, pose: Stream | None, wrench_topic: str | None
+    ) -> bool:
+        """Return whether a split recording can be read as a stream, one trial in memory at a time.
+
+        It can when its chunks follow each other in time (by the index) and nothing needs the
+        whole F/T stream first: no other F/T topic that may be its upstream copy (unless
+        --wrench-topic names one) and no pose from /tf.
+        """
+        if wrench_topic is None and any(
+            s.has_wrench() and s is not wrench and 0.5 * wrench.count <= s.count <= 2 * wrench.count
+            for s in streams
+        ):
+            return False
+        chosen = [wrench] if pose is None else [wrench, pose]
+        return all(self.recording.in_order(s.topic, s.msgtype) for s in chosen)
 
     def _types_of(self, topic: str) -> list[str]:
         return list(dict.fromkeys(c.msgtype for c in self.connections if c.topic == topic))

@@ -216,7 +216,7 @@ class Read:
             sec, nsec = (self.decoded.columns[p] for p in self.stream.stamp)
             with np.errstate(invalid="ignore"):
                 stamp = sec.astype(np.int64) * 1_000_000_000 + nsec.astype(np.int64)
-            set_ = np.isfinite(sec) & (sec > 0)
+            set_ = (np.isfinite(sec) & (sec > 0)) | self.decoded.failed  # undecodable ones are dropped anyway
             if set_.all():
                 return stamp, "header stamps"
             if source == "header":

@@ -33,6 +33,7 @@ class TrialParts:
     connections: list[Connection]
     sensor_frame: str | None
     notes: list[str] = field(default_factory=list)
+    dropped: dict[str, int] = field(default_factory=dict)  # rows left out before these streams (streaming)
 
 
 def iter_trials(
@@ -44,11 +45,14 @@ def iter_trials(
     split_labels: Sequence[str] = (),
     units: Mapping[str, str] | None = None,
     reorder: bool = False,
+    whole: bool = True,
 ) -> Iterator[Trial]:
     """Yield the trials of decoded streams one at a time: times, duplicates, order, pose, splits, counts.
 
     ROS messages are in SI units (REP 103); `units` ({'force': 'kN', …}) says otherwise for a
-    custom message, and the F/T and position columns are scaled once here.
+    custom message, and the F/T and position columns are scaled once here. `whole` is False for
+    one trial's share of a recording read as a stream: what concerns the whole recording (pauses,
+    the index's counts) is then said by the caller.
     """
     wrench = parts.wrench
     stamp, clock = wrench.stamps(time_source)
@@ -68,7 +72,7 @@ def iter_trials(
     finite = np.ones(len(stamp), dtype=bool)
     for column in values:
         finite &= np.isfinite(column)
-    dropped: dict[str, int] = {}
+    dropped: dict[str, int] = dict(parts.dropped)
     add(dropped, "undecodable message", int(failed.sum()))
     add(dropped, "non-finite F/T value", int((~finite & ~failed).sum()))
     if wrench.decoded.errors:
@@ -82,7 +86,7 @@ def iter_trials(
     kept_log = take(wrench.log_ns, keep)
     cuts = _marker_cuts(kept_log, splits)
     segments = _segments(kept_stamp, split_gap, cuts)
-    if split_gap is None and splits is None:
+    if split_gap is None and splits is None and whole:
         _note_pauses(kept_stamp, notes)
     same = parts.pose is not None and parts.pose.stream.topic == wrench.stream.topic
     pose: dict[str, Array] = {}
@@ -97,7 +101,8 @@ def iter_trials(
     read_per_topic = {wrench.stream.topic: len(stamp)}
     if track is not None and parts.pose is not None:
         read_per_topic[parts.pose.stream.topic] = len(parts.pose.log_ns)
-    _warn_short(parts, read_per_topic, notes)
+    if whole:
+        warn_short(parts.connections, read_per_topic, notes)
     applied = _scale(values, pose, dict(units or {}))
     custom = parts.wrench.stream.msgtype
     if not is_standard(custom) and not {"force", "torque"} <= set(units or {}):
@@ -141,7 +146,7 @@ def iter_trials(
         if parts.pose is not None:
             meta.user["pose_topic"] = parts.pose.stream.name
         if splits is not None:
-            meta.user["marker"] = _marker_of(kept_log[start], splits, split_labels)
+            meta.user["marker"] = marker_of(kept_log[start], splits, split_labels)
         yield Trial(cols, meta)
 
 
@@ -223,9 +228,10 @@ class _PoseTrack:
         return [int(n) for n in np.bincount(which, minlength=len(segments))]
 
 
-def _warn_short(parts: TrialParts, read: dict[str, int], notes: list[str]) -> None:
+def warn_short(connections: Sequence[Connection], read: dict[str, int], notes: list[str]) -> None:
+    """Add a WARNING for each topic of which fewer messages were read than the index lists."""
     index: dict[str, int] = {}
-    for connection in parts.connections:
+    for connection in connections:
         index[connection.topic] = index.get(connection.topic, 0) + connection.count
     for topic, count in read.items():
         if count < index.get(topic, 0):
@@ -267,7 +273,7 @@ def _marker_cuts(log_ns: Array, markers: Array | None) -> list[int]:
     return [int(i) for i in np.searchsorted(envelope, markers, side="left")]
 
 
-def _marker_of(log_ns: int, markers: Array, labels: Sequence[str]) -> str:
+def marker_of(log_ns: int, markers: Array, labels: Sequence[str]) -> str:
     """Return the text of the last marker logged before a trial's first F/T message ('' when none)."""
     before = int(np.searchsorted(markers, log_ns, side="right"))
     return str(labels[before - 1]) if before > 0 and before - 1 < len(labels) else ""

@@ -20,7 +20,7 @@ from ftlog.progress import report
 
 from .bagstreams import Connection
 from .inflate import inflate, release
-from .msglayout import Leaf, Messages, flat_leaves, gather, leaves
+from .msglayout import Leaf, Messages, flat_leaves, gather, leaves, spans_in_order
 from .ros1bulk import BulkUnavailable
 from .typebook import TypeBook
 
@@ -287,6 +287,16 @@ class McapBulkRecording:
                     self.read += len(block)
                     report(len(block))
                     yield block
+
+    def in_order(self, topic: str, msgtype: str) -> bool:
+        """Return whether the chunks holding the topic, file by file, never overlap in time (by the index)."""
+        spans = [
+            (int(index.message_start_time), int(index.message_end_time))
+            for file, channel in self._channels.get((topic, msgtype), [])
+            for index in file.summary.chunk_indexes
+            if channel in index.message_index_offsets
+        ]
+        return spans_in_order(spans)
 
     @staticmethod
     def _from_chunk(file: _File, index: Any, channel: int, offset: int) -> Messages:  # noqa: ANN401

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import struct
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -266,6 +266,7 @@ class Decoded:
     one_by_one: int  # messages decoded one at a time (variable layout)
     failed: Array  # mask of messages no decoder could read
     errors: list[str]
+    slow: Array | None = None  # mask of the messages decoded one at a time, where known
 
 
 MAX_EXPECTED = 1 << 24  # messages allocated up front at the most (address space, not memory, until used)
@@ -298,6 +299,37 @@ class _Columns:
         return {p: v[:n] for p, v in self.arrays.items()}, self.failed[:n], self.log[:n]
 
 
+def iter_decoded(
+    fielddefs: dict[str, Any],
+    msgtype: str,
+    blocks: Iterable[Messages],
+    paths: Sequence[str],
+    encoding: str,
+    deserialize: Callable[[bytes], object],
+) -> Iterator[tuple[Decoded, Array, bytes]]:
+    """Yield each non-empty block decoded: columns and log times in log-time order, and its first message.
+
+    The layout is planned once, from the first message; a message that does not fit it is decoded
+    on its own (counted in `one_by_one`).
+    """
+    layout: Layout | None = None
+    planned = False
+    errors: list[str] = []
+    seen = 0
+    for block in blocks:
+        if not len(block):
+            continue
+        first = block.raw(0)
+        if not planned:
+            layout, planned = plan(fielddefs, msgtype, first, encoding), True
+        ordered = block.sorted_by_time()
+        errors_before = len(errors)
+        part = _decode_block(layout, ordered, paths, deserialize, seen, errors)
+        seen += len(ordered)
+        part.errors = errors[errors_before:]
+        yield part, ordered.log_ns, first
+
+
 def decode_blocks(
     fielddefs: dict[str, Any],
     msgtype: str,
@@ -309,24 +341,19 @@ def decode_blocks(
 ) -> tuple[Decoded, Array, bytes | None]:
     """Decode blocks of messages (one chunk at a time, so memory follows the chunk size).
 
-    The layout is planned once from the first message; `expected` (the index's count) sizes the
-    columns once, so they are never joined at the end. Return the decoded columns in log-time
-    order, the sorted log times and the first raw message (for its frame id).
+    `expected` (the index's count) sizes the columns once, so they are never joined at the end.
+    Return the decoded columns in log-time order, the sorted log times and the first raw message
+    (for its frame id).
     """
-    layout: Layout | None = None
     first: bytes | None = None
     filled = _Columns(paths, expected)
     errors: list[str] = []
     one_by_one = 0
-    for block in blocks:
-        if not len(block):
-            continue
-        if first is None:
-            first = block.raw(0)
-            layout = plan(fielddefs, msgtype, first, encoding)
-        part = _decode_block(layout, block, paths, deserialize, filled.count, errors)
-        filled.add(part.columns, part.failed, block.log_ns)
+    for part, log, raw in iter_decoded(fielddefs, msgtype, blocks, paths, encoding, deserialize):
+        first = raw if first is None else first
+        filled.add(part.columns, part.failed, log)
         one_by_one += part.one_by_one
+        errors += part.errors
     if first is None:
         empty = np.zeros(0)
         return Decoded(dict.fromkeys(paths, empty), 0, np.zeros(0, bool), []), np.zeros(0, np.int64), None
@@ -335,7 +362,7 @@ def decode_blocks(
         order = np.argsort(log, kind="stable")
         log, bad = log[order], bad[order]
         out = {p: v[order] for p, v in out.items()}
-    return Decoded(out, one_by_one, bad, errors), log, first
+    return Decoded(out, one_by_one, bad, errors[:3]), log, first
 
 
 def _decode_block(
@@ -368,4 +395,14 @@ def _decode_block(
             continue
         for path, value in zip(paths, row, strict=True):
             out[path][i] = value
-    return Decoded(out, int(todo.sum()), failed, errors)
+    return Decoded(out, int(todo.sum()), failed, errors, todo)
+
+
+def spans_in_order(spans: Iterable[tuple[int, int]]) -> bool:
+    """Return whether blocks spanning these [first, last] log times, in reading order, never overlap."""
+    end = None
+    for first, last in spans:
+        if first > last or (end is not None and first < end):
+            return False
+        end = last
+    return True

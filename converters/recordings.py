@@ -15,7 +15,7 @@ from rosbags.typesys import Stores
 from ftlog.progress import report
 
 from .bagstreams import Connection
-from .msglayout import Leaf, Messages, leaves
+from .msglayout import Leaf, Messages, leaves, spans_in_order
 from .ros1bulk import Bag1, BulkUnavailable
 from .typebook import TypeBook
 
@@ -45,6 +45,27 @@ def topic_messages(db: sqlite3.Connection, topic_id: int) -> Messages:
     except (TypeError, ValueError, OverflowError):  # a damaged row (NULL, text): the careful way
         times = np.fromiter((_stamp(row[0]) for row in rows), dtype=np.int64, count=len(rows))
         return Messages.from_list([_blob(row[1]) for row in rows], times)
+
+
+PAGE = 1 << 16  # messages per query when a topic is read a block at a time
+LATE = (
+    "SELECT COUNT(*) FROM (SELECT timestamp < MAX(timestamp) OVER (ORDER BY id ROWS BETWEEN UNBOUNDED "
+    "PRECEDING AND 1 PRECEDING) AS late FROM messages WHERE topic_id = ?) WHERE late"
+)
+
+
+def topic_pages(db: sqlite3.Connection, topic_id: int) -> Iterator[Messages]:
+    """Yield the messages of one topic of a ROS 2 sqlite3 file in storage order, PAGE rows per query."""
+    query = "SELECT id, timestamp, data FROM messages WHERE topic_id = ? AND id > ? ORDER BY id LIMIT ?"
+    last = -(2**63)
+    while rows := db.execute(query, (topic_id, last, PAGE)).fetchall():
+        last = int(rows[-1][0])
+        try:  # columns picked in C, no Python call per row
+            stamps = np.fromiter(map(itemgetter(1), rows), dtype=np.int64, count=len(rows))
+            yield Messages.from_list(list(map(itemgetter(2), rows)), stamps)
+        except (TypeError, ValueError, OverflowError):  # a damaged row (NULL, text): the careful way
+            times = np.fromiter((_stamp(row[1]) for row in rows), dtype=np.int64, count=len(rows))
+            yield Messages.from_list([_blob(row[2]) for row in rows], times)
 
 
 class Recording(Protocol):
@@ -85,6 +106,10 @@ class Recording(Protocol):
 
     def first_time(self, topic: str, msgtype: str) -> int:
         """Return the log time of the first message of a topic."""
+        ...
+
+    def in_order(self, topic: str, msgtype: str) -> bool:
+        """Return whether `blocks` comes in log-time order, no block overlapping the next (by the index)."""
         ...
 
     def close(self) -> None:
@@ -181,6 +206,13 @@ class Ros1BulkRecording(_OneEncoding):
                 report(len(block))
                 yield block
 
+    def in_order(self, topic: str, msgtype: str) -> bool:
+        """Return whether the chunks holding the topic, in file order, never overlap in time (chunk infos)."""
+        ids = self._ids(topic, msgtype)
+        spans = [span for (_, counts), span in zip(self.bag.chunks, self.bag.spans, strict=True)
+                 if ids & set(counts)]  # fmt: skip
+        return None not in spans and spans_in_order(s for s in spans if s is not None)
+
     def first_time(self, topic: str, msgtype: str) -> int:
         """Return the log time of the first message of a topic (from the first chunk that has it)."""
         ids = self._ids(topic, msgtype)
@@ -257,8 +289,24 @@ class Db3Recording(_OneEncoding):
         return messages
 
     def blocks(self, topic: str, msgtype: str) -> Iterator[Messages]:
-        """Yield the raw messages of one topic and type (one query per file)."""
-        yield self.messages(topic, msgtype)
+        """Yield the raw messages of one topic and type, PAGE at a time in storage order, file by file."""
+        for db, topic_id in self._ids.get((topic, msgtype), []):
+            for page in topic_pages(db, topic_id):
+                self.read += len(page)
+                report(len(page))
+                yield page
+
+    def in_order(self, topic: str, msgtype: str) -> bool:
+        """Return whether the topic's messages are stored in log-time order (one query over its times)."""
+        spans = []
+        for db, topic_id in self._ids.get((topic, msgtype), []):
+            if db.execute(LATE, (topic_id,)).fetchone()[0]:
+                return False
+            query = "SELECT MIN(timestamp), MAX(timestamp) FROM messages WHERE topic_id = ?"
+            first, last = db.execute(query, (topic_id,)).fetchone()
+            if isinstance(first, int) and isinstance(last, int):
+                spans.append((first, last))
+        return spans_in_order(spans)
 
     def first_time(self, topic: str, msgtype: str) -> int:
         """Return the log time of the first message of a topic."""

@@ -87,6 +87,7 @@ class Bag1:
                 conn, fields["topic"].decode(), msgtype, info.get("message_definition", b"").decode()
             )
         self.chunks: list[tuple[int, dict[int, int]]] = []
+        self.spans: list[tuple[int, int] | None] = []  # each chunk's [first, last] log time, its chunk info's
         self.mismatches: list[tuple[int, dict[int, int], dict[int, int]]] = []  # chunk, listed, held
         for _ in range(chunk_count):
             fields, data, pos = self._record(pos)
@@ -98,6 +99,8 @@ class Bag1:
             if counts != listed:
                 self.mismatches.append((chunk_pos, listed, counts))
             self.chunks.append((chunk_pos, counts))
+            self.spans.append(_span(fields))
+        release(self._map, 0, len(self._map))  # the pages the index scan touched, and those read around
         self.types = TypeBook(Stores.ROS1_NOETIC)  # each connection's own definitions
         for connection in self.connections.values():
             self.types.add(connection.msgtype, connection.msgdef)
@@ -194,11 +197,23 @@ class Bag1:
             starts.append(begin)
             lengths.append(length)
             times.append(entries["sec"].astype(np.int64) * 1_000_000_000 + entries["nsec"])
+        release(self._map, chunk_pos, pos - chunk_pos + READ_AROUND)  # the chunk, its index, and read-around
         if not starts:
             return Messages.concat([])
         start, length = np.concatenate(starts), np.concatenate(lengths)
         offsets = np.concatenate([[0], np.cumsum(length)[:-1]]).astype(np.int64)
         return Messages(gather(buffer, start, length), offsets, length, np.concatenate(times))
+
+
+READ_AROUND = 1 << 16  # bytes the kernel maps around a page read from a file mapping
+
+
+def _span(fields: dict[str, bytes]) -> tuple[int, int] | None:
+    """Return the [start, end] log times in ns a chunk info record gives (None when it has none)."""
+    if len(fields.get("start_time", b"")) != 8 or len(fields.get("end_time", b"")) != 8:
+        return None
+    (sec, nsec), (end_sec, end_nsec) = (struct.unpack("<II", fields[k]) for k in ("start_time", "end_time"))
+    return sec * 1_000_000_000 + nsec, end_sec * 1_000_000_000 + end_nsec
 
 
 def _u32(buffer: Array, at: Array) -> Array:

@@ -89,6 +89,7 @@ class _RosbagsConverter:
                 if redirected is not None:
                     trial.meta.source.notes.append(redirected)
                 yield trial
+                del trial  # not held while the next one is made
         except FtlogError:
             raise
         except Exception as exc:

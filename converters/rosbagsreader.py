@@ -76,6 +76,10 @@ class RosbagsRecording(_OneEncoding):
         """Yield the raw messages of one topic and type (one block: rosbags reads message by message)."""
         yield self.messages(topic, msgtype)
 
+    def in_order(self, topic: str, msgtype: str) -> bool:  # noqa: ARG002 - one block, merged by time
+        """Return True: rosbags yields the messages in time order, as one block."""
+        return True
+
     def first_time(self, topic: str, msgtype: str) -> int:
         """Return the log time of the first message of a topic."""
         firsts = [

@@ -228,7 +228,9 @@ def convert_one(job: Job) -> InputResult:
     try:
         job.stage.mkdir(exist_ok=True)
         stage = Dataset(job.stage)
-        result.rows = [stage.write_file(trial) for trial in stream_input(job.source, job.spec)]  # one by one
+        for trial in stream_input(job.source, job.spec):  # one by one, none held while the next is made
+            result.rows.append(stage.write_file(trial))
+            del trial
     except FormatError as exc:
         if job.source.optional and not isinstance(exc, BugError):
             result.passed_over = passed_over(job.source, exc)

@@ -51,13 +51,16 @@ def file_name(trial_id: str) -> str:
     return safe_name(trial_id) + SUFFIX
 
 
+ROW_GROUP = 1 << 17  # rows per Parquet row group: the writer holds one group's pages, not a whole trial's
+
+
 def write_atomic(table: pa.Table, path: Path) -> None:
     """Write a Parquet file under a temporary name in the same folder, then rename it."""
     tmp: str | None = None
     try:
         fd, tmp = tempfile.mkstemp(prefix=temp_prefix(path.name), suffix=".tmp", dir=path.parent)
         os.close(fd)
-        pq.write_table(table, tmp, compression="zstd", use_dictionary=False)
+        pq.write_table(table, tmp, compression="zstd", use_dictionary=False, row_group_size=ROW_GROUP)
         Path(tmp).chmod(0o666 & ~_UMASK)
         Path(tmp).replace(path)
     except BaseException:  # Ctrl-C included: no temporary file is left behind

@@ -174,6 +174,7 @@ def stream_trials(
             yield checked(trial.with_columns(**relative_to_hole(trial.to_dict(), hole)).with_meta(changed))
         else:
             yield checked(trial.with_meta(changed))
+        del trial  # not held while the next one is made (a long recording's trials one at a time)
 
 
 @dataclass(frozen=True)

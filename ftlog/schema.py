@@ -260,7 +260,7 @@ def _validated(columns: Mapping[str, Array]) -> dict[str, Array]:
         arrays[COUNTER] = np.arange(n, dtype=np.int64)
     for name in POSE:
         if name not in arrays:
-            arrays[name] = np.full(n, np.nan)
+            arrays[name] = np.broadcast_to(np.float64(np.nan), n)  # no pose: one NaN seen n times, no memory
     _check_values(arrays)
     frozen = {}
     for name in COLUMNS:

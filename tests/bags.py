@@ -63,10 +63,12 @@ def signal(n: int, rate: float = 100.0):
     return stamps, values
 
 
-def write_ros1(path: Path, messages, *, compression: str | None = None, extra_topics=()):
+def write_ros1(path: Path, messages, *, compression: str | None = None, extra_topics=(), chunk_bytes=None):
     """messages: list of (topic, msgtype, log ns, message object)."""
     store = typestore(ros1=True)
     writer = Writer1(path)
+    if chunk_bytes is not None:
+        writer.chunk_threshold = chunk_bytes
     if compression:
         writer.set_compression(Writer1.CompressionFormat[compression.upper()])
     with writer:
@@ -122,7 +124,7 @@ def push(n=300, *, ros1=True, pose_every=2, frame="ft_link"):
     return messages, stamps, values
 
 
-def write_mcap(path: Path, channels):
+def write_mcap(path: Path, channels, *, chunk_size: int = 1024 * 1024):
     """Write a standalone MCAP with the mcap writer.
 
     channels: list of (topic, message encoding, schema name, schema encoding, schema data,
@@ -131,7 +133,7 @@ def write_mcap(path: Path, channels):
     from mcap.writer import Writer
 
     with path.open("wb") as stream:
-        writer = Writer(stream)
+        writer = Writer(stream, chunk_size=chunk_size)
         writer.start()
         for topic, encoding, name, schema_encoding, data, messages in channels:
             schema = writer.register_schema(name=name, encoding=schema_encoding, data=data)
