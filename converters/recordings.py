@@ -33,18 +33,20 @@ def _stamp(value: object) -> int:
     return int(value) if isinstance(value, int) else 0
 
 
+def _packed(rows: list[Any], at: int) -> Messages:
+    """Pack query rows whose log time and data are columns `at` and `at + 1`."""
+    try:  # columns picked in C, no Python call per row
+        stamps = np.fromiter(map(itemgetter(at), rows), dtype=np.int64, count=len(rows))
+        return Messages.from_list(list(map(itemgetter(at + 1), rows)), stamps)
+    except (TypeError, ValueError, OverflowError):  # a damaged row (NULL, text): the careful way
+        times = np.fromiter((_stamp(row[at]) for row in rows), dtype=np.int64, count=len(rows))
+        return Messages.from_list([_blob(row[at + 1]) for row in rows], times)
+
+
 def topic_messages(db: sqlite3.Connection, topic_id: int) -> Messages:
     """Return the messages of one topic of a ROS 2 sqlite3 file, with one query."""
     query = "SELECT timestamp, data FROM messages WHERE topic_id = ? ORDER BY timestamp"
-    rows = db.execute(query, (topic_id,)).fetchall()
-    if not rows:
-        return Messages.from_list([], np.zeros(0, dtype=np.int64))
-    try:  # columns picked in C, no Python call per row
-        stamps = np.fromiter(map(itemgetter(0), rows), dtype=np.int64, count=len(rows))
-        return Messages.from_list(list(map(itemgetter(1), rows)), stamps)
-    except (TypeError, ValueError, OverflowError):  # a damaged row (NULL, text): the careful way
-        times = np.fromiter((_stamp(row[0]) for row in rows), dtype=np.int64, count=len(rows))
-        return Messages.from_list([_blob(row[1]) for row in rows], times)
+    return _packed(db.execute(query, (topic_id,)).fetchall(), 0)
 
 
 PAGE = 1 << 16  # messages per query when a topic is read a block at a time
@@ -60,12 +62,7 @@ def topic_pages(db: sqlite3.Connection, topic_id: int) -> Iterator[Messages]:
     last = -(2**63)
     while rows := db.execute(query, (topic_id, last, PAGE)).fetchall():
         last = int(rows[-1][0])
-        try:  # columns picked in C, no Python call per row
-            stamps = np.fromiter(map(itemgetter(1), rows), dtype=np.int64, count=len(rows))
-            yield Messages.from_list(list(map(itemgetter(2), rows)), stamps)
-        except (TypeError, ValueError, OverflowError):  # a damaged row (NULL, text): the careful way
-            times = np.fromiter((_stamp(row[1]) for row in rows), dtype=np.int64, count=len(rows))
-            yield Messages.from_list([_blob(row[2]) for row in rows], times)
+        yield _packed(rows, 1)
 
 
 class Recording(Protocol):
