@@ -57,12 +57,18 @@ LATE = (
 
 
 def topic_pages(db: sqlite3.Connection, topic_id: int) -> Iterator[Messages]:
-    """Yield the messages of one topic of a ROS 2 sqlite3 file in storage order, PAGE rows per query."""
-    query = "SELECT id, timestamp, data FROM messages WHERE topic_id = ? AND id > ? ORDER BY id LIMIT ?"
-    last = -(2**63)
-    while rows := db.execute(query, (topic_id, last, PAGE)).fetchall():
-        last = int(rows[-1][0])
-        yield _packed(rows, 1)
+    """Yield the messages of one topic of a ROS 2 sqlite3 file in storage order, PAGE row ids per query.
+
+    Pages are ranges of the table's row ids (its primary key: no sort, no id fetched per row).
+    """
+    first, last = db.execute("SELECT MIN(id), MAX(id) FROM messages").fetchone()
+    if not isinstance(first, int) or not isinstance(last, int):
+        return
+    query = "SELECT timestamp, data FROM messages WHERE id >= ? AND id < ? AND topic_id = ? ORDER BY id"
+    for start in range(first, last + 1, PAGE):
+        rows = db.execute(query, (start, start + PAGE, topic_id)).fetchall()
+        if rows:
+            yield _packed(rows, 0)
 
 
 class Recording(Protocol):

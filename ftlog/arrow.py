@@ -32,6 +32,33 @@ def from_numpy(values: np.ndarray[Any, Any]) -> pa.Array:
     return pa.array(values)
 
 
+_NUMERIC = {
+    pa.float64(): np.float64, pa.float32(): np.float32, pa.int64(): np.int64, pa.int32(): np.int32,
+    pa.int16(): np.int16, pa.int8(): np.int8, pa.uint8(): np.uint8,
+}  # fmt: skip
+
+
+def to_numpy(column: pa.ChunkedArray | pa.Array) -> np.ndarray[Any, Any]:
+    """Return a numeric Arrow column as numpy: its own buffer (read-only) where it is one chunk, no nulls.
+
+    pyarrow's own `to_numpy` imports pandas on first use; a column of another type or with nulls
+    still goes that way.
+    """
+    chunks = column.chunks if isinstance(column, pa.ChunkedArray) else [column]
+    parts = []
+    for chunk in chunks:
+        dtype = _NUMERIC.get(chunk.type)
+        if dtype is None or chunk.null_count:
+            parts.append(chunk.to_numpy(zero_copy_only=False))
+            continue
+        size = np.dtype(dtype).itemsize
+        buffer = chunk.buffers()[1]
+        parts.append(np.frombuffer(buffer, dtype=dtype, count=len(chunk), offset=chunk.offset * size))
+    if not parts:
+        return np.zeros(0, dtype=_NUMERIC.get(column.type, np.float64))
+    return parts[0] if len(parts) == 1 else np.concatenate(parts)
+
+
 def from_values(values: Sequence[Any], kind: pa.DataType) -> pa.Array:
     """Return Python values (None for null) of a string, float64, int64 or bool column."""
     n = len(values)
@@ -62,4 +89,4 @@ def table_from_columns(columns: Mapping[str, np.ndarray[Any, Any]]) -> pa.Table:
     return pa.Table.from_arrays([from_numpy(v) for v in columns.values()], names=list(columns))
 
 
-__all__ = ["from_numpy", "from_values", "table_from_columns", "table_from_rows"]
+__all__ = ["from_numpy", "from_values", "table_from_columns", "table_from_rows", "to_numpy"]

@@ -9,17 +9,19 @@ import traceback
 from collections.abc import Callable, Iterable, Mapping
 from concurrent.futures import Executor, Future
 from dataclasses import dataclass, field, replace
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 from ftlog import meta as metadata
 from ftlog.converters import registry
-from ftlog.dataset import Dataset
+from ftlog.dataset import SUFFIX, Dataset, file_name, index_row
 from ftlog.errors import BugError, FormatError, FtlogError
 from ftlog.inputs import Input, find_inputs, folder_topic, passed_over, stream_input
 from ftlog.options import ReadSpec
 from ftlog.pool import process_pool
 from ftlog.recovery import remove_own
+from ftlog.schema import Trial
 
 STAGE_PREFIX = ".stage-"
 
@@ -71,6 +73,7 @@ class Job:
     source: Input
     stage: Path  # a hidden folder inside the dataset where the worker writes its trial files
     spec: ReadSpec
+    sink: str = "parquet"  # what each trial becomes: a Parquet trial file, or a Rerun recording (rrd)
 
     @property
     def path(self) -> Path:
@@ -89,6 +92,7 @@ def convert(
     jobs: int | None = None,
     on_start: Callable[[int], None] | None = None,
     on_result: Callable[[InputResult], None] | None = None,
+    sink: str = "parquet",
 ) -> ConvertReport:
     """Convert inputs (files, folders) into the dataset folder `out`; return what happened.
 
@@ -96,7 +100,9 @@ def convert(
     any `concurrent.futures.Executor` such as a cluster's works). One bad input does not stop
     the others: its error is in the report. Workers write into hidden stage folders; their
     files are moved into place as each input finishes, and the index is updated at the end.
-    `on_start(n)` is told the number of inputs, `on_result` each result as it comes.
+    `on_start(n)` is told the number of inputs, `on_result` each result as it comes. With
+    `sink="rrd"` each trial becomes a Rerun recording `ID.rrd` in `out` instead (the index lists
+    them): the workers log them as they read, so no trial is written twice.
     """
     if format is not None:
         registry.get(format)  # an unknown format is a usage error, before any work
@@ -113,7 +119,7 @@ def convert(
         return report
     existing = {str(r["id"]): str(r["source_file"]) for r in dataset.index().to_pylist()}
     stage = f"{STAGE_PREFIX}{os.getpid()}-"
-    todo = [Job(source, dataset.root / f"{stage}{i}", spec) for i, source in enumerate(found)]
+    todo = [Job(source, dataset.root / f"{stage}{i}", spec, sink) for i, source in enumerate(found)]
     if on_start is not None:
         on_start(len(todo))
     made: dict[str, str] = {}
@@ -156,9 +162,8 @@ def _same_topic_per_folder(
             continue
         job = jobs[result.path]
         options = {**job.source.options, "wrench_topic": topic}
-        redo = Job(
-            replace(job.source, options=options), job.stage.with_name(job.stage.name + "-topic"), job.spec
-        )
+        redo = replace(job, source=replace(job.source, options=options),
+                       stage=job.stage.with_name(job.stage.name + "-topic"))  # fmt: skip
         again = convert_one(redo)
         if not again.ok:
             continue  # the topic is not in this file (or not readable): the file keeps its own choice
@@ -222,14 +227,23 @@ def _run(todo: list[Job], executor: Executor | None, jobs: int | None) -> Iterab
             pool.shutdown(cancel_futures=True)
 
 
+def _write_rrd(stage: Path, trial: Trial) -> dict[str, Any]:
+    """Write one trial as a Rerun recording in the stage folder; return its index row."""
+    from ftlog.recording import save_rrd  # noqa: PLC0415 - rerun loads only for this sink
+
+    name = file_name(trial.meta.id).removesuffix(SUFFIX) + ".rrd"
+    save_rrd(trial, stage / name)
+    return index_row(trial, name)
+
+
 def convert_one(job: Job) -> InputResult:
     """Convert one input into trial files in its stage folder; never raises."""
     result = InputResult(path=str(job.path))
     try:
         job.stage.mkdir(exist_ok=True)
-        stage = Dataset(job.stage)
+        write = Dataset(job.stage).write_file if job.sink == "parquet" else partial(_write_rrd, job.stage)
         for trial in stream_input(job.source, job.spec):  # one by one, none held while the next is made
-            result.rows.append(stage.write_file(trial))
+            result.rows.append(write(trial))
             del trial
     except FormatError as exc:
         if job.source.optional and not isinstance(exc, BugError):

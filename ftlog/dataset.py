@@ -13,7 +13,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from ftlog.arrow import table_from_columns, table_from_rows
+from ftlog.arrow import table_from_columns, table_from_rows, to_numpy
 from ftlog.errors import DatasetError, SchemaError
 from ftlog.names import safe_name
 from ftlog.recovery import locked, remove_stale, temp_prefix
@@ -51,16 +51,13 @@ def file_name(trial_id: str) -> str:
     return safe_name(trial_id) + SUFFIX
 
 
-ROW_GROUP = 1 << 17  # rows per Parquet row group: the writer holds one group's pages, not a whole trial's
-
-
 def write_atomic(table: pa.Table, path: Path) -> None:
     """Write a Parquet file under a temporary name in the same folder, then rename it."""
     tmp: str | None = None
     try:
         fd, tmp = tempfile.mkstemp(prefix=temp_prefix(path.name), suffix=".tmp", dir=path.parent)
         os.close(fd)
-        pq.write_table(table, tmp, compression="zstd", use_dictionary=False, row_group_size=ROW_GROUP)
+        pq.write_table(table, tmp, compression="zstd", use_dictionary=False)
         Path(tmp).chmod(0o666 & ~_UMASK)
         Path(tmp).replace(path)
     except BaseException:  # Ctrl-C included: no temporary file is left behind
@@ -102,7 +99,7 @@ def read_trial(path: Path | str) -> Trial:
     path = Path(path)
     table = _open(path, lambda p: pq.ParquetFile(p).read())
     meta = _meta_of(table.schema, path)
-    columns = {name: table.column(name).to_numpy() for name in table.column_names}
+    columns = {name: to_numpy(table.column(name)) for name in table.column_names}
     try:
         return Trial(columns, meta)
     except SchemaError as exc:

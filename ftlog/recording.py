@@ -312,7 +312,20 @@ def save_rrds(trials: Sequence[Trial], path: Path | str, *, blueprint: str = "tr
         parts = [
             save_rrd(t, Path(folder) / f"{i:05d}.rrd", blueprint=blueprint) for i, t in enumerate(trials)
         ]
-        merged = Path(folder) / "merged.rrd"
+        merge_rrds(parts, path)
+    return path
+
+
+def merge_rrds(parts: Sequence[Path], path: Path | str) -> Path:
+    """Join .rrd files into one at `path` (one file is moved there), atomically; the parts are used up."""
+    path = writable_file(Path(path))
+    if path.suffix != ".rrd":
+        raise OptionsError(f"{path}: a Rerun recording must end in .rrd")
+    if len(parts) == 1:
+        Path(parts[0]).replace(path)
+        return path
+    merged = path.with_name(f"{temp_prefix(path.name)}merge.rrd")
+    try:
         result = subprocess.run(  # noqa: S603 - the rerun CLI of the installed rerun-sdk
             [rerun_binary(), "rrd", "merge", *map(str, parts), "-o", str(merged)],
             capture_output=True,
@@ -323,12 +336,15 @@ def save_rrds(trials: Sequence[Trial], path: Path | str, *, blueprint: str = "tr
             tail = result.stderr.strip().splitlines()[-1:] or ["no message"]
             raise OptionsError(f"rerun rrd merge failed: {tail[0]}")
         merged.replace(path)
+    finally:
+        merged.unlink(missing_ok=True)
     return path
 
 
 __all__ = [
     "log_geometry",
     "log_trial",
+    "merge_rrds",
     "recording_file",
     "save_rrd",
     "save_rrd_dir",

@@ -145,3 +145,32 @@ def test_create_refuses_a_foreign_folder(tmp_path):
     (tmp_path / "notes.txt").write_text("mine")
     with pytest.raises(DatasetError, match="is not an ftlog dataset"):
         Dataset.create(tmp_path)
+
+
+def test_a_trial_reads_back_without_pandas(tmp_path):
+    """Reading a trial file takes its columns from Arrow's buffers: pyarrow's to_numpy would load pandas."""
+    trial = make_trial()
+    write_trial(trial, tmp_path / "t.parquet")
+    code = (
+        "import sys; from ftlog.dataset import read_trial; t = read_trial(sys.argv[1]); "
+        "assert 'pandas' not in sys.modules; print(len(t), float(t['Fz'].sum()))"
+    )
+    done = subprocess.run([sys.executable, "-c", code, str(tmp_path / "t.parquet")],
+                          capture_output=True, text=True, check=True)  # fmt: skip
+    n, total = done.stdout.split()
+    assert int(n) == len(trial)
+    assert float(total) == pytest.approx(float(read_trial(tmp_path / "t.parquet")["Fz"].sum()))
+
+
+def test_columns_of_several_chunks_and_with_nulls_come_back_whole():
+    import pyarrow as pa
+
+    from ftlog.arrow import to_numpy
+
+    chunked = pa.chunked_array([pa.array([1.0, 2.0]), pa.array([3.0]).slice(0)])
+    assert to_numpy(chunked).tolist() == [1.0, 2.0, 3.0]
+    sliced = pa.array(np.arange(10, dtype=np.int64)).slice(3, 4)
+    assert to_numpy(sliced).tolist() == [3, 4, 5, 6]
+    with_null = to_numpy(pa.array([1.0, None]))
+    assert with_null[0] == 1.0
+    assert np.isnan(with_null[1])

@@ -75,14 +75,12 @@ def convert_command(
         from ftlog.recovery import scratch_prefix  # noqa: PLC0415
 
         with tempfile.TemporaryDirectory(prefix=scratch_prefix("convert"), dir=out.parent) as scratch:
-            report = _convert(inputs, Path(scratch) / "dataset", spec, jobs)
+            report = _convert(inputs, Path(scratch) / "dataset", spec, jobs, sink="rrd")
             _print_report(report, verbose=verbose, target=out)
             if report.rows():
-                from ftlog.dataset import Dataset  # noqa: PLC0415
-                from ftlog.recording import save_rrds  # noqa: PLC0415 - rerun loads only when needed
+                from ftlog.recording import merge_rrds  # noqa: PLC0415 - rerun loads only when needed
 
-                dataset = Dataset(report.out)
-                save_rrds(list(dataset.read_rows(report.rows())), out)
+                merge_rrds([report.out / str(row["file"]) for row in report.rows()], out)
                 console.print(
                     f"{len(report.rows())} trials written to {out}, one recording each", markup=False
                 )
@@ -99,7 +97,9 @@ def convert_command(
     return 0 if report.ok else 1
 
 
-def _convert(inputs: tuple[Path, ...], out: Path, spec: ReadSpec, jobs: int | None) -> ConvertReport:
+def _convert(
+    inputs: tuple[Path, ...], out: Path, spec: ReadSpec, jobs: int | None, sink: str = "parquet"
+) -> ConvertReport:
     """Run the batch conversion with the progress bar."""
     from ftlog.batch import convert  # noqa: PLC0415
     from ftlog.progress import reporting  # noqa: PLC0415
@@ -124,7 +124,7 @@ def _convert(inputs: tuple[Path, ...], out: Path, spec: ReadSpec, jobs: int | No
         with reporting(advance):
             return convert(
                 inputs, out, format=spec.format, options=spec.options, meta=spec.meta, jobs=jobs,
-                on_start=start, on_result=done,
+                on_start=start, on_result=done, sink=sink,
             )  # fmt: skip
 
 

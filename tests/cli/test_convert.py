@@ -4,6 +4,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 import ftlog
@@ -174,3 +175,23 @@ def test_progress_counts_every_message_and_quiet_silences_the_notes(cli, tmp_pat
     assert "ftlog convert ->" in quiet.out
     again = cli("convert", bag, "-o", tmp_path / "ds4")
     assert "note:" in again.err  # -q is not carried to the next run
+
+
+def test_convert_to_one_rrd_logs_each_trial_in_its_worker(tmp_path, cli):
+    """-o X.rrd from several inputs and workers: a recording per trial, every sample, no scratch left."""
+    from rerun.chunk import RrdReader
+
+    paper = SAMPLES / "paper"
+    inputs = sorted(paper.glob("*.csv"))[:3]
+    run = cli("convert", *inputs, "-o", tmp_path / "three.rrd", "-j", "2", "-q")
+    assert run.code == 0, run.err
+    reader = RrdReader(tmp_path / "three.rrd")
+    trials = {t.meta.id: t for t in ftlog.load(paper) if t.meta.id in {p.stem for p in inputs}}
+    stores = reader.recordings()
+    assert sorted(store.recording_id for store in stores) == sorted(trials)
+    for store in stores:
+        frame = reader.stream(store=store).collect().reader(index="sample", contents="/ft/force").to_pandas()
+        logged = np.stack(frame["/ft/force:Scalars:scalars"].to_numpy())
+        trial = trials[store.recording_id]
+        assert np.array_equal(logged, trial.wrench[:, :3])  # every sample, as read
+    assert not [p for p in tmp_path.iterdir() if p.name != "three.rrd"]  # no scratch, no part file
