@@ -20,7 +20,7 @@ from .trial import trial_blueprint
 BLUEPRINTS: dict[str, Callable[[Sequence[Trial]], rrb.Blueprint]] = {
     "trial": lambda trials: trial_blueprint(trials[0] if trials else None),
     "overview": lambda trials: overview_blueprint(shapes_of(trials), extent_of(trials)),
-    "sim": lambda _trials: sim_blueprint(),
+    "sim": lambda trials: sim_blueprint(trials[0].duration if trials else None),
     "policy": lambda _trials: policy_blueprint(),
 }
 

@@ -6,17 +6,21 @@ import rerun.blueprint as rrb
 
 from ftlog.entities import CONFIDENCE, FORCE, WORLD
 
+from .axes import time_axis
+
 ACTIONS = "policy"
 
 
-def policy_blueprint() -> rrb.Blueprint:
-    """Return the layout of a closed-loop episode recording (on the `time` timeline)."""
+def policy_blueprint(duration: float | None = None) -> rrb.Blueprint:
+    """Return the layout of a closed-loop episode recording (on the `time` timeline), opening on all of it."""
+    axis = time_axis(duration)
+    unit = rrb.ScalarAxis(range=(0.0, 1.05), zoom_lock=True)
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
-                rrb.TimeSeriesView(origin=FORCE, name="Force of each push (N)"),
-                rrb.StateTimelineView(origin=ACTIONS, name="Actions"),
-                rrb.TimeSeriesView(origin=CONFIDENCE, name="Confidence"),
+                rrb.TimeSeriesView(origin=FORCE, name="Force of each push (N)", axis_x=axis),
+                rrb.StateTimelineView(origin=ACTIONS, name="Actions, one per push", time_view=axis),
+                rrb.TimeSeriesView(origin=CONFIDENCE, name="Confidence", axis_x=axis, axis_y=unit),
                 row_shares=[3, 1.5, 1.5],
             ),
             rrb.Spatial3DView(origin=WORLD, name="Peg and hole, step by step"),

@@ -6,14 +6,18 @@ import rerun.blueprint as rrb
 
 from ftlog.entities import FORCE, META, SIM_DIFF_FORCE, SIM_DIFF_TORQUE, SIM_FORCE, SIM_TORQUE, TORQUE, WORLD
 
+from .axes import time_axis
 
-def sim_blueprint() -> rrb.Blueprint:
-    """Return the layout of a replay recording."""
-    left = rrb.Vertical(
-        rrb.TimeSeriesView(contents=[FORCE, SIM_FORCE], name="Force (N): recorded and simulated"),
-        rrb.TimeSeriesView(contents=[TORQUE, SIM_TORQUE], name="Torque (N·m): recorded and simulated"),
-        rrb.TimeSeriesView(contents=[SIM_DIFF_FORCE, SIM_DIFF_TORQUE], name="Simulated minus recorded"),
-    )
+
+def sim_blueprint(duration: float | None = None) -> rrb.Blueprint:
+    """Return the layout of a replay recording, its plots on one time axis over the whole trial."""
+    axis = time_axis(duration)
+    plots = {
+        "Force (N): recorded and simulated": [FORCE, SIM_FORCE],
+        "Torque (N·m): recorded and simulated": [TORQUE, SIM_TORQUE],
+        "Simulated minus recorded": [SIM_DIFF_FORCE, SIM_DIFF_TORQUE],
+    }
+    left = rrb.Vertical(*[rrb.TimeSeriesView(contents=c, name=n, axis_x=axis) for n, c in plots.items()])
     right = rrb.Vertical(
         rrb.Spatial3DView(origin=WORLD, name="Peg and hole"), rrb.TextDocumentView(origin=META)
     )

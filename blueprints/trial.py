@@ -7,6 +7,8 @@ import rerun.blueprint as rrb
 from ftlog.entities import CONFIDENCE, FORCE, LABELS, META, PHASE_LANE, PREDICTIONS, TORQUE, WORLD
 from ftlog.schema import PHASE, Trial
 
+from .axes import time_axis
+
 
 def _lane_count(trial: Trial | None) -> int:
     """Return how many state lanes a trial has (room for four when the trial is not known)."""
@@ -16,17 +18,21 @@ def _lane_count(trial: Trial | None) -> int:
 
 
 def trial_blueprint(trial: Trial | None = None) -> rrb.Blueprint:
-    """Return the layout of one trial; views for what the trial lacks (pose, phases) are left out."""
+    """Return the layout of one trial; views for what the trial lacks (pose, phases) are left out.
+
+    Every plot and lane shares one time axis (zoom one, all follow) and opens on the whole trial.
+    """
+    axis = time_axis(trial.duration if trial is not None else None)
     left: list[rrb.View] = [
-        rrb.TimeSeriesView(origin=FORCE, name="Force (N)"),
-        rrb.TimeSeriesView(origin=TORQUE, name="Torque (N·m)"),
+        rrb.TimeSeriesView(origin=FORCE, name="Force (N)", axis_x=axis),
+        rrb.TimeSeriesView(origin=TORQUE, name="Torque (N·m)", axis_x=axis),
     ]
     left_shares = [3.0, 3.0]
     lanes = _lane_count(trial)
     if lanes:
         contents = [PHASE_LANE, f"{LABELS}/**", f"{PREDICTIONS}/**"]
         name = "Phases, labels and predictions"
-        left.append(rrb.StateTimelineView(origin="/", contents=contents, name=name))
+        left.append(rrb.StateTimelineView(origin="/", contents=contents, name=name, time_view=axis))
         left_shares.append(max(1.2, 0.6 * lanes))  # every lane readable without scrolling
     right: list[rrb.View] = []
     right_shares: list[float] = []
@@ -34,8 +40,10 @@ def trial_blueprint(trial: Trial | None = None) -> rrb.Blueprint:
         right.append(rrb.Spatial3DView(origin=WORLD, name="Peg and hole"))
         right_shares.append(3.0)
     if trial is None or trial.meta.predictions:
-        axis = rrb.ScalarAxis(range=(0.0, 1.05), zoom_lock=True)
-        right.append(rrb.TimeSeriesView(origin=CONFIDENCE, name="Prediction confidence", axis_y=axis))
+        unit = rrb.ScalarAxis(range=(0.0, 1.05), zoom_lock=True)
+        right.append(
+            rrb.TimeSeriesView(origin=CONFIDENCE, name="Prediction confidence", axis_x=axis, axis_y=unit)
+        )
         right_shares.append(1.3)
     right.append(rrb.TextDocumentView(origin=META, name="Trial"))
     right_shares.append(2.0)

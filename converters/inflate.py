@@ -48,6 +48,15 @@ def inflate(compression: str, data: bytes, declared: int, where: str) -> bytes:
     return bytes(out)
 
 
+def release_all(mapped: mmap.mmap) -> None:
+    """Drop every page of a read-only file mapping from this process (a few µs: unmapped ones are skipped).
+
+    What was read from it was copied out; pages mapped around what was read (the kernel's
+    read-around, index records) would otherwise stay counted in the process's memory.
+    """
+    release(mapped, 0, len(mapped))
+
+
 def release(mapped: mmap.mmap, start: int, length: int) -> None:
     """Drop the pages of a read-only file mapping that were just copied out: RSS stays one chunk's."""
     if length < RELEASE_FROM or not hasattr(mmap, "MADV_DONTNEED"):
@@ -59,4 +68,4 @@ def release(mapped: mmap.mmap, start: int, length: int) -> None:
         return
 
 
-__all__ = ["MAX_CHUNK", "MAX_RATIO", "bound", "inflate", "release"]
+__all__ = ["MAX_CHUNK", "MAX_RATIO", "bound", "inflate", "release", "release_all"]

@@ -19,7 +19,7 @@ from rosbags.typesys.msg import normalize_msgtype
 from ftlog.progress import report
 
 from .bagstreams import Connection
-from .inflate import inflate, release
+from .inflate import inflate, release_all
 from .msglayout import Leaf, Messages, flat_leaves, gather, leaves, spans_in_order
 from .ros1bulk import BulkUnavailable
 from .typebook import TypeBook
@@ -121,7 +121,7 @@ class _File:
             msg = f"the chunk at offset {pos} runs past the end of the file"
             raise ValueError(msg)
         data = self._map[start : start + length]  # a copy: the file's pages are let go below
-        release(self._map, start, length)
+        release_all(self._map)
         (crc,) = struct.unpack_from("<I", self._map, body - 4)
         (declared,) = struct.unpack_from("<Q", self._map, body - 12)
         chunk = inflate(compression, data, declared, f"the chunk at offset {pos}")
@@ -141,7 +141,9 @@ class _File:
             raise ValueError(msg)
         channel, size = struct.unpack_from("<HI", self._map, offset + 9)
         start = offset + 9 + 6
-        return channel, np.frombuffer(self._map[start : start + size], dtype=INDEX_ENTRY)
+        entries = np.frombuffer(self._map[start : start + size], dtype=INDEX_ENTRY)  # a copy
+        release_all(self._map)  # 16 bytes a message: not kept mapped
+        return channel, entries
 
 
 class McapBulkRecording:

@@ -12,7 +12,7 @@ import numpy as np
 from rosbags.typesys import Stores
 from rosbags.typesys.msg import normalize_msgtype
 
-from .inflate import inflate, release
+from .inflate import inflate, release, release_all
 from .msglayout import Messages, gather
 from .typebook import TypeBook
 
@@ -100,7 +100,7 @@ class Bag1:
                 self.mismatches.append((chunk_pos, listed, counts))
             self.chunks.append((chunk_pos, counts))
             self.spans.append(_span(fields))
-        release(self._map, 0, len(self._map))  # the pages the index scan touched, and those read around
+        release_all(self._map)  # the pages the index scan touched, and those read around
         self.types = TypeBook(Stores.ROS1_NOETIC)  # each connection's own definitions
         for connection in self.connections.values():
             self.types.add(connection.msgtype, connection.msgdef)
@@ -197,15 +197,12 @@ class Bag1:
             starts.append(begin)
             lengths.append(length)
             times.append(entries["sec"].astype(np.int64) * 1_000_000_000 + entries["nsec"])
-        release(self._map, chunk_pos, pos - chunk_pos + READ_AROUND)  # the chunk, its index, and read-around
+        release_all(self._map)  # the chunk, its index records, and what the kernel read around them
         if not starts:
             return Messages.concat([])
         start, length = np.concatenate(starts), np.concatenate(lengths)
         offsets = np.concatenate([[0], np.cumsum(length)[:-1]]).astype(np.int64)
         return Messages(gather(buffer, start, length), offsets, length, np.concatenate(times))
-
-
-READ_AROUND = 1 << 16  # bytes the kernel maps around a page read from a file mapping
 
 
 def _span(fields: dict[str, bytes]) -> tuple[int, int] | None:

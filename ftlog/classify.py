@@ -165,6 +165,7 @@ def predict(model: Model, trials: Sequence[Trial]) -> list[Trial]:
             first = int(np.searchsorted(np.asarray(trial["t"]), onset))
         end = min(first + model.params.l + model.params.frames * model.params.d - 1, len(trial) - 1)
         made = {
+            "start": float(trial["t"][min(first, len(trial) - 1)]),  # the window the model looked at
             "time": float(trial["t"][end]),
             "label": label,
             "confidence": confidence,

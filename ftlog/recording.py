@@ -41,6 +41,7 @@ from ftlog.recovery import scratch_prefix, temp_prefix
 from ftlog.schema import PHASE, PHASES, POSE, STAMP, TIME, Offset, Trial
 from ftlog.sim.scene import SceneParams, peg_outline, wall_boxes
 from ftlog.viewer import rerun_binary
+from ftlog.vocab import MIN_CONFIDENCE
 
 
 def time_columns(trial: Trial, rows: np.ndarray[Any, Any] | None = None) -> list[rr.TimeColumn]:
@@ -155,16 +156,41 @@ def _log_pose(rec: rr.RecordingStream, trial: Trial) -> None:
     rec.send_columns(WRENCH_ARROW, indexes=index, columns=rr.Arrows3D.columns(vectors=vectors))
 
 
+def _segmentation_confidence(trial: Trial) -> float | None:
+    """Return the confidence of the segmentation that made the trial's phases, when it says."""
+    report = trial.meta.user.get("segmentation")
+    value = report.get("confidence") if isinstance(report, dict) else None
+    return float(value) if isinstance(value, int | float) else None
+
+
+def _pale(color: Any) -> tuple[int, int, int, int]:  # noqa: ANN401 - an RGB(A) tuple
+    """Return a colour mixed two thirds with white."""
+    r, g, b = (int(c) for c in tuple(color)[:3])
+    return (255 - (255 - r) // 3, 255 - (255 - g) // 3, 255 - (255 - b) // 3, 255)
+
+
+def _prediction_text(label: str, confidence: float, number: int | None) -> str:
+    """Return a prediction's lane text: '2: move +x (0.81)', and 'low confidence' below MIN_CONFIDENCE."""
+    text = f"{label} ({confidence:.2f})" if np.isfinite(confidence) else label
+    if np.isfinite(confidence) and confidence < MIN_CONFIDENCE:
+        text += ", low confidence"
+    return text if number is None else f"{number + 1}: {text}"
+
+
 def _log_states(rec: rr.RecordingStream, trial: Trial) -> None:
     """Log the phase lane (at each change) and the labels (at the start)."""
     if PHASE in trial:
         phase = np.asarray(trial[PHASE])
         changes = np.flatnonzero(np.r_[True, phase[1:] != phase[:-1]])
+        labels: list[str] = list(PHASES.values())
+        colors: list[tuple[int, ...]] = list(PHASE_COLORS)
+        sure = _segmentation_confidence(trial)
+        if sure is not None and sure < MIN_CONFIDENCE:  # a guess: pale, and it says so
+            labels = [f"{name}? (confidence {sure:.2f})" for name in labels]
+            colors = [_pale(c) for c in colors]
         rec.log(
             PHASE_LANE,
-            rr.StateConfiguration(
-                values=[str(k) for k in PHASES], labels=list(PHASES.values()), colors=PHASE_COLORS
-            ),
+            rr.StateConfiguration(values=[str(k) for k in PHASES], labels=labels, colors=colors),
             static=True,
         )
         rec.send_columns(
@@ -182,14 +208,19 @@ def _log_states(rec: rr.RecordingStream, trial: Trial) -> None:
     for task, predictions in sorted(trial.meta.predictions.items()):
         if not predictions:
             continue
-        # Each prediction lands on the first sample at or after its time (its window's end).
-        when = np.array([float(p.get("time", trial[TIME][0])) for p in predictions])
+        # Each prediction's bar starts where the window it was made from starts (at its time, the
+        # window's end, for predictions that do not say), so one made at the trial's last sample
+        # still shows; it says its label, its confidence, and which one it is when there are several.
+        when = np.array([float(p.get("start", p.get("time", trial[TIME][0]))) for p in predictions])
         rows = np.minimum(np.searchsorted(np.asarray(trial[TIME]), when), len(trial) - 1)
         index = time_columns(trial, rows)
-        states = [str(p["label"]) for p in predictions]
+        confidence = np.array([float(p.get("confidence", np.nan)) for p in predictions])
+        states = [
+            _prediction_text(str(p["label"]), c, k if len(predictions) > 1 else None)
+            for k, (p, c) in enumerate(zip(predictions, confidence, strict=True))
+        ]
         rec.send_columns(f"{PREDICTIONS}/{task}", indexes=index, columns=rr.StateChange.columns(state=states))
         # The confidence holds until the next prediction (or the trial's end): a staircase.
-        confidence = np.array([float(p.get("confidence", np.nan)) for p in predictions])
         ends = np.maximum(np.r_[rows[1:] - 1, len(trial) - 1], rows)
         steps = np.column_stack([rows, ends]).ravel()
         rec.log(f"{CONFIDENCE}/{task}", rr.SeriesLines(names=[task], widths=2.0), static=True)
@@ -216,6 +247,13 @@ def _markdown(trial: Trial) -> str:
         "sensor frame": meta.sensor_frame or "unknown",
         "source": f"{meta.source.file or '-'} ({meta.source.format})",
     }
+    report = meta.user.get("segmentation")
+    if isinstance(report, dict):
+        confidence = _segmentation_confidence(trial)
+        shown = "unknown" if confidence is None else f"{confidence:.2f}"
+        low = confidence is not None and confidence < MIN_CONFIDENCE
+        facts["phases"] = (f"{report.get('method', '?')}, {report.get('status', '?')}, confidence {shown}"
+                           + (" (low: the phase boundaries are a guess)" if low else ""))  # fmt: skip
     lines += [f"- **{k}**: {v}" for k, v in facts.items()]
     if meta.labels:
         lines += ["", "## Labels", *[f"- **{k}**: {v}" for k, v in meta.labels.items()]]

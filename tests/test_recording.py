@@ -60,11 +60,38 @@ def test_trial_with_pose_phases_and_labels(tmp_path):
     assert [s[0] for s in states] == ["0", "1", "2"]  # one row per change
     lanes = ["time", "/predictions/t1:StateChange:state", "/confidence/t1:Scalars:scalars"]
     predicted = everything[lanes].dropna()
-    assert [s[0] for s in predicted["/predictions/t1:StateChange:state"]] == ["move right", "move left"]
+    lane = [s[0] for s in predicted["/predictions/t1:StateChange:state"]]
+    assert lane == ["1: move right (0.55)", "2: move left (0.90)"]  # numbered: two bars, not one
     assert [float(c[0]) for c in predicted["/confidence/t1:Scalars:scalars"]] == [0.55, 0.9]
     assert list(predicted["time"].dt.total_seconds()) == [0.5, 1.51]  # on the first sample at or after
     peg = np.stack([row[0] for row in everything["/world/peg:Transform3D:translation"].dropna()])
     assert np.allclose(peg[:, 0], 0.003)  # stored as float32 by Rerun
+
+
+def test_a_prediction_at_the_last_sample_spans_its_window_and_a_weak_one_says_so(tmp_path):
+    """The README's defaults predict at the trial's last sample: the bar starts at the window's start."""
+    trial = make_trial(seed=3, duration=2.0)
+    end = float(trial["t"][-1])
+    trial.meta.predictions["t2"] = [{"start": 0.25, "time": end, "label": "rotate left", "confidence": 0.4}]
+    everything = frame(save_rrd(trial, tmp_path / "p.rrd"))
+    bar = everything[["time", "/predictions/t2:StateChange:state"]].dropna()
+    assert list(bar["time"].dt.total_seconds()) == [0.25]
+    assert bar["/predictions/t2:StateChange:state"].iloc[0][0] == "rotate left (0.40), low confidence"
+    steps = everything[["time", "/confidence/t2:Scalars:scalars"]].dropna()
+    assert list(steps["time"].dt.total_seconds()) == [0.25, end]  # the confidence over the same span
+
+
+def test_phases_of_a_low_confidence_segmentation_are_pale_and_say_so(tmp_path):
+    trial = make_trial(seed=4, duration=2.0)
+    phase = np.zeros(len(trial), dtype=np.int8)
+    phase[100:] = 2
+    trial = trial.with_columns(phase=phase)
+    trial.meta.user["segmentation"] = {"method": "threshold", "status": "low-confidence", "confidence": 0.17}
+    everything = frame(save_rrd(trial, tmp_path / "low.rrd"))
+    labels = everything["/phase:StateConfiguration:labels"].dropna().iloc[0]
+    assert list(labels) == [f"{name}? (confidence 0.17)" for name in ("non-contact", "transient", "steady")]
+    text = everything["/meta:TextDocument:text"].dropna().iloc[0][0]
+    assert "confidence 0.17 (low: the phase boundaries are a guess)" in text
 
 
 def test_what_a_trial_lacks_is_left_out(tmp_path):

@@ -178,12 +178,13 @@ def save_episode(episode: Episode, path: Path) -> Path:
     """Write an episode as a Rerun recording: the peg over the steps, the actions, each push's F/T."""
     import rerun as rr  # noqa: PLC0415 - rerun loads only here
 
-    from ftlog.blueprints import get  # noqa: PLC0415
+    from ftlog.blueprints import policy_blueprint  # noqa: PLC0415
     from ftlog.entities import FORCE, FORCE_COLORS, TORQUE, TORQUE_COLORS, WORLD  # noqa: PLC0415
     from ftlog.recording import log_geometry, recording_file  # noqa: PLC0415
 
-    layout = get("policy")
     starts = np.cumsum([0.0] + [float(p["t"][-1]) + 0.5 for p in episode.pushes[:-1]])
+    total = float(starts[-1] + episode.pushes[-1]["t"][-1]) if episode.pushes else None
+    layout = policy_blueprint(total)
     with recording_file(path, f"policy-n{episode.shape}-s{episode.seed}", layout) as rec:
         if episode.last is not None:
             rec.log(WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
@@ -205,20 +206,18 @@ def save_episode(episode: Episode, path: Path) -> Path:
             made = [m for m in made if m[1] is not None]
             if not made:
                 continue
-            ends = [starts[m[0]] + float(episode.pushes[m[0]]["t"][-1]) for m in made]
-            at = [rr.TimeColumn("step", sequence=[m[0] for m in made]), _at(np.array(ends))]
-            rec.send_columns(
-                f"policy/{task}", indexes=at, columns=rr.StateChange.columns(state=[m[1] for m in made])
-            )
+            # Each push's answer, numbered (two equal answers in a row stay two bars), spans that push.
+            at = [rr.TimeColumn("step", sequence=[m[0] for m in made]), _at(starts[[m[0] for m in made]])]
+            answers = [f"{k + 1}: {answer} ({confidence:.2f})" for k, answer, confidence in made]
+            rec.send_columns(f"policy/{task}", indexes=at, columns=rr.StateChange.columns(state=answers))
             rec.send_columns(
                 f"confidence/{task}", indexes=at, columns=rr.Scalars.columns(scalars=[m[2] for m in made])
             )
         outcome = "entered the hole" if episode.inserted else "did not enter"
-        last = [starts[-1] + float(episode.pushes[-1]["t"][-1])] if episode.pushes else [0.0]
-        rec.send_columns(
+        rec.send_columns(  # over the last push, the one that ended the episode
             "policy/outcome",
-            indexes=[rr.TimeColumn("step", sequence=[len(steps) - 1]), _at(np.array(last))],
-            columns=rr.StateChange.columns(state=[outcome]),
+            indexes=[rr.TimeColumn("step", sequence=[len(steps) - 1]), _at(starts[-1:])],
+            columns=rr.StateChange.columns(state=[f"{outcome} after {len(steps)} pushes"]),
         )
         rec.log(FORCE, rr.SeriesLines(names=["Fx", "Fy", "Fz"], colors=FORCE_COLORS), static=True)
         rec.log(TORQUE, rr.SeriesLines(names=["Mx", "My", "Mz"], colors=TORQUE_COLORS), static=True)
