@@ -9,7 +9,7 @@ import rerun.blueprint as rrb
 from ftlog.errors import OptionsError
 from ftlog.schema import Trial
 
-from .overview import extent_of, overview_blueprint, shapes_of
+from .overview import extent_of, overview_blueprint, shapes_of, span_of
 from .policy import policy_blueprint
 from .sim import sim_blueprint
 from .trial import trial_blueprint
@@ -19,7 +19,7 @@ from .trial import trial_blueprint
 # a closed-loop episode.
 BLUEPRINTS: dict[str, Callable[[Sequence[Trial]], rrb.Blueprint]] = {
     "trial": lambda trials: trial_blueprint(trials[0] if trials else None),
-    "overview": lambda trials: overview_blueprint(shapes_of(trials), extent_of(trials)),
+    "overview": lambda trials: overview_blueprint(shapes_of(trials), extent_of(trials), span_of(trials)),
     "sim": lambda trials: sim_blueprint(trials[0].duration if trials else None),
     "policy": lambda _trials: policy_blueprint(),
 }

@@ -1,13 +1,19 @@
-"""The dataset overview: Fx, Fy, Mx, My of the trials of each shape overlaid, and all trials' offsets."""
+"""The dataset overview: per shape, Fx, Fy, Mx, My of its trials overlaid beside a map of their offsets."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numpy as np
 import rerun.blueprint as rrb
 
 from ftlog.entities import OFFSETS, OVERVIEW, OVERVIEW_CHANNELS
-from ftlog.schema import Trial
+from ftlog.schema import PHASE, TIME, Trial
+
+from .axes import time_axis
+
+UNITS = {"Fx": "N", "Fy": "N", "Fz": "N", "Mx": "N·m", "My": "N·m", "Mz": "N·m"}
+KEY_WIDTH = 9.0  # mm of map to the right of the grid where the colour key stands
 
 
 def shape_key(trial: Trial) -> str:
@@ -28,28 +34,64 @@ def extent_of(trials: Sequence[Trial]) -> float:
     return max(10.0, largest + 2.0)
 
 
-def overview_blueprint(shapes: Sequence[str], extent: float = 10.0) -> rrb.Blueprint:
-    """Return one tab per shape (a grid of the four channels) and the offsets in the x/y plane."""
+def onset_of(trial: Trial) -> float:
+    """Return the time to align a trial at: its contact onset where known, else its start."""
+    for key in ("contact", "contact_onset", "onset"):
+        if key in trial.meta.phase_boundaries:
+            return float(trial.meta.phase_boundaries[key])
+    if PHASE in trial:
+        touching = np.flatnonzero(np.asarray(trial[PHASE]) > 0)
+        if len(touching):
+            return float(trial[TIME][touching[0]])
+    return 0.0
+
+
+def span_of(trials: Sequence[Trial]) -> tuple[float, float] | None:
+    """Return the time span (s) the overlaid trials cover around their onsets: before and after contact."""
+    if not trials:
+        return None
+    starts = [float(t[TIME][0]) - onset_of(t) for t in trials]
+    ends = [float(t[TIME][-1]) - onset_of(t) for t in trials]
+    return min(starts), max(ends)
+
+
+def overview_blueprint(
+    shapes: Sequence[str], extent: float = 10.0, span: tuple[float, float] | None = None
+) -> rrb.Blueprint:
+    """Return one tab per shape: its four channels beside that shape's offsets map (mm, +y up).
+
+    The plots have no legend (25 names would cover the curves: colour says the T1 label) and one
+    linked time axis over the trials' whole span around contact (0 = onset).
+    """
+    axis = time_axis(span[1] - span[0], start=span[0]) if span is not None else time_axis()
+    hidden = rrb.PlotLegend(visible=False)
+    margin = 0.25 * extent  # room for the axes' end labels
+    bounds = rrb.VisualBounds2D(
+        x_range=[-extent - margin, extent + KEY_WIDTH], y_range=[-extent - margin, extent + margin]
+    )
     tabs = [
-        rrb.Grid(
-            *[
-                rrb.TimeSeriesView(origin=f"{OVERVIEW}/{shape}/{channel}", name=f"{shape} {channel}")
-                for channel in OVERVIEW_CHANNELS
-            ],
+        rrb.Horizontal(
+            rrb.Grid(
+                *[
+                    rrb.TimeSeriesView(
+                        origin=f"{OVERVIEW}/{shape}/{channel}",
+                        name=f"{shape} {channel} ({UNITS[channel]}), 0 = contact onset",
+                        axis_x=axis,
+                        plot_legend=hidden,
+                    )
+                    for channel in OVERVIEW_CHANNELS
+                ],
+            ),
+            rrb.Spatial2DView(
+                origin=f"{OFFSETS}/{shape}", name=f"{shape} offsets (mm), by T1 label", visual_bounds=bounds
+            ),
+            column_shares=[3, 2],
             name=shape,
         )
         for shape in shapes
     ]
     return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Tabs(*tabs) if tabs else rrb.TextDocumentView(origin="/", name="no trials"),
-            rrb.Spatial2DView(
-                origin=OFFSETS,
-                name="Offsets (mm), coloured by T1 label",
-                visual_bounds=rrb.VisualBounds2D(x_range=[-extent, extent], y_range=[-extent, extent]),
-            ),
-            column_shares=[3, 2],
-        ),
+        rrb.Tabs(*tabs) if tabs else rrb.TextDocumentView(origin="/", name="no trials"),
         rrb.TimePanel(state="collapsed"),
         collapse_panels=True,
     )

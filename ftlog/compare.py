@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import rerun as rr
@@ -11,7 +12,6 @@ import rerun as rr
 from ftlog.entities import (
     FORCE_COLORS,
     LABEL_COLORS,
-    LABELLED_POINTS,
     OFFSETS,
     OVERVIEW,
     OVERVIEW_CHANNELS,
@@ -22,19 +22,7 @@ from ftlog.entities import (
     TORQUE_COLORS,
 )
 from ftlog.recording import log_trial, recording_file, time_columns
-from ftlog.schema import PHASE, TIME, Trial
-
-
-def _onset(trial: Trial) -> float:
-    """Return the time to align a trial at: its contact onset where known, else its start."""
-    for key in ("contact", "contact_onset", "onset"):
-        if key in trial.meta.phase_boundaries:
-            return float(trial.meta.phase_boundaries[key])
-    if PHASE in trial:
-        touching = np.flatnonzero(np.asarray(trial[PHASE]) > 0)
-        if len(touching):
-            return float(trial[TIME][touching[0]])
-    return 0.0
+from ftlog.schema import TIME, Trial
 
 
 def _t1(trial: Trial) -> str:
@@ -48,31 +36,63 @@ def _t1(trial: Trial) -> str:
 
 
 def save_overview(trials: Sequence[Trial], path: Path | str, *, name: str = "overview") -> Path:
-    """Write one recording that compares trials: channels overlaid per shape, offsets as points."""
+    """Write one recording that compares trials: per shape, its channels overlaid and its offsets mapped.
+
+    Every curve and point is coloured by its trial's T1 label (one colour key for all), each
+    curve named by its trial id and label (hover, or select it, to pick one out).
+    """
     from ftlog.blueprints import get  # noqa: PLC0415 - rerun's layouts load with the recording
-    from ftlog.blueprints.overview import shape_key  # noqa: PLC0415
+    from ftlog.blueprints.overview import extent_of, onset_of, shape_key  # noqa: PLC0415
 
     with recording_file(path, name, get("overview", trials)) as rec:
         labels = sorted({_t1(t) for t in trials})
-        points, colors, texts = [], [], []
+        colors = {label: LABEL_COLORS[i % len(LABEL_COLORS)] for i, label in enumerate(labels)}
+        groups: dict[str, list[Trial]] = {}
         for trial in trials:
             shape = shape_key(trial)
-            ns = np.round((np.asarray(trial[TIME]) - _onset(trial)) * 1e9).astype(np.int64)
+            groups.setdefault(shape, []).append(trial)
+            label = _t1(trial)
+            ns = np.round((np.asarray(trial[TIME]) - onset_of(trial)) * 1e9).astype(np.int64)
             index = [rr.TimeColumn("time", duration=ns.astype("timedelta64[ns]"))]
+            named = f"{trial.meta.id}: {label or 'no T1 label'}"
+            style = rr.SeriesLines(colors=[colors[label]], names=[named], widths=1.0)
             for channel in OVERVIEW_CHANNELS:
-                rec.send_columns(f"{OVERVIEW}/{shape}/{channel}/{trial.meta.id}", indexes=index,
-                                 columns=rr.Scalars.columns(scalars=np.asarray(trial[channel])))  # fmt: skip
-            if trial.meta.offset is not None:
-                points.append((trial.meta.offset.x * 1e3, -trial.meta.offset.y * 1e3))  # image y points down
-                label = _t1(trial)
-                colors.append(LABEL_COLORS[labels.index(label) % len(LABEL_COLORS)])
-                texts.append(label)  # short: the colour key; the trial ids are in the series views
-        if points:
-            # Names beside the points while they are few enough to read; hovering shows them anyway.
-            shown = len(points) <= LABELLED_POINTS
-            rec.log(OFFSETS, rr.Points2D(points, colors=colors, labels=texts, radii=0.25, show_labels=shown),
-                    static=True)  # fmt: skip
+                entity = f"{OVERVIEW}/{shape}/{channel}/{trial.meta.id}"
+                rec.log(entity, style, static=True)
+                values = rr.Scalars.columns(scalars=np.asarray(trial[channel]))
+                rec.send_columns(entity, indexes=index, columns=values)
+        extent = extent_of(trials)
+        for shape, group in groups.items():
+            _log_map(rec, f"{OFFSETS}/{shape}", group, colors, extent)
     return Path(path)
+
+
+def _log_map(
+    rec: rr.RecordingStream, origin: str, trials: Sequence[Trial], colors: dict[str, Any], extent: float
+) -> None:
+    """Log one shape's offsets map: its trials' offsets (mm), axes with their extent, the colour key."""
+    grey = (150, 150, 150)
+    # Image coordinates point y down: offsets are drawn at (x, -y) so that +y is up.
+    axes = [[(-extent, 0.0), (extent, 0.0)], [(0.0, -extent), (0.0, extent)]]
+    rec.log(f"{origin}/axes", rr.LineStrips2D(axes, colors=grey, radii=0.03), static=True)
+    ends = [(extent, 0.0), (-extent, 0.0), (0.0, -extent), (0.0, extent)]
+    names = [f"x +{extent:g} mm", f"x -{extent:g} mm", f"y +{extent:g} mm", f"y -{extent:g} mm"]
+    tips = rr.Points2D(ends, labels=names, colors=grey, radii=0.05, show_labels=True)
+    rec.log(f"{origin}/axes/ends", tips, static=True)
+    known = [(t, t.meta.offset) for t in trials if t.meta.offset is not None]
+    if known:
+        dots = rr.Points2D(
+            [(o.x * 1e3, -o.y * 1e3) for _, o in known],
+            colors=[colors[_t1(t)] for t, _ in known],
+            labels=[t.meta.id for t, _ in known],  # on hover: side by side on a grid they would overlap
+            radii=0.3,
+            show_labels=False,
+        )
+        rec.log(f"{origin}/trials", dots, static=True)
+    where = [(extent + 1.5, -extent + 1.0 + 1.4 * i) for i in range(len(colors))]
+    names = [label or "no T1 label" for label in colors]
+    key = rr.Points2D(where, colors=list(colors.values()), labels=names, radii=0.35, show_labels=True)
+    rec.log(f"{origin}/key", key, static=True)
 
 
 def save_replay(recorded: Trial, simulated: Trial, path: Path | str) -> Path:

@@ -177,17 +177,21 @@ def test_dataset_overview(cli, tmp_path):
     assert recording.recording_id == "overview"
     assert len(reader.blueprints()) == 1
     df = frame(tmp_path / "overview.rrd")
-    square = [c for c in df.columns if c.startswith("/overview/n4/Fx/")]
+    square = [c for c in df.columns if c.startswith("/overview/n4/Fx/") and c.endswith(":Scalars:scalars")]
     assert len(square) == 3  # the square pegs of the samples: two CSVs and the ROS 1 bag
-    offsets = (
-        RrdReader(tmp_path / "overview.rrd")
-        .stream()
-        .collect()
-        .reader(index=None, contents="/offsets")
-        .to_pandas()
-    )
-    (points,) = offsets["/offsets:Points2D:positions"].to_numpy()
-    assert len(points) == 8  # every sample with a known offset
+    static = RrdReader(tmp_path / "overview.rrd").stream().collect().reader(index=None).to_pandas()
+    dots_of = "/trials:Points2D:positions"
+    maps = [c for c in static.columns if c.startswith("/offsets/") and c.endswith(dots_of)]
+    assert sum(len(static[c].dropna().iloc[0]) for c in maps) == 8  # every known offset, shape by shape
+    assert "/offsets/n4/trials:Points2D:positions" in maps  # one map per shape
+    # A curve has the colour of its trial's point on the map: the T1 label's.
+    (dots,) = static["/offsets/n4/trials:Points2D:colors"].dropna()
+    (names,) = static["/offsets/n4/trials:Points2D:labels"].dropna()
+    styled = [c for c in static.columns if c.endswith(":SeriesLines:colors")]
+    curves = {c.split(":")[0].replace("\\", ""): c for c in styled}
+    for trial_id, color in zip(names, dots, strict=True):
+        (curve,) = static[curves[f"/overview/n4/Fx/{trial_id}"]].dropna()
+        assert int(curve[0]) == int(color)
 
 
 def test_layouts_saved_as_blueprint_files(cli, tmp_path):
