@@ -96,11 +96,11 @@ class Bag1:
             listed = dict(struct.iter_unpack("<II", data))
             chunk_pos = struct.unpack("<Q", fields["chunk_pos"])[0]
             counts = self._index_counts(chunk_pos)  # what the chunk's own index holds, not its chunk info
+            release_all(self._map)  # the pages the scan touched, and those the kernel read around them
             if counts != listed:
                 self.mismatches.append((chunk_pos, listed, counts))
             self.chunks.append((chunk_pos, counts))
             self.spans.append(_span(fields))
-        release_all(self._map)  # the pages the index scan touched, and those read around
         self.types = TypeBook(Stores.ROS1_NOETIC)  # each connection's own definitions
         for connection in self.connections.values():
             self.types.add(connection.msgtype, connection.msgdef)
