@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -41,9 +42,8 @@ def export_command(paths: tuple[Path, ...], out: Path, fmt: str, **kwargs: Any) 
 
 
 @click.command("simulate")
-@click.option(
-    "-o", "--out", required=True, type=click.Path(path_type=Path), help="The dataset folder to write."
-)
+@click.option("-o", "--out", required=True, type=click.Path(path_type=Path),
+              help="The dataset folder to write, or X.rrd for Rerun (one recording per trial).")  # fmt: skip
 @click.option("--shape", "shape", type=click.IntRange(min=3), default=4, show_default=True,
               help="Sides of the peg's n-gon (200: round).")  # fmt: skip
 @click.option(
@@ -105,7 +105,7 @@ def simulate_command(
     from ftlog.dataset import Dataset  # noqa: PLC0415
     from ftlog.export import export  # noqa: PLC0415
     from ftlog.sim import Protocol, SceneParams  # noqa: PLC0415 - mujoco loads only here
-    from ftlog.sim.grid import GridPoint, angles_of, parse_offset, run_grid  # noqa: PLC0415
+    from ftlog.sim.grid import GridPoint, angles_of, parse_offset  # noqa: PLC0415
     from ftlog.sim.grid import grid as make_grid  # noqa: PLC0415
 
     try:
@@ -127,14 +127,11 @@ def simulate_command(
         points = make_grid(shape_list, angle_list, step=step / 1e3, limit=limit / 1e3, seed=seed)
     else:
         points = [GridPoint(shape, x, y, math.radians(angle), seed)]
-    progress = progress_bar()
-    with progress:
-        task = progress.add_task("simulating", total=None, rate="")
-        made, skipped = run_grid(
-            points, out, scene=scene, protocol=protocol, jobs=jobs,
-            on_start=lambda total, _: progress.update(task, total=total),
-            on_done=lambda _: progress.update(task, advance=1),
-        )  # fmt: skip
+    if out.suffix == ".rrd":  # simulated into a dataset of its own that becomes the .rrd
+        if formats:
+            raise click.UsageError("--to writes files beside a dataset folder; -o X.rrd makes none")
+        return _simulate_to_rrd(out, points, scene, protocol, jobs)
+    made, skipped = _simulate(points, out, scene, protocol, jobs)
     dataset = Dataset(out)
     console.print(
         f"{made} trials simulated, {skipped} already in {out} kept; the dataset holds {len(dataset)}"
@@ -144,6 +141,37 @@ def simulate_command(
         for fmt in formats:
             written = export(trials, out / fmt, fmt)
             console.print(f"{len(written)} trials written as {fmt} to {out / fmt}")
+    return 0
+
+
+def _simulate(points: list[Any], out: Path, scene: Any, protocol: Any, jobs: int | None) -> tuple[int, int]:  # noqa: ANN401
+    """Run the grid points into the dataset `out` with the progress bar; return (made, kept)."""
+    from ftlog.sim.grid import run_grid  # noqa: PLC0415
+
+    progress = progress_bar()
+    with progress:
+        task = progress.add_task("simulating", total=None, rate="")
+        return run_grid(
+            points, out, scene=scene, protocol=protocol, jobs=jobs,
+            on_start=lambda total, _: progress.update(task, total=total),
+            on_done=lambda _: progress.update(task, advance=1),
+        )  # fmt: skip
+
+
+def _simulate_to_rrd(out: Path, points: list[Any], scene: Any, protocol: Any, jobs: int | None) -> int:  # noqa: ANN401
+    """Simulate into a scratch dataset beside `out`, then write its trials as one .rrd, atomically."""
+    from ftlog.atomic import writable_file  # noqa: PLC0415
+    from ftlog.dataset import Dataset  # noqa: PLC0415
+    from ftlog.recording import save_rrds  # noqa: PLC0415
+    from ftlog.recovery import scratch_prefix  # noqa: PLC0415
+
+    writable_file(out)
+    with tempfile.TemporaryDirectory(prefix=scratch_prefix("simulate"), dir=out.parent) as scratch:
+        folder = Path(scratch) / "dataset"
+        _simulate(points, folder, scene, protocol, jobs)
+        trials = list(Dataset(folder))
+        save_rrds(trials, out)
+    console.print(f"{len(trials)} trials simulated and written to {out}, one recording each", markup=False)
     return 0
 
 

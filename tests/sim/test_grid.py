@@ -47,3 +47,17 @@ def test_simulate_command(cli, tmp_path):
     forces = np.stack(df["/ft/force:Scalars:scalars"].dropna().to_numpy())
     assert np.array_equal(forces, trial.wrench[:, :3].astype(forces.dtype))
     assert cli("simulate", "--offset", "1.5", "-o", tmp_path / "x").code == 2
+
+
+def test_simulate_to_an_rrd_writes_one_file_not_a_folder(cli, tmp_path):
+    run = cli("simulate", "-o", tmp_path / "one.rrd", "--offset", "3,0", "--duration", "2")
+    assert run.code == 0, run.err
+    assert (tmp_path / "one.rrd").is_file()
+    (recording,) = RrdReader(tmp_path / "one.rrd").recordings()
+    assert recording.recording_id == "sim-n4-x+3.0-y+0.0-a+0-s0"
+    frame = RrdReader(tmp_path / "one.rrd").stream().collect().reader(index="sample", contents="/ft/**")
+    assert len(frame.to_pandas()) == 200  # 2 s at 100 Hz
+    assert [p.name for p in tmp_path.iterdir()] == ["one.rrd"]  # its scratch dataset is gone
+    refused = cli("simulate", "-o", tmp_path / "two.rrd", "--to", "csv")
+    assert refused.code == 2
+    assert "makes none" in refused.err
