@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import rerun.blueprint as rrb
 
 from ftlog.entities import CONFIDENCE, FORCE, LABELS, META, PHASE_LANE, PREDICTIONS, TORQUE, WORLD
@@ -15,6 +16,19 @@ def _lane_count(trial: Trial | None) -> int:
     if trial is None:
         return 4
     return int(PHASE in trial) + len(trial.meta.labels) + len(trial.meta.predictions)
+
+
+def _eye_on_path(trial: Trial) -> rrb.EyeControls3D | None:
+    """Return a camera that frames the whole path of the pose (from the side, above), if it has one."""
+    path = np.column_stack([np.asarray(trial[c]) for c in ("Px", "Py", "Pz")])
+    path = path[np.isfinite(path).all(axis=1)]
+    if not len(path):
+        return None
+    low, high = path.min(axis=0), path.max(axis=0)
+    center = (low + high) / 2
+    size = max(float(np.max(high - low)), 0.05)  # a still pose: a 5 cm scene around it
+    eye = center + np.array([0.5, -0.8, 0.55]) * size
+    return rrb.EyeControls3D(position=eye.tolist(), look_target=center.tolist(), eye_up=[0.0, 0.0, 1.0])
 
 
 def trial_blueprint(trial: Trial | None = None) -> rrb.Blueprint:
@@ -37,7 +51,11 @@ def trial_blueprint(trial: Trial | None = None) -> rrb.Blueprint:
     right: list[rrb.View] = []
     right_shares: list[float] = []
     if trial is None or trial.has_pose:
-        right.append(rrb.Spatial3DView(origin=WORLD, name="Peg and hole"))
+        if trial is None or trial.meta.shape_sides is not None:
+            right.append(rrb.Spatial3DView(origin=WORLD, name="Peg and hole"))
+        else:  # a tracked pose of something: say so, and look at the whole path
+            name = "Tracked pose: its path and the F/T arrow (no peg or hole known)"
+            right.append(rrb.Spatial3DView(origin=WORLD, name=name, eye_controls=_eye_on_path(trial)))
         right_shares.append(3.0)
     if trial is None or trial.meta.predictions:
         unit = rrb.ScalarAxis(range=(0.0, 1.05), zoom_lock=True)

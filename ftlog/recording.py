@@ -90,19 +90,11 @@ def _prism(outline: Sequence[tuple[float, float]], height: float) -> rr.Mesh3D:
 
 
 def log_geometry(rec: rr.RecordingStream, trial: Trial) -> None:
-    """Log the peg's shape, and the hole where the shape is known (the pose is then hole-relative)."""
-    if trial.meta.shape_sides is None:  # unknown peg: a plain cylinder, and no hole to guess at
-        rec.log(
-            PEG_SHAPE,
-            rr.Cylinders3D(
-                lengths=PEG_HEIGHT,
-                radii=0.01,
-                centers=(0.0, 0.0, PEG_HEIGHT / 2),
-                colors=(220, 90, 50, 200),
-                fill_mode="solid",
-            ),
-            static=True,
-        )
+    """Log the peg and the hole where the shape is known (the pose is then hole-relative), else axes."""
+    if trial.meta.shape_sides is None:  # a tracked pose, no known peg: its axes, and no hole to guess at
+        axes = np.eye(3) * 0.02
+        colors = [(230, 80, 80), (90, 200, 90), (80, 140, 240)]  # x, y, z: red, green, blue
+        rec.log(PEG_SHAPE, rr.Arrows3D(vectors=axes, colors=colors, radii=0.0008), static=True)
         return
     scene = _scene(trial)
     boxes = wall_boxes(scene)
@@ -143,7 +135,9 @@ def _log_pose(rec: rr.RecordingStream, trial: Trial) -> None:
     rec.send_columns(
         PEG, indexes=index, columns=rr.Transform3D.columns(translation=translation, quaternion=quats)
     )
-    rec.log(PATH, rr.LineStrips3D([translation], colors=(240, 200, 80, 255), radii=0.0004), static=True)
+    span = float(np.ptp(translation, axis=0).max()) if n else 0.0
+    radius = max(0.0004, span / 400)  # a path of 30 cm drawn as thick as one of 3 mm reads
+    rec.log(PATH, rr.LineStrips3D([translation], colors=(240, 200, 80, 255), radii=radius), static=True)
     # The force on the peg (the opposite of the sensor's reading), drawn from the peg's top.
     vectors = np.empty((n, 3))
     for k, name in enumerate(("Fx", "Fy", "Fz")):

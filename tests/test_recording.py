@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from rerun.chunk import RrdReader
 
+import ftlog
 from ftlog.recording import save_rrd
 from ftlog.synthetic import make_trial
 
@@ -212,3 +213,24 @@ def test_export_to_rrd(cli, tmp_path):
     written = sorted((tmp_path / "rrd").glob("*.rrd"))
     assert len(written) == 5
     assert [len(frame(p, "/ft/**")) for p in written] == [800] * 5
+
+
+def _views(container):
+    for item in getattr(container, "contents", []):
+        if hasattr(item, "contents") and not hasattr(item, "origin"):
+            yield from _views(item)
+        else:
+            yield item
+
+
+def test_a_tracked_pose_is_named_as_such_and_framed_on_its_path(realdata):
+    """A real recording's pose is no peg over a hole: the 3D view says what it draws, framed on the path."""
+    from ftlog.blueprints import trial_blueprint
+
+    (real,) = ftlog.load(realdata / "ros1" / "Test_metal_1.bag")
+    (view,) = [v for v in _views(trial_blueprint(real).root_container) if "3D" in type(v).__name__]
+    assert view.name.startswith("Tracked pose")
+    assert "EyeControls3D" in view.properties  # a camera on the path, not the default on the world's origin
+    simulated = make_trial(seed=1, duration=1.0)
+    (sim_view,) = [v for v in _views(trial_blueprint(simulated).root_container) if "3D" in type(v).__name__]
+    assert sim_view.name == "Peg and hole"
