@@ -1,4 +1,4 @@
-"""The Rerun viewer as ftlog's child process: native or web, on loopback unless told, never outliving it."""
+"""The Rerun viewer: ftlog's child process (native or web, loopback unless told), or a running one fed."""
 
 from __future__ import annotations
 
@@ -12,8 +12,10 @@ import sys
 import urllib.parse
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from ftlog.errors import OptionsError
+from ftlog.vocab import LOCAL_VIEWER
 
 LOOPBACK = "127.0.0.1"
 
@@ -79,6 +81,46 @@ def web_command(recordings: Sequence[Path], *, bind: str, port: int) -> tuple[li
     return command, url
 
 
+def listening(url: str) -> tuple[str, int]:
+    """Return (host, port) of a viewer's gRPC URL, or an OptionsError in one line when none listens there."""
+    parsed = urllib.parse.urlparse(url.replace("rerun+", "", 1))
+    if parsed.scheme not in ("http", "https") or not parsed.hostname:
+        raise OptionsError(f"--connect {url}: not a Rerun viewer URL (like {LOCAL_VIEWER})")
+    port = parsed.port or (443 if parsed.scheme == "https" else 80)
+    try:
+        with socket.create_connection((parsed.hostname, port), timeout=2.0):
+            pass
+    except OSError as exc:
+        raise OptionsError(
+            f"--connect {url}: no Rerun viewer listens there ({exc.strerror or exc}); start one with "
+            "`rerun` (or `rerun --serve-web` on a machine without a display), or pass its URL"
+        ) from None
+    return parsed.hostname, port
+
+
+def send_to_viewer(recordings: Sequence[tuple[Path, Any]], url: str) -> int:
+    """Stream the recordings of .rrd files to a running viewer at `url`, each file with its layout.
+
+    `recordings` holds (file, blueprint or None); each recording keeps its application and
+    recording id. Return how many recordings were sent.
+    """
+    import rerun as rr  # noqa: PLC0415
+    from rerun.chunk import RrdReader  # noqa: PLC0415
+
+    listening(url)
+    sent = 0
+    for path, blueprint in recordings:
+        reader = RrdReader(path)
+        for store in reader.recordings():
+            rec = rr.RecordingStream(store.application_id, recording_id=store.recording_id)
+            rec.connect_grpc(url, default_blueprint=blueprint)
+            rr.send_chunks(reader.stream(store=store), recording=rec)
+            rec.flush()
+            rec.disconnect()
+            sent += 1
+    return sent
+
+
 def native_command(recordings: Sequence[Path]) -> list[str]:
     """Return the command that opens the native viewer on some recordings."""
     return [rerun_binary(), *map(str, recordings)]
@@ -100,11 +142,14 @@ def run_viewer(command: list[str]) -> int:
 
 
 __all__ = [
+    "LOCAL_VIEWER",
     "check_free",
     "has_display",
     "is_loopback",
+    "listening",
     "native_command",
     "rerun_binary",
     "run_viewer",
+    "send_to_viewer",
     "web_command",
 ]

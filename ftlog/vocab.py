@@ -23,6 +23,7 @@ CONTACT_AT_START = "contact-at-start"
 NEVER_SETTLED = "never-settled"
 LOW_CONFIDENCE = "low-confidence"  # three phases found, but with a confidence under the threshold
 STATUSES = (OK, LOW_CONFIDENCE, NO_CONTACT, CONTACT_AT_START, NEVER_SETTLED)
+LOCAL_VIEWER = "rerun+http://127.0.0.1:9876/proxy"  # where a viewer started with `rerun` listens
 MIN_CONFIDENCE = 0.5  # the default threshold under which a segmentation is low-confidence
 EXPORT_FORMATS = ("csv", "rosbag1", "rosbag2", "rosbag2-sqlite3", "mcap", "rrd")
 BLUEPRINTS = ("trial", "overview", "sim", "policy")
@@ -33,6 +34,7 @@ __all__ = [
     "CONTACT_AT_START",
     "DEFAULT_CHANNELS",
     "EXPORT_FORMATS",
+    "LOCAL_VIEWER",
     "LOW_CONFIDENCE",
     "MIN_CONFIDENCE",
     "MODELS",

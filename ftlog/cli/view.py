@@ -10,7 +10,7 @@ import click
 
 from ftlog.cli.common import console, err, read_spec, reader_options
 from ftlog.errors import OptionsError
-from ftlog.vocab import VIEW_BLUEPRINTS
+from ftlog.vocab import LOCAL_VIEWER, VIEW_BLUEPRINTS
 
 
 @click.command("view")
@@ -23,6 +23,9 @@ from ftlog.vocab import VIEW_BLUEPRINTS
 @click.option("--bind", default="127.0.0.1", show_default=True, help="Address the web viewer listens on.")
 @click.option("--port", type=click.IntRange(min=1, max=65535), default=9090, show_default=True,
               help="Port of the web viewer page (the data is served on the next port).")  # fmt: skip
+@click.option("--connect", "connect", is_flag=False, flag_value=LOCAL_VIEWER, default=None, metavar="[URL]",
+              help=f"Send the recordings to a Rerun viewer already running at URL (default {LOCAL_VIEWER}, "
+              "where `rerun` listens) instead of starting one.")  # fmt: skip
 @click.option("--blueprint", type=click.Choice(list(VIEW_BLUEPRINTS)), default=None,
               help="The layout: trial (the default; one recording per trial), overview (one recording "
               "comparing them all), sim (recorded against simulated F/T, as replay writes). Given with "
@@ -35,20 +38,30 @@ def view_command(
     web: bool,
     bind: str,
     port: int,
+    connect: str | None,
     blueprint: str | None,
     **kwargs: Any,  # noqa: ANN401 - the shared input options
 ) -> int:
     """Look at trials in Rerun: .rrd files as they are, anything else converted on the fly.
 
     Opens the native viewer where there is a display; otherwise, or with --web, serves the web
-    viewer on --bind (127.0.0.1 unless told) and prints its address.
+    viewer on --bind (127.0.0.1 unless told) and prints its address. With --connect the
+    recordings go to a viewer that is already running.
     """
     from ftlog.blueprints import get  # noqa: PLC0415 - rerun loads only here
     from ftlog.compare import save_overview  # noqa: PLC0415
     from ftlog.entities import APPLICATION  # noqa: PLC0415
     from ftlog.inputs import read_all  # noqa: PLC0415
     from ftlog.recording import save_rrd, save_rrds  # noqa: PLC0415
-    from ftlog.viewer import has_display, is_loopback, native_command, run_viewer, web_command  # noqa: PLC0415
+    from ftlog.viewer import (  # noqa: PLC0415
+        has_display,
+        is_loopback,
+        listening,
+        native_command,
+        run_viewer,
+        send_to_viewer,
+        web_command,
+    )
 
     recordings = [p for p in paths if p.suffix == ".rrd"]
     others = [p for p in paths if p.suffix != ".rrd"]
@@ -69,14 +82,24 @@ def view_command(
             save_rrds(trials, save, blueprint=layout)
         console.print(f"{len(trials)} trials written to {save}", markup=False)
         return 0
+    if connect is not None:
+        listening(connect)  # before any work: a viewer must be there
     with tempfile.TemporaryDirectory(prefix="ftlog-view-") as scratch:  # removed on exit, Ctrl-C too
         folder = Path(scratch)
+        given = list(recordings)
         if layout == "overview":
             recordings.append(save_overview(trials, folder / "overview.rrd"))
         else:
             recordings += [
                 save_rrd(t, folder / f"{i:04d}.rrd", blueprint=layout) for i, t in enumerate(trials)
             ]
+        if connect is not None:
+            chosen = get(layout, trials) if blueprint is not None else None
+            made = [get("overview", trials)] if layout == "overview" else [get(layout, [t]) for t in trials]
+            pairs = [(p, chosen) for p in given] + list(zip(recordings[len(given) :], made, strict=True))
+            sent = send_to_viewer(pairs, connect)
+            console.print(f"{sent} recordings sent to the viewer at {connect}", markup=False)
+            return 0
             if blueprint is not None and len(recordings) > len(trials):  # .rrd files take the chosen layout
                 get(layout, trials).save(APPLICATION, folder / "layout.rbl")
                 recordings.append(folder / "layout.rbl")

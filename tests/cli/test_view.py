@@ -1,0 +1,71 @@
+"""`ftlog view --connect`: recordings sent to a viewer already running, read back where they arrived."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+from rerun.chunk import RrdReader
+
+import ftlog
+from ftlog.viewer import rerun_binary
+
+from ..conftest import SAMPLES
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _wait_port(port: int, seconds: float) -> None:
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        with socket.socket() as s:
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                return
+        time.sleep(0.1)
+    raise AssertionError(f"nothing listens on 127.0.0.1:{port}")
+
+
+def test_view_connect_sends_every_trial_to_a_running_viewer(cli, tmp_path: Path) -> None:
+    """A headless Rerun server on loopback saves what it receives: every trial arrives, its F/T intact."""
+    port = _free_port()
+    arrived = tmp_path / "arrived.rrd"
+    server = subprocess.Popen(
+        [rerun_binary(), "--bind", "127.0.0.1", "--port", str(port), "--save", str(arrived)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+    )  # fmt: skip
+    try:
+        _wait_port(port, 30)
+        inputs = sorted((SAMPLES / "paper").glob("*.csv"))[:2]
+        run = cli("view", *inputs, "--connect", f"rerun+http://127.0.0.1:{port}/proxy")
+        assert run.code == 0, run.err
+        assert "2 recordings sent" in run.out
+        time.sleep(1.0)  # the server writes what came in
+    finally:
+        os.killpg(server.pid, signal.SIGINT)
+        server.wait(timeout=20)
+    reader = RrdReader(arrived)
+    stores = {store.recording_id: store for store in reader.recordings()}
+    assert sorted(stores) == sorted(p.stem for p in inputs)
+    for path in inputs:
+        (trial,) = ftlog.load(path)
+        frame = reader.stream(store=stores[path.stem]).collect()
+        force = frame.reader(index="sample", contents="/ft/force").to_pandas()
+        assert np.array_equal(np.stack(force["/ft/force:Scalars:scalars"].to_numpy()), trial.wrench[:, :3])
+
+
+def test_view_connect_with_no_viewer_there_fails_in_one_line(cli) -> None:
+    port = _free_port()  # nothing listens on it
+    run = cli("view", SAMPLES / "paper", "--connect", f"rerun+http://127.0.0.1:{port}/proxy")
+    assert run.code != 0
+    (line,) = [line for line in run.err.splitlines() if line.strip()]
+    assert "no Rerun viewer listens there" in line
+    assert "start one with `rerun`" in line
