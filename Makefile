@@ -1,4 +1,4 @@
-# ftlog: `make demo` sets up and converts the bundled samples; `make test` sets up and runs every check.
+# ftlog: `make demo` sets up, converts, segments and shows the bundled samples; `make test` runs every check.
 PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
@@ -14,10 +14,18 @@ $(STAMP): pyproject.toml
 
 setup: $(STAMP)
 
+# The demo: the samples converted, segmented and summed up, then written as one Rerun file to look at.
 demo: $(STAMP)
-	rm -rf demo-dataset
+	rm -rf demo-dataset demo.rrd build/demo
 	$(BIN)/ftlog convert samples -o demo-dataset
+	$(BIN)/ftlog segment demo-dataset --dataset demo-dataset
 	$(BIN)/ftlog info demo-dataset
+	mkdir -p build/demo
+	$(BIN)/ftlog view demo-dataset --blueprint overview --save build/demo/overview.rrd
+	$(BIN)/ftlog view demo-dataset --save build/demo/trials.rrd
+	RUST_LOG=warn $(BIN)/rerun rrd merge build/demo/overview.rrd build/demo/trials.rrd -o demo.rrd
+	@echo "demo.rrd: the overview and every trial. Look at it with:"
+	@echo "  $(BIN)/ftlog view demo.rrd        (add --web where there is no display)"
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
@@ -46,4 +54,4 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_csv.py
 
 clean:
-	rm -rf build dist demo-dataset *.egg-info
+	rm -rf build dist demo-dataset demo.rrd *.egg-info

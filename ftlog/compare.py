@@ -14,6 +14,7 @@ from ftlog.entities import (
     LABEL_COLORS,
     OFFSETS,
     OVERVIEW,
+    OVERVIEW_APPLICATION,
     OVERVIEW_CHANNELS,
     SIM_DIFF_FORCE,
     SIM_DIFF_TORQUE,
@@ -44,7 +45,7 @@ def save_overview(trials: Sequence[Trial], path: Path | str, *, name: str = "ove
     from ftlog.blueprints import get  # noqa: PLC0415 - rerun's layouts load with the recording
     from ftlog.blueprints.overview import extent_of, onset_of, shape_key  # noqa: PLC0415
 
-    with recording_file(path, name, get("overview", trials)) as rec:
+    with recording_file(path, name, get("overview", trials), OVERVIEW_APPLICATION) as rec:
         labels = sorted({_t1(t) for t in trials})
         colors = {label: LABEL_COLORS[i % len(LABEL_COLORS)] for i, label in enumerate(labels)}
         groups: dict[str, list[Trial]] = {}

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 APPLICATION = "ftlog"
+OVERVIEW_APPLICATION = "ftlog overview"  # its own layout (Rerun keeps one per application)
 FORCE = "ft/force"
 TORQUE = "ft/torque"
 WORLD = "world"
@@ -47,6 +48,7 @@ __all__ = [
     "META",
     "OFFSETS",
     "OVERVIEW",
+    "OVERVIEW_APPLICATION",
     "OVERVIEW_CHANNELS",
     "PATH",
     "PEG",

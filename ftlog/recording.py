@@ -297,12 +297,18 @@ def log_trial(
 
 
 @contextmanager
-def recording_file(path: Path | str, recording_id: str, blueprint: Any) -> Iterator[rr.RecordingStream]:  # noqa: ANN401
-    """Yield a recording that streams to a temporary sibling of `path`, renamed to it when done."""
+def recording_file(
+    path: Path | str, recording_id: str, blueprint: Any, application: str = APPLICATION  # noqa: ANN401
+) -> Iterator[rr.RecordingStream]:
+    """Yield a recording that streams to a temporary sibling of `path`, renamed to it when done.
+
+    Rerun keeps one layout per application: recordings with another layout (the overview) go
+    under an application of their own, so that one file can hold them beside the trials.
+    """
     path = writable_file(Path(path))
     if path.suffix != ".rrd":
         raise OptionsError(f"{path}: a Rerun recording must end in .rrd")
-    rec = rr.RecordingStream(APPLICATION, recording_id=recording_id)
+    rec = rr.RecordingStream(application, recording_id=recording_id)
     tmp = path.with_name(f"{temp_prefix(path.name)}part.tmp")
     rec.save(tmp, default_blueprint=blueprint)
     try:

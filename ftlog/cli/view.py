@@ -50,7 +50,7 @@ def view_command(
     """
     from ftlog.blueprints import get  # noqa: PLC0415 - rerun loads only here
     from ftlog.compare import save_overview  # noqa: PLC0415
-    from ftlog.entities import APPLICATION  # noqa: PLC0415
+    from ftlog.entities import APPLICATION, OVERVIEW_APPLICATION  # noqa: PLC0415
     from ftlog.inputs import read_all  # noqa: PLC0415
     from ftlog.recording import save_rrd, save_rrds  # noqa: PLC0415
     from ftlog.viewer import (  # noqa: PLC0415
@@ -68,7 +68,8 @@ def view_command(
     trials = read_all(others, read_spec(kwargs)) if others else []
     layout = blueprint or "trial"
     if save_blueprint is not None:
-        get(layout, trials).save(APPLICATION, save_blueprint)
+        application = OVERVIEW_APPLICATION if layout == "overview" else APPLICATION
+        get(layout, trials).save(application, save_blueprint)
         console.print(f"the {layout} layout written to {save_blueprint}", markup=False)
         return 0
     if layout == "overview" and not trials:
