@@ -139,7 +139,7 @@ def train(
     x = feature_matrix(trials, features)
     y = targets(trials, task)
     if len(set(y)) < 2:
-        raise OptionsError(f"all {len(y)} trials have the {task} label {y[0]!r}: nothing to learn")
+        raise OptionsError(f"all {len(y)} trials have the {task} label {str(y[0])!r}: nothing to learn")
     fitted = fit(pipeline(model, features), x, y)
     classes = sorted({str(v) for v in y})
     rates = [t.meta.sample_rate for t in trials if t.meta.sample_rate]

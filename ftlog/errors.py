@@ -2,11 +2,20 @@
 
 from __future__ import annotations
 
+import re
+
+# A numpy scalar's repr in a message ("label np.str_('move left')") says Python, not the data.
+_NUMPY_REPR = re.compile(r"\bnp\.(?:str_|bytes_|bool_?|float\d*|int\d*|uint\d*)\(([^()]*)\)")
+
 
 class FtlogError(Exception):
     """Base class of every error ftlog raises on bad input; the CLI prints it as one line."""
 
     exit_code = 1
+
+    def __str__(self) -> str:
+        """Return the message, numpy scalars written as their values."""
+        return _NUMPY_REPR.sub(r"\1", super().__str__())
 
 
 class SchemaError(FtlogError):

@@ -298,7 +298,10 @@ def log_trial(
 
 @contextmanager
 def recording_file(
-    path: Path | str, recording_id: str, blueprint: Any, application: str = APPLICATION  # noqa: ANN401
+    path: Path | str,
+    recording_id: str,
+    blueprint: Any,  # noqa: ANN401 - a rerun Blueprint
+    application: str = APPLICATION,
 ) -> Iterator[rr.RecordingStream]:
     """Yield a recording that streams to a temporary sibling of `path`, renamed to it when done.
 

@@ -289,7 +289,8 @@ def _check_values(arrays: dict[str, Array]) -> None:
     back = np.diff(t) < 0
     if back.any():
         row = _first(back) + 1
-        raise SchemaError(f"column 't' goes backwards at row {row} ({t[row - 1]!r} -> {t[row]!r})")
+        before, after = float(t[row - 1]), float(t[row])
+        raise SchemaError(f"column 't' goes backwards at row {row} ({before!r} -> {after!r})")
     if STAMP in arrays:
         back = np.diff(arrays[STAMP]) < 0
         if back.any():

@@ -92,3 +92,12 @@ def test_trial_views_are_numpy(trial):
     assert frame.attrs["ftlog"]["id"] == trial.meta.id
     assert trial == trial.with_columns()
     assert trial != trial.with_columns(Fx=trial["Fx"] + 1.0)
+
+
+def test_an_error_message_shows_values_not_numpy_reprs():
+    import numpy as np
+
+    from ftlog.errors import OptionsError
+
+    made = OptionsError(f"the label {np.str_('move left')!r} at {np.float64(1.5)!r}, row {np.int64(3)!r}")
+    assert str(made) == "the label 'move left' at 1.5, row 3"
