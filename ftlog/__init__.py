@@ -17,6 +17,7 @@ if TYPE_CHECKING:
     from ftlog.errors import DatasetError, FormatError, FtlogError, OptionsError, SchemaError
     from ftlog.inputs import read_trials
     from ftlog.meta import MetaSpec
+    from ftlog.notebook import show
     from ftlog.recording import log_trial, save_rrd
     from ftlog.schema import Counts, Offset, Source, Trial, TrialMeta
 
@@ -41,6 +42,7 @@ _WHERE = {
     "save": "ftlog.api",
     "log_trial": "ftlog.recording",
     "save_rrd": "ftlog.recording",
+    "show": "ftlog.notebook",
 }
 
 
@@ -80,4 +82,5 @@ __all__ = [
     "read_trials",
     "save",
     "save_rrd",
+    "show",
 ]

@@ -37,35 +37,41 @@ def _t1(trial: Trial) -> str:
 
 
 def save_overview(trials: Sequence[Trial], path: Path | str, *, name: str = "overview") -> Path:
-    """Write one recording that compares trials: per shape, its channels overlaid and its offsets mapped.
+    """Write one recording that compares trials: per shape, its channels overlaid and its offsets mapped."""
+    from ftlog.blueprints import get  # noqa: PLC0415 - rerun's layouts load with the recording
+
+    with recording_file(path, name, get("overview", trials), OVERVIEW_APPLICATION) as rec:
+        log_overview(trials, rec)
+    return Path(path)
+
+
+def log_overview(trials: Sequence[Trial], rec: rr.RecordingStream) -> None:
+    """Log the overview of some trials into a recording (its layout is `get("overview", trials)`).
 
     Every curve and point is coloured by its trial's T1 label (one colour key for all), each
     curve named by its trial id and label (hover, or select it, to pick one out).
     """
-    from ftlog.blueprints import get  # noqa: PLC0415 - rerun's layouts load with the recording
     from ftlog.blueprints.overview import extent_of, onset_of, shape_key  # noqa: PLC0415
 
-    with recording_file(path, name, get("overview", trials), OVERVIEW_APPLICATION) as rec:
-        labels = sorted({_t1(t) for t in trials})
-        colors = {label: LABEL_COLORS[i % len(LABEL_COLORS)] for i, label in enumerate(labels)}
-        groups: dict[str, list[Trial]] = {}
-        for trial in trials:
-            shape = shape_key(trial)
-            groups.setdefault(shape, []).append(trial)
-            label = _t1(trial)
-            ns = np.round((np.asarray(trial[TIME]) - onset_of(trial)) * 1e9).astype(np.int64)
-            index = [rr.TimeColumn("time", duration=ns.astype("timedelta64[ns]"))]
-            named = f"{trial.meta.id}: {label or 'no T1 label'}"
-            style = rr.SeriesLines(colors=[colors[label]], names=[named], widths=1.0)
-            for channel in OVERVIEW_CHANNELS:
-                entity = f"{OVERVIEW}/{shape}/{channel}/{trial.meta.id}"
-                rec.log(entity, style, static=True)
-                values = rr.Scalars.columns(scalars=np.asarray(trial[channel]))
-                rec.send_columns(entity, indexes=index, columns=values)
-        extent = extent_of(trials)
-        for shape, group in groups.items():
-            _log_map(rec, f"{OFFSETS}/{shape}", group, colors, extent)
-    return Path(path)
+    labels = sorted({_t1(t) for t in trials})
+    colors = {label: LABEL_COLORS[i % len(LABEL_COLORS)] for i, label in enumerate(labels)}
+    groups: dict[str, list[Trial]] = {}
+    for trial in trials:
+        shape = shape_key(trial)
+        groups.setdefault(shape, []).append(trial)
+        label = _t1(trial)
+        ns = np.round((np.asarray(trial[TIME]) - onset_of(trial)) * 1e9).astype(np.int64)
+        index = [rr.TimeColumn("time", duration=ns.astype("timedelta64[ns]"))]
+        named = f"{trial.meta.id}: {label or 'no T1 label'}"
+        style = rr.SeriesLines(colors=[colors[label]], names=[named], widths=1.0)
+        for channel in OVERVIEW_CHANNELS:
+            entity = f"{OVERVIEW}/{shape}/{channel}/{trial.meta.id}"
+            rec.log(entity, style, static=True)
+            values = rr.Scalars.columns(scalars=np.asarray(trial[channel]))
+            rec.send_columns(entity, indexes=index, columns=values)
+    extent = extent_of(trials)
+    for shape, group in groups.items():
+        _log_map(rec, f"{OFFSETS}/{shape}", group, colors, extent)
 
 
 def _log_map(
@@ -118,4 +124,4 @@ def save_replay(recorded: Trial, simulated: Trial, path: Path | str) -> Path:
     return Path(path)
 
 
-__all__ = ["save_overview", "save_replay"]
+__all__ = ["log_overview", "save_overview", "save_replay"]
