@@ -61,7 +61,7 @@ def overview_blueprint(
     """Return one tab per shape: its four channels beside that shape's offsets map (mm, +y up).
 
     The plots have no legend (25 names would cover the curves: colour says the T1 label) and one
-    linked time axis over the trials' whole span around contact (0 = onset).
+    time range, the trials' whole span around contact (0 = onset).
     """
     axis = time_axis(span[1] - span[0], start=span[0]) if span is not None else time_axis()
     hidden = rrb.PlotLegend(visible=False)

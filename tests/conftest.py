@@ -12,6 +12,8 @@ import pytest
 from ftlog.cli import main
 from ftlog.synthetic import make_trial
 
+from .webviewer import browser  # noqa: F401 - the headless Chromium fixture of the browser tests
+
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLES = ROOT / "samples"
 

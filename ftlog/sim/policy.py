@@ -222,13 +222,15 @@ def save_episode(episode: Episode, path: Path) -> Path:
         rec.log(FORCE, rr.SeriesLines(names=["Fx", "Fy", "Fz"], colors=FORCE_COLORS), static=True)
         rec.log(TORQUE, rr.SeriesLines(names=["Mx", "My", "Mz"], colors=TORQUE_COLORS), static=True)
         for k, push in enumerate(episode.pushes):  # one after the other on `time`, each at its step
-            t = np.asarray(push["t"]) + starts[k]
+            # A NaN after each push: no line drawn across the pause between two pushes.
+            t = np.r_[np.asarray(push["t"]) + starts[k], starts[k] + float(push["t"][-1]) + 0.25]
+            wrench = np.vstack([push.wrench, np.full((1, 6), np.nan)])
             at = [
                 rr.TimeColumn("time", duration=np.round(t * 1e9).astype("timedelta64[ns]")),
                 rr.TimeColumn("step", sequence=np.full(len(t), k)),
             ]
-            rec.send_columns(FORCE, indexes=at, columns=rr.Scalars.columns(scalars=push.wrench[:, :3]))
-            rec.send_columns(TORQUE, indexes=at, columns=rr.Scalars.columns(scalars=push.wrench[:, 3:]))
+            rec.send_columns(FORCE, indexes=at, columns=rr.Scalars.columns(scalars=wrench[:, :3]))
+            rec.send_columns(TORQUE, indexes=at, columns=rr.Scalars.columns(scalars=wrench[:, 3:]))
     return path
 
 

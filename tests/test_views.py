@@ -1,0 +1,157 @@
+"""Every layout as a user sees it: its blueprint read back, its lanes' data, its screenshot in Chromium.
+
+What a user would check by eye, checked from the recording itself: every plot and lane opening
+on the same time range, no legend over the overview's curves, every lane with a
+bar of some width. The screenshots are kept in build/artifacts/ (the README's images come from
+this test).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import pytest
+from rerun.chunk import RrdReader
+
+from ftlog.recording import save_rrd
+from ftlog.segment import apply, segment
+from ftlog.synthetic import make_trial
+
+from .conftest import SAMPLES
+from .webviewer import ARTIFACTS, shoot
+
+pytestmark = pytest.mark.slow  # five layouts in headless Chromium: ~2 min
+
+LINKED = 2  # TimeAxis:link LinkToGlobal
+SIM_TRIAL = "sim-n4-x+3.0-y+0.0-a+0-s0"
+
+
+def blueprint_of(path: Path) -> dict[str, dict[str, Any]]:
+    """Return each view of an .rrd's layout (kind, name, time axis, legend), read back from the file."""
+    reader = RrdReader(path)
+    views: dict[str, dict[str, Any]] = {}
+    for store in reader.blueprints():
+        for chunk in reader.stream(store=store).to_chunks():
+            parts = str(chunk.entity_path).strip("/").split("/")
+            if parts[0] != "view" or len(parts) < 2:
+                continue
+            batch = chunk.to_record_batch()
+            view = views.setdefault(parts[1], {})
+            for field in batch.schema:
+                values = batch.column(field.name).to_pylist()
+                if values and values[-1] is not None and ":" in field.name:
+                    view[field.name] = values[-1][0] if isinstance(values[-1], list) else values[-1]
+    return views
+
+
+def _plots(views: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
+    kinds = ("TimeSeries", "StateTimeline")
+    return [v for v in views.values() if v.get("ViewBlueprint:class_identifier") in kinds]
+
+
+def check_axes_shared(views: dict[str, dict[str, Any]]) -> None:
+    """Every plot and lane opens on one time range (the recording's), or all are linked."""
+    plots = _plots(views)
+    assert plots
+    ranges = {str(v.get("TimeAxis:view_range")) for v in plots}
+    links = {v.get("TimeAxis:link") for v in plots}
+    assert len(ranges) == 1, ranges
+    assert ranges != {"None"} or links == {LINKED}, (ranges, links)
+
+
+def lanes_of(path: Path) -> dict[str, tuple[list[str], int, int]]:
+    """Return each state lane's (states, first change ns, last ns of the recording) on `time`."""
+    reader = RrdReader(path)
+    store = reader.recordings()[0]
+    frame = reader.stream(store=store).collect().reader(index="time").to_pandas()
+    end = int(frame["time"].astype("int64").max())
+    lanes = {}
+    for column in frame.columns:
+        if column.endswith(":StateChange:state"):
+            rows = frame[column].notna()
+            states = [str(v[0]) for v in frame[column][rows]]
+            lanes[column.split(":")[0]] = (states, int(frame["time"][rows].astype("int64").min()), end)
+    return lanes
+
+
+def check_lanes_have_width(path: Path) -> dict[str, tuple[list[str], int, int]]:
+    lanes = lanes_of(path)
+    assert lanes
+    for lane, (states, first, end) in lanes.items():
+        assert states, lane
+        assert first < end, f"{lane}: its first bar starts at the recording's end: no width"
+    return lanes
+
+
+def test_trial_with_a_prediction(browser, tmp_path: Path) -> None:
+    trial = make_trial(duration=10.0)
+    trial = apply(trial, segment(trial))
+    end = float(trial["t"][-1])
+    made = {"start": 0.0, "time": end, "label": "move right", "confidence": 0.81, "model": "mlp (t1)"}
+    trial = trial.with_meta(replace(trial.meta, predictions={"t1": [made]}))
+    path = save_rrd(trial, tmp_path / "trial.rrd")
+    check_axes_shared(blueprint_of(path))
+    lanes = check_lanes_have_width(path)
+    assert set(lanes) == {"/phase", "/predictions/t1"}
+    state, shot = shoot(browser, path, trial.meta.id, ARTIFACTS / "layout-trial.png")
+    assert "Recording:ftlog:" in state
+    assert len(shot) > 50_000
+
+
+def test_overview_of_a_five_shape_grid(browser, cli, tmp_path: Path) -> None:
+    grid = tmp_path / "grid"
+    run = cli("simulate", "--grid", "--shapes", "3,4,5,6,200", "--step", "3", "--limit", "3", "-o", grid)
+    assert run.code == 0, run.err
+    path = tmp_path / "overview.rrd"
+    assert cli("view", grid, "--blueprint", "overview", "--save", path).code == 0
+    views = blueprint_of(path)
+    check_axes_shared(views)
+    series = [v for v in views.values() if v.get("ViewBlueprint:class_identifier") == "TimeSeries"]
+    assert len(series) == 5 * 4  # four channels per shape
+    assert all(v.get("PlotLegend:visible") is False for v in series)  # no legend over the curves
+    maps = [v for v in views.values() if v.get("ViewBlueprint:class_identifier") == "2D"]
+    assert sorted(v["ViewBlueprint:space_origin"] for v in maps) == sorted(
+        f"offsets/n{n}" for n in (3, 4, 5, 6, 200)
+    )  # one labelled map per shape
+    state, shot = shoot(browser, path, "overview", ARTIFACTS / "layout-overview.png")
+    assert "Recording:ftlog overview:" in state
+    assert len(shot) > 50_000
+
+
+def test_a_real_bag(browser, cli, realdata: Path, tmp_path: Path) -> None:
+    path = tmp_path / "real.rrd"
+    assert cli("convert", realdata / "ros1" / "Test_metal_1.bag", "-o", path, "-q").code == 0
+    views = blueprint_of(path)
+    check_axes_shared(views)
+    (space,) = [v for v in views.values() if v.get("ViewBlueprint:class_identifier") == "3D"]
+    assert space["ViewBlueprint:display_name"].startswith("Tracked pose")  # not 'Peg and hole'
+    state, shot = shoot(browser, path, "Test_metal_1", ARTIFACTS / "layout-real-bag.png")
+    assert "Recording:ftlog:" in state
+    assert len(shot) > 50_000
+
+
+def test_a_replay(browser, cli, tmp_path: Path) -> None:
+    path = tmp_path / "replay.rrd"
+    run = cli("replay", SAMPLES / "sim" / f"{SIM_TRIAL}.bag", "-o", path)
+    assert run.code == 0, run.err
+    check_axes_shared(blueprint_of(path))
+    state, shot = shoot(browser, path, f"{SIM_TRIAL}-replay", ARTIFACTS / "layout-replay.png")
+    assert "Recording:ftlog:" in state
+    assert len(shot) > 50_000
+
+
+def test_a_policy_episode(browser, cli, tmp_path: Path) -> None:
+    run = cli("policy", "--shape", "4", "--episodes", "1", "--max-actions", "4", "--rrd", tmp_path)
+    assert run.code == 0, run.err
+    (path,) = tmp_path.glob("policy-*.rrd")
+    check_axes_shared(blueprint_of(path))
+    lanes = check_lanes_have_width(path)
+    assert "/policy/outcome" in lanes
+    for lane in [lane for lane in lanes if lane != "/policy/outcome"]:
+        states = lanes[lane][0]  # numbered answers: one bar per push, two equal ones never merged
+        assert [s.split(":")[0] for s in states] == [str(k + 1) for k in range(len(states))], states
+    state, shot = shoot(browser, path, path.stem, ARTIFACTS / "layout-policy.png")
+    assert "Recording:ftlog:" in state
+    assert len(shot) > 50_000

@@ -1,0 +1,102 @@
+"""The web viewer in headless Chromium, for the tests that look at what a user sees."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+import urllib.parse
+import urllib.request
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
+ARTIFACTS = Path(os.environ.get("FTLOG_ARTIFACTS", ROOT / "build" / "artifacts"))
+# Software WebGL: CI machines have no GPU.
+CHROMIUM_ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--use-gl=angle",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+    "--no-first-run",
+    "--disable-background-networking",
+]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = int(s.getsockname()[1])
+    with socket.socket() as s:  # the viewer also takes the next port for its data
+        if s.connect_ex(("127.0.0.1", port + 1)) == 0:
+            return free_port()
+    return port
+
+
+def wait_http(url: str, seconds: float) -> None:
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        try:
+            with urllib.request.urlopen(url, timeout=2):  # noqa: S310 - loopback
+                return
+        except OSError:
+            time.sleep(0.3)
+    pytest.fail(f"the web viewer never answered at {url}")
+
+
+@pytest.fixture
+def browser():
+    if not Path(CHROMIUM).exists():
+        if os.environ.get("CI"):
+            pytest.fail("chromium is missing in CI (.ci/run installs it: apt-get install -y chromium)")
+        pytest.skip("no chromium here (apt-get install -y chromium)")
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        yield browser
+        browser.close()
+
+
+STATE = """() => {
+    const h = window._handle;
+    if (!h || h.has_panicked()) return h ? 'PANIC ' + h.panic_message() : '';
+    return new TextDecoder('latin1').decode(h.viewer_state());
+}"""
+
+
+def shoot(browser, path: Path, recording_id: str, png: Path, *, settle: float = 3.0) -> tuple[str, bytes]:
+    """Serve `path` (an .rrd or any input) with `ftlog view --web`, wait until the viewer has the
+    recording open (its own state names it), screenshot it to `png`; return (viewer state, PNG)."""
+    port = free_port()
+    command = [sys.executable, "-m", "ftlog", "view", str(path), "--web", "--port", str(port)]
+    server = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                              start_new_session=True)  # fmt: skip
+    errors: list[str] = []
+    try:
+        wait_http(f"http://127.0.0.1:{port}/", 60)
+        page = browser.new_page(viewport={"width": 1400, "height": 900})
+        page.on("pageerror", lambda exc: errors.append(str(exc)))
+        proxy = f"rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{port + 1}%2Fproxy"
+        page.goto(f"http://127.0.0.1:{port}/?url={proxy}&renderer=webgl")
+        wanted = urllib.parse.quote(recording_id, safe="")
+        page.wait_for_function(f"() => ({STATE})().includes('recording_id={wanted}')",
+                               timeout=150_000, polling=500)  # fmt: skip
+        state = page.evaluate(STATE)
+        time.sleep(settle)  # let the first frames draw before the screenshot
+        png.parent.mkdir(parents=True, exist_ok=True)
+        shot = page.screenshot(path=str(png))
+        page.close()
+    finally:
+        os.killpg(server.pid, signal.SIGTERM)
+        server.communicate(timeout=20)
+    assert not errors, errors
+    return state, shot
