@@ -200,11 +200,11 @@ def test_layouts_saved_as_blueprint_files(cli, tmp_path):
     assert run.code == 0, run.err
     run = cli("view", SAMPLES, "--blueprint", "overview", "--save-blueprint", tmp_path / "overview.rbl")
     assert run.code == 0, run.err
-    for name in ("trial.rbl", "overview.rbl"):
+    for name, application in (("trial.rbl", "ftlog"), ("overview.rbl", "ftlog overview")):
         reader = RrdReader(tmp_path / name)
         assert reader.recordings() == []
         (blueprint,) = reader.blueprints()
-        assert blueprint.application_id == "ftlog"
+        assert blueprint.application_id == application  # the application whose recordings it lays out
 
 
 def test_export_to_rrd(cli, tmp_path):
