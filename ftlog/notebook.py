@@ -32,53 +32,55 @@ def show(
     what: Any,  # noqa: ANN401 - a trial, trials, a dataset or a path
     blueprint: str = "trial",
     *,
-    width: int | None = None,
+    width: int | str = "auto",
     height: int = 640,
 ) -> list[Any]:
     """Show trials in the notebook: one viewer per trial (`blueprint="trial"`) or one comparing them all.
 
     `what` is a Trial, a list of trials, a Dataset, or a path ftlog reads (a dataset folder, a
     bag, a CSV, …). The viewer's own files are inlined into the notebook (it works offline; set
-    RERUN_NOTEBOOK_ASSET to a URL to load them from elsewhere), and each viewer gets its layout
-    before its data. Returns the recordings shown (rerun RecordingStream objects). Needs the
-    `notebook` extra: pip install "ftlog[notebook]".
+    RERUN_NOTEBOOK_ASSET to a URL to load them from elsewhere), each viewer is as wide as the
+    cell ("auto") and gets its layout before its data. Returns the viewers shown
+    (`rerun.notebook.Viewer`). Needs the `notebook` extra: pip install "ftlog[notebook]".
     """
     os.environ.setdefault("RERUN_NOTEBOOK_ASSET", "inline")  # read when rerun_notebook is first imported
     try:
         import rerun_notebook  # noqa: F401, PLC0415 - only to say what is missing, in one line
     except ImportError:
         raise OptionsError('ftlog.show needs the notebook extra: pip install "ftlog[notebook]"') from None
-    import rerun as rr  # noqa: PLC0415
-
-    from ftlog.blueprints import get  # noqa: PLC0415
-    from ftlog.entities import APPLICATION, OVERVIEW_APPLICATION  # noqa: PLC0415
-    from ftlog.recording import log_trial  # noqa: PLC0415
-
+    if blueprint not in ("trial", "overview"):
+        raise OptionsError(f"show: blueprint {blueprint!r}; choose trial or overview")
     trials = _trials(what)
     if not trials:
         raise OptionsError("show: no trials to show")
-    if blueprint == "overview":
-        from ftlog.compare import log_overview  # noqa: PLC0415
-
-        rec = rr.RecordingStream(OVERVIEW_APPLICATION, recording_id="overview")
-        rec.notebook_show(blueprint=get("overview", trials), width=width, height=height)  # layout first
-        log_overview(trials, rec)
-        rec.flush()
-        return [rec]
-    if blueprint != "trial":
-        raise OptionsError(f"show: blueprint {blueprint!r}; choose trial or overview")
-    if len(trials) > MOST_SHOWN:
+    if blueprint == "trial" and len(trials) > MOST_SHOWN:
         raise OptionsError(
             f"show: {len(trials)} trials would make {len(trials)} viewers; pass a few, or "
             'blueprint="overview" to compare them in one'
         )
+    import rerun as rr  # noqa: PLC0415
+    from rerun.notebook import Viewer  # noqa: PLC0415
+
+    from ftlog.blueprints import get  # noqa: PLC0415
+    from ftlog.compare import log_overview  # noqa: PLC0415
+    from ftlog.entities import APPLICATION, OVERVIEW_APPLICATION  # noqa: PLC0415
+    from ftlog.recording import log_trial  # noqa: PLC0415
+
     shown = []
-    for trial in trials:
-        rec = rr.RecordingStream(APPLICATION, recording_id=trial.meta.id)
-        rec.notebook_show(blueprint=get("trial", [trial]), width=width, height=height)  # layout first
-        log_trial(trial, rec, blueprint=None)
+    groups = [trials] if blueprint == "overview" else [[t] for t in trials]
+    for group in groups:
+        if blueprint == "overview":
+            rec = rr.RecordingStream(OVERVIEW_APPLICATION, recording_id="overview")
+        else:
+            rec = rr.RecordingStream(APPLICATION, recording_id=group[0].meta.id)
+        viewer = Viewer(width=width, height=height, recording=rec, blueprint=get(blueprint, group))  # type: ignore[arg-type]
+        viewer.display()  # the layout first, then the data once the viewer is up
+        if blueprint == "overview":
+            log_overview(group, rec)
+        else:
+            log_trial(group[0], rec, blueprint=None)
         rec.flush()
-        shown.append(rec)
+        shown.append(viewer)
     return shown
 
 

@@ -56,7 +56,8 @@ def test_label_train_predict(cli, protocol_dataset, tmp_path):
     assert made["model"] == "rndf (shape)"
     rrd = tmp_path / "rrd" / f"{name}.rrd"
     df = RrdReader(rrd).stream().collect().reader(index="time", contents="/predictions/**").to_pandas()
-    assert [s[0] for s in df["/predictions/shape:StateChange:state"].dropna()] == [made["label"]]
+    lane = [s[0] for s in df["/predictions/shape:StateChange:state"].dropna()]
+    assert lane == [f"{made['label']} ({made['confidence']:.2f})"]  # the label and how sure the model is
     assert cli("train", protocol_dataset, "--task", "t1", "-o", tmp_path / "m.pkl").code == 2
     assert cli("predict", tmp_path / "m.pkl", protocol_dataset).code == 2  # no such model file
 
@@ -97,7 +98,9 @@ def test_the_policy_inserts_where_random_moves_do_not(cli, protocol_dataset, tmp
     df = RrdReader(path).stream().collect().reader(index="step", contents="/policy/**").to_pandas()
     moves = [s[0] for s in df["/policy/t1:StateChange:state"].dropna()]
     assert moves
-    assert set(moves) <= set(T1_CLASSES)
+    # Each push's answer, numbered: "3: move up (1.00)".
+    assert [m.split(": ")[0] for m in moves] == [str(k + 1) for k in range(len(moves))]
+    assert {m.split(": ", 1)[1].rsplit(" (", 1)[0] for m in moves} <= set(T1_CLASSES)
     t2 = tmp_path / "t2.skops"
     assert (
         cli("train", protocol_dataset, "--task", "t2", "-o", t2, "-d", "20", "-l", "20", "-u", "219").code
