@@ -56,7 +56,7 @@ def trial_blueprint(trial: Trial | None = None) -> rrb.Blueprint:
         else:  # a tracked pose of something: say so, and look at the whole path
             name = "Tracked pose: its path and the F/T arrow (no peg or hole known)"
             right.append(rrb.Spatial3DView(origin=WORLD, name=name, eye_controls=_eye_on_path(trial)))
-        right_shares.append(3.0)
+        right_shares.append(2.6)
     if trial is None or trial.meta.predictions:
         unit = rrb.ScalarAxis(range=(0.0, 1.05), zoom_lock=True)
         right.append(
@@ -64,7 +64,7 @@ def trial_blueprint(trial: Trial | None = None) -> rrb.Blueprint:
         )
         right_shares.append(1.3)
     right.append(rrb.TextDocumentView(origin=META, name="Trial"))
-    right_shares.append(2.0)
+    right_shares.append(3.0)  # the trial document: facts, phases, counts and notes
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(*left, row_shares=left_shares),

@@ -69,3 +69,17 @@ def test_view_connect_with_no_viewer_there_fails_in_one_line(cli) -> None:
     (line,) = [line for line in run.err.splitlines() if line.strip()]
     assert "no Rerun viewer listens there" in line
     assert "start one with `rerun`" in line
+
+
+def test_view_web_on_a_busy_port_fails_in_one_line_before_serving(cli) -> None:
+    """Another server on the port: one line naming it, not a URL that points at that other server."""
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        run = cli("view", SAMPLES / "paper", "--web", "--port", str(port))
+    assert run.code != 0
+    assert "serving the Rerun web viewer" not in run.out  # no address printed for a server it is not
+    (line,) = [line for line in run.err.splitlines() if line.strip()]
+    assert f"127.0.0.1:{port} is in use" in line
+    assert "pass another --port" in line
