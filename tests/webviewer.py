@@ -99,4 +99,5 @@ def shoot(browser, path: Path, recording_id: str, png: Path, *, settle: float = 
         os.killpg(server.pid, signal.SIGTERM)
         server.communicate(timeout=20)
     assert not errors, errors
+    assert not state.startswith("PANIC"), state
     return state, shot
