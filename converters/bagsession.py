@@ -11,6 +11,7 @@ import numpy as np
 
 from ftlog.errors import OptionsError
 from ftlog.pose import relative_to_hole, yaw_from_quaternion
+from ftlog.progress import expect
 from ftlog.schema import Trial
 
 from .bagsplit import Recipe, split_trials
@@ -69,6 +70,8 @@ class Session:
             pose = pick(streams, pose_topic, "pose", self.path, notes)
             if pose is None:
                 notes.append(self._no_pose_note())
+        chosen = [wrench] if pose is None or pose.topic == wrench.topic else [wrench, pose]
+        expect(sum(s.count for s in chosen))  # the progress bar's total, from the index
         split = split_gap is not None or bool(split_topic)
         if split and pose_frame is None and self._streamable(streams, wrench, pose, wrench_topic):
             splits, labels = self._markers(split_topic) if split_topic else (None, [])

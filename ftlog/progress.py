@@ -10,6 +10,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
 _hooks: list[Callable[[int], None]] = []
+_expectations: list[Callable[[int], None]] = []
 
 
 def report(messages: int) -> None:
@@ -18,14 +19,24 @@ def report(messages: int) -> None:
         hook(messages)
 
 
+def expect(messages: int) -> None:
+    """Say that about `messages` more messages are to be read (from a file's index), for the bar's total."""
+    for hook in _expectations:
+        hook(messages)
+
+
 @contextmanager
-def reporting(hook: Callable[[int], None]) -> Iterator[None]:
-    """Send what the readers report to `hook` while the block runs."""
+def reporting(hook: Callable[[int], None], expected: Callable[[int], None] | None = None) -> Iterator[None]:
+    """Send what the readers report to `hook`, and what they expect to read to `expected`, meanwhile."""
     _hooks.append(hook)
+    if expected is not None:
+        _expectations.append(expected)
     try:
         yield
     finally:
         _hooks.remove(hook)
+        if expected is not None:
+            _expectations.remove(expected)
 
 
-__all__ = ["report", "reporting"]
+__all__ = ["expect", "report", "reporting"]

@@ -121,7 +121,10 @@ def _convert(
             got = progress.tasks[read].completed
             progress.update(read, rate=rate_of(got, time.monotonic() - began, "messages"))
 
-        with reporting(advance):
+        def expect(messages: int) -> None:  # a recording's index says how many are coming
+            progress.update(read, total=(progress.tasks[read].total or 0) + messages)
+
+        with reporting(advance, expect):
             return convert(
                 inputs, out, format=spec.format, options=spec.options, meta=spec.meta, jobs=jobs,
                 on_start=start, on_result=done, sink=sink,

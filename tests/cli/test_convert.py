@@ -164,9 +164,11 @@ def test_progress_counts_every_message_and_quiet_silences_the_notes(cli, tmp_pat
     messages, _, _ = push(300, ros1=True)
     bag = write_ros1(tmp_path / "p.bag", messages)
     seen: list[int] = []
-    with reporting(seen.append):
+    expected: list[int] = []
+    with reporting(seen.append, expected.append):
         assert convert([bag], tmp_path / "ds", jobs=1).ok
     assert sum(seen) == len(messages)  # every message of both topics read, reported as it was
+    assert sum(expected) == len(messages)  # and the bar's total known from the index before
     loud = cli("convert", bag, "-o", tmp_path / "ds2")
     quiet = cli("convert", bag, "-o", tmp_path / "ds3", "-q")
     assert loud.code == quiet.code == 0
