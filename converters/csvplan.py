@@ -10,7 +10,6 @@ from typing import Any
 
 import numpy as np
 import pyarrow as pa
-import pyarrow.compute as pc
 
 from ftlog.errors import FormatError, OptionsError
 from ftlog.schema import (
@@ -145,6 +144,8 @@ def _header_stamp(home: Group, table: pa.Table) -> str | None:
     column = table.column(stamp)
     if not (pa.types.is_integer(column.type) or pa.types.is_floating(column.type)):
         return None
+    import pyarrow.compute as pc  # noqa: PLC0415 - 55 ms that a bag's conversion never needs
+
     return stamp if pc.max(column).as_py() else None
 
 

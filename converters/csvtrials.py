@@ -8,7 +8,6 @@ from typing import Any
 
 import numpy as np
 import pyarrow as pa
-import pyarrow.compute as pc
 
 from ftlog.errors import FormatError
 from ftlog.pose import resample
@@ -95,6 +94,8 @@ class TrialBuilder:
         """Return (trial value, its rows) per trial; rows None means every row."""
         if self.plan.trial is None:
             return [(None, None)]
+        import pyarrow.compute as pc  # noqa: PLC0415 - 55 ms that a bag's conversion never needs
+
         column = self.table.column(self.plan.trial).cast(pa.string())
         filled = pc.fill_null(pc.not_equal(column, ""), fill_value=False)
         known = np.asarray(filled.to_numpy(zero_copy_only=False), dtype=bool)
