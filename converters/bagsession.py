@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
+from functools import cache
 from pathlib import Path
 from typing import Any
 
@@ -80,9 +81,10 @@ class Session:
             if unused:
                 notes.append(f"topics not read: {unused}")
             ft = wrench
+            frame_of = cache(lambda raw: self._frame(ft, raw))  # the first message, decoded once
             recipe = Recipe(
                 self.recording, self.path, self.format, self.connections, ft, pose, notes,
-                lambda raw: self._frame(ft, raw), time_source, split_gap, splits, labels, units, reorder,
+                frame_of, time_source, split_gap, splits, labels, units, reorder,
             )  # fmt: skip
             return split_trials(recipe)
         if pose_frame is not None:

@@ -24,20 +24,6 @@ UNSTAMPED = "message without a header stamp (the stream's clock is its header st
 STALE = "message stamped within an earlier trial but logged after it was written"
 
 
-def _cut(rows: Rows, start: int, stop: int) -> Rows:
-    """Return rows [start, stop) of a block (views, no copy)."""
-    decoded, log = rows
-    slow = decoded.slow[start:stop] if decoded.slow is not None else None
-    part = Decoded(
-        {p: v[start:stop] for p, v in decoded.columns.items()},
-        int(slow.sum()) if slow is not None else 0,
-        decoded.failed[start:stop],
-        decoded.errors if start == 0 else [],
-        slow,
-    )
-    return part, log[start:stop]
-
-
 def _join(pieces: Sequence[Rows], paths: Sequence[str]) -> Rows:
     """Return the rows of several blocks as one."""
     if len(pieces) == 1:
@@ -105,9 +91,9 @@ class _PoseFeed:
         for rows in self.held:
             n = len(rows[1]) if boundary is None else int(np.searchsorted(rows[1], boundary, side="left"))
             if n:
-                taken.append(_cut(rows, 0, n))
+                taken.append(_take(rows, slice(0, n)))
             if n < len(rows[1]):
-                kept.append(_cut(rows, n, len(rows[1])))
+                kept.append(_take(rows, slice(n, None)))
         self.held = kept
         decoded, log = _join(taken, self.blocks.paths)
         return Read(self.blocks.stream, log, decoded, self.blocks.encoding)
@@ -264,15 +250,24 @@ def split_trials(recipe: Recipe) -> Iterator[Trial]:
     yield last
 
 
-def _take(rows: Rows, index: Array) -> Rows:
-    """Return the rows a mask picks of a block."""
+def _take(rows: Rows, index: Array | slice, *, lead: bool | None = None) -> Rows:
+    """Return some rows of a block: a slice (views) or a mask.
+
+    The block's decode errors go with the part that holds its first row (`lead` says otherwise),
+    so that a block split between trials names them once.
+    """
     decoded, log = rows
+    first = (
+        lead
+        if lead is not None
+        else (index.start in (None, 0) if isinstance(index, slice) else bool(len(index) and index[0]))
+    )
     slow = decoded.slow[index] if decoded.slow is not None else None
     part = Decoded(
         {p: v[index] for p, v in decoded.columns.items()},
-        int(slow.sum()) if slow is not None else 0,
+        int(slow.sum()) if slow is not None else (decoded.one_by_one if first else 0),
         decoded.failed[index],
-        decoded.errors,
+        decoded.errors if first else [],
         slow,
     )
     return part, log[index]
@@ -280,22 +275,14 @@ def _take(rows: Rows, index: Array) -> Rows:
 
 def _stamped(stream: Stream, block: Rows, clock: str) -> tuple[Rows, int]:
     """Leave out the decodable messages without a header stamp when the clock is the header's."""
-    decoded, log = block
+    decoded, _ = block
     if clock != "header" or stream.stamp is None:
         return block, 0
     sec = decoded.columns[stream.stamp[0]]
     keep = (np.isfinite(sec) & (sec > 0)) | decoded.failed
     if keep.all():
         return block, 0
-    slow = decoded.slow[keep] if decoded.slow is not None else None
-    part = Decoded(
-        {p: v[keep] for p, v in decoded.columns.items()},
-        int(slow.sum()) if slow is not None else decoded.one_by_one,
-        decoded.failed[keep],
-        decoded.errors,
-        slow,
-    )
-    return (part, log[keep]), int((~keep).sum())
+    return _take(block, keep, lead=True), int((~keep).sum())
 
 
 def _made(
