@@ -12,19 +12,8 @@ from concurrent.futures import ProcessPoolExecutor
 PR_SET_PDEATHSIG = 1  # prctl: the signal a process gets when its parent dies (Linux)
 
 
-def _stop(_signum: int, _frame: object) -> None:
-    """End a worker on Ctrl-C quietly: its cleanup runs (SystemExit), no traceback is printed."""
-    raise SystemExit(130)
-
-
 def _die_with_parent() -> None:
-    """Ask the kernel to end this worker when its parent ends, even by kill -9 (Linux only).
-
-    Ctrl-C reaches the workers too (the terminal signals the whole group): each stops as a
-    SystemExit, which multiprocessing ends without the traceback a KeyboardInterrupt prints (one
-    caught while a worker unpickled its next job showed Python's internals to the user).
-    """
-    signal.signal(signal.SIGINT, _stop)
+    """Ask the kernel to end this worker when its parent ends, even by kill -9 (Linux only)."""
     if not sys.platform.startswith("linux"):
         return
     libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
