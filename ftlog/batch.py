@@ -19,7 +19,7 @@ from ftlog.dataset import SUFFIX, Dataset, file_name, index_row
 from ftlog.errors import BugError, FormatError, FtlogError
 from ftlog.inputs import Input, find_inputs, folder_topic, passed_over, stream_input
 from ftlog.options import ReadSpec
-from ftlog.pool import process_pool
+from ftlog.pool import pool_of
 from ftlog.recovery import remove_own
 from ftlog.schema import Trial
 
@@ -216,15 +216,21 @@ def _run(todo: list[Job], executor: Executor | None, jobs: int | None) -> Iterab
     if executor is None and (len(todo) == 1 or jobs == 1):
         yield from (convert_one(job) for job in todo)
         return
-    own = executor is None
-    pool = executor or process_pool(min(jobs or os.cpu_count() or 1, len(todo)))
+    if executor is not None:
+        yield from _collect(executor, todo)
+        return
+    with pool_of(min(jobs or os.cpu_count() or 1, len(todo))) as pool:
+        yield from _collect(pool, todo)
+
+
+def _collect(pool: Executor, todo: list[Job]) -> Iterable[InputResult]:
+    futures: list[Future[InputResult]] = [pool.submit(convert_one, job) for job in todo]
     try:
-        futures: list[Future[InputResult]] = [pool.submit(convert_one, job) for job in todo]
         for future in futures:  # in input order: deterministic reports
             yield future.result()
     finally:
-        if own:
-            pool.shutdown(cancel_futures=True)
+        for future in futures:
+            future.cancel()
 
 
 def _write_rrd(stage: Path, trial: Trial) -> dict[str, Any]:

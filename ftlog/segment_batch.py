@@ -11,7 +11,7 @@ from typing import Any
 from ftlog.errors import FtlogError
 from ftlog.inputs import Input, find_inputs, read_input
 from ftlog.options import ReadSpec
-from ftlog.pool import process_pool
+from ftlog.pool import pool_of
 from ftlog.schema import Trial
 from ftlog.segment import align, apply, segmenter
 from ftlog.vocab import LOW_CONFIDENCE, MIN_CONFIDENCE, OK
@@ -97,7 +97,7 @@ def run(
             yield result
         return
     chunk = max(1, len(work) // (8 * (jobs or 1)))
-    with process_pool(jobs or 1) as pool:
+    with pool_of(jobs or 1) as pool:
         for result in pool.map(_one, work, chunksize=chunk):
             if on_done:
                 on_done(result)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import Executor, as_completed
+from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from ftlog.dataset import SUFFIX, Dataset, file_name
-from ftlog.pool import process_pool
+from ftlog.pool import process_pool, stop
 from ftlog.sim.protocol import Protocol, simulate, trial_name
 from ftlog.sim.scene import SHAPES, SceneParams
 
@@ -111,6 +111,10 @@ def run_grid(
                 future.result()
                 if on_done is not None:
                     on_done(futures[future])
+    except BaseException:
+        if own and isinstance(pool, ProcessPoolExecutor):
+            stop(pool)  # Ctrl-C: end the workers now, not after their runs
+        raise
     finally:
         if own and pool is not None:
             pool.shutdown(cancel_futures=True)
