@@ -20,6 +20,7 @@ rosbags loop; sqlite3 >= 5x.
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import shutil
 import statistics
@@ -48,9 +49,26 @@ print(len(rows))
 """
 
 
+def installed_env() -> dict[str, str]:
+    """Return the environment of a user's install: ftlog's bytecode compiled (pip compiles it).
+
+    A shell that sets PYTHONDONTWRITEBYTECODE (this machine's does) would otherwise make every
+    run compile ftlog's sources again, 0.1 s that no installed ftlog pays.
+    """
+    package = Path(__file__).resolve().parents[1] / "ftlog"
+    subprocess.run([sys.executable, "-m", "compileall", "-q", str(package)], check=True)
+    return {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+
+
+ENV: dict[str, str] = {}
+
+
 def measure(command: list[str]) -> tuple[float, float, float]:
     """Return (wall s, CPU s, peak RSS MB) of one run of `command`."""
-    done = subprocess.run(["/usr/bin/time", "-v", *command], capture_output=True, text=True, check=False)
+    if not ENV:
+        ENV.update(installed_env())
+    done = subprocess.run(["/usr/bin/time", "-v", *command], capture_output=True, text=True, check=False,
+                          env=ENV)  # fmt: skip
     if done.returncode != 0:
         msg = f"{' '.join(command)} failed: {done.stderr[-500:]}"
         raise RuntimeError(msg)
