@@ -5,25 +5,28 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import time
 import traceback
 from collections.abc import Callable, Iterable, Mapping
-from concurrent.futures import Executor, Future
+from concurrent.futures import Executor
 from dataclasses import dataclass, field, replace
 from functools import partial
 from pathlib import Path
 from typing import Any
 
 from ftlog import meta as metadata
+from ftlog.cluster import engine_of, results_in_order
 from ftlog.converters import registry
 from ftlog.dataset import SUFFIX, Dataset, file_name, index_row
 from ftlog.errors import BugError, FormatError, FtlogError
-from ftlog.inputs import Input, find_inputs, folder_topic, passed_over, stream_input
+from ftlog.inputs import Input, find_inputs, folder_topics, passed_over, stream_input
 from ftlog.options import ReadSpec
 from ftlog.pool import pool_of
 from ftlog.recovery import remove_own
 from ftlog.schema import Trial
 
 STAGE_PREFIX = ".stage-"
+COMMIT_EVERY = 1.0  # s: finished inputs are committed together (an index rewrite each), this often
 
 
 @dataclass
@@ -88,7 +91,7 @@ def convert(
     format: str | None = None,  # noqa: A002 - the option is called --format
     options: Mapping[str, Any] | None = None,
     meta: metadata.MetaSpec | None = None,
-    executor: Executor | None = None,
+    executor: Executor | object | None = None,  # or a distributed.Client
     jobs: int | None = None,
     on_start: Callable[[int], None] | None = None,
     on_result: Callable[[InputResult], None] | None = None,
@@ -96,13 +99,15 @@ def convert(
 ) -> ConvertReport:
     """Convert inputs (files, folders) into the dataset folder `out`; return what happened.
 
-    Each input is read and written by one task of `executor` (a local process pool by default;
-    any `concurrent.futures.Executor` such as a cluster's works). One bad input does not stop
-    the others: its error is in the report. Workers write into hidden stage folders; their
-    files are moved into place as each input finishes, and the index is updated at the end.
-    `on_start(n)` is told the number of inputs, `on_result` each result as it comes. With
-    `sink="rrd"` each trial becomes a Rerun recording `ID.rrd` in `out` instead (the index lists
-    them): the workers log them as they read, so no trial is written twice.
+    Each input is read and written by one task of `executor`: a local process pool by default,
+    or any `concurrent.futures.Executor`, or a Dask `distributed.Client` (whose workers must see
+    the inputs and `out` at the same paths). A task whose worker died is run again elsewhere.
+    One bad input does not stop the others: its error is in the report. Workers write into
+    hidden stage folders; their files are moved into place as each input finishes, and the
+    index is updated at the end. `on_start(n)` is told the number of inputs, `on_result` each
+    result as it comes. With `sink="rrd"` each trial becomes a Rerun recording `ID.rrd` in
+    `out` instead (the index lists them): the workers log them as they read, so no trial is
+    written twice.
     """
     if format is not None:
         registry.get(format)  # an unknown format is a usage error, before any work
@@ -123,19 +128,31 @@ def convert(
     if on_start is not None:
         on_start(len(todo))
     made: dict[str, str] = {}
+    pending: list[tuple[Job, InputResult]] = []
+
+    def commit() -> None:  # the inputs' trial files, then their index rows: what is listed is whole
+        rows = []
+        for job, result in pending:
+            _commit(job, result, dataset.root, existing, made)
+            rows.extend(result.rows)
+        if rows:
+            dataset.update_index(rows)
+        report.results.extend(result for _, result in pending)
+        pending.clear()
+
     try:
+        last = time.monotonic()
         for job, result in zip(todo, _run(todo, executor, jobs), strict=True):
             if result.passed_over is not None:
                 report.skipped.append(result.passed_over)
-                if on_result is not None:
-                    on_result(result)
-                continue
-            _commit(job, result, dataset.root, existing, made)
-            if result.rows:  # each input's trial files and its index rows go in together
-                dataset.update_index(result.rows)
-            report.results.append(result)
+            else:
+                pending.append((job, result))
             if on_result is not None:
                 on_result(result)
+            if time.monotonic() - last > COMMIT_EVERY:  # at most this much work is lost to a crash
+                commit()
+                last = time.monotonic()
+        commit()
         _same_topic_per_folder(todo, report, dataset, existing, made)
     finally:
         for job in todo:
@@ -151,13 +168,15 @@ def _same_topic_per_folder(
 ) -> None:
     """Re-convert the bags of a folder whose F/T topic differs from the one most of the folder's took."""
     jobs = {str(job.path): job for job in todo}
-    chosen = {
-        str(r.path): str(json.loads(r.rows[0]["meta"])["user"].get("wrench_topic"))
-        for r in report.results
-        if r.ok and r.rows and jobs[str(r.path)].source.options.get("wrench_topic") is None
-    }
+    chosen = {}
+    for r in report.results:
+        if r.ok and r.rows and jobs[str(r.path)].source.options.get("wrench_topic") is None:
+            topic = json.loads(r.rows[0]["meta"])["user"].get("wrench_topic")
+            if topic is not None:  # a bag's choice (a CSV has none)
+                chosen[str(r.path)] = str(topic)
+    switch = folder_topics(chosen)
     for result_index, result in enumerate(list(report.results)):
-        topic = folder_topic(chosen, result.path)
+        topic = switch.get(result.path)
         if topic is None:
             continue
         job = jobs[result.path]
@@ -212,25 +231,22 @@ def _discard(stage: Path) -> None:
         stage.rmdir()
 
 
-def _run(todo: list[Job], executor: Executor | None, jobs: int | None) -> Iterable[InputResult]:
+def _run(todo: list[Job], executor: Executor | object | None, jobs: int | None) -> Iterable[InputResult]:
     if executor is None and (len(todo) == 1 or jobs == 1):
         yield from (convert_one(job) for job in todo)
         return
     if executor is not None:
-        yield from _collect(executor, todo)
+        yield from _collect(engine_of(executor), todo)
         return
     with pool_of(min(jobs or os.cpu_count() or 1, len(todo))) as pool:
         yield from _collect(pool, todo)
 
 
-def _collect(pool: Executor, todo: list[Job]) -> Iterable[InputResult]:
-    futures: list[Future[InputResult]] = [pool.submit(convert_one, job) for job in todo]
-    try:
-        for future in futures:  # in input order: deterministic reports
-            yield future.result()
-    finally:
-        for future in futures:
-            future.cancel()
+def _collect(pool: object, todo: list[Job]) -> Iterable[InputResult]:
+    def gone(job: Job, why: str) -> InputResult:
+        return InputResult(path=str(job.path), error=f"{job.path}: {why}")
+
+    yield from results_in_order(pool, convert_one, todo, gone)  # in input order: deterministic reports
 
 
 def _write_rrd(stage: Path, trial: Trial) -> dict[str, Any]:

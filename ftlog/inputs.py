@@ -220,7 +220,8 @@ def find_inputs(paths: Iterable[Path | str], spec: ReadSpec | None = None) -> tu
         inputs, passed = walk([path])
         if path.is_file():
             named.add(path)
-        plain.extend(i for i in inputs if i not in plain)
+        seen = set(plain)  # an input named twice (a file and its folder) is read once
+        plain.extend(i for i in dict.fromkeys(inputs) if i not in seen)
         skipped += passed
     flush()
     return found, skipped
@@ -265,8 +266,9 @@ def read_all(paths: Iterable[Path | str], spec: ReadSpec | None = None) -> list[
         for path, (source, got) in by_input.items()
         if got and "wrench_topic" in got[0].meta.user and source.options.get("wrench_topic") is None
     }
+    switch = folder_topics(chosen)
     for path, (source, _) in list(by_input.items()):
-        topic = folder_topic(chosen, path)
+        topic = switch.get(path)
         if topic is None:
             continue
         redo = replace(source, options={**source.options, "wrench_topic": topic})
@@ -287,21 +289,24 @@ def read_all(paths: Iterable[Path | str], spec: ReadSpec | None = None) -> list[
     return trials
 
 
-def folder_topic(chosen: Mapping[str, str], path: str) -> str | None:
-    """Return the F/T topic most bags of `path`'s folder chose, where `path` chose another (else None).
+def folder_topics(chosen: Mapping[str, str]) -> dict[str, str]:
+    """Return the inputs whose F/T topic is not the one most bags of their folder chose, with that topic.
 
     A relay's copy may outnumber the driver's topic in one file of a folder: the folder's files
-    are read with one topic wherever it exists.
+    are read with one topic wherever it exists. A tie changes nothing.
     """
-    folder = Path(path).parent
-    mine = chosen.get(path)
-    votes = Counter(topic for other, topic in chosen.items() if Path(other).parent == folder)
-    if mine is None or sum(votes.values()) < 2:
-        return None
-    (top, count), *rest = votes.most_common()
-    if top == mine or (rest and rest[0][1] == count):
-        return None
-    return top
+    folders: dict[Path, Counter[str]] = {}
+    for path, topic in chosen.items():
+        folders.setdefault(Path(path).parent, Counter())[topic] += 1
+    switch = {}
+    for path, mine in chosen.items():
+        votes = folders[Path(path).parent]
+        if sum(votes.values()) < 2:
+            continue
+        (top, count), *rest = votes.most_common(2)
+        if top != mine and not (rest and rest[0][1] == count):
+            switch[path] = top
+    return switch
 
 
 def passed_over(source: Input, exc: Exception) -> str:

@@ -66,6 +66,18 @@ def reader_options(command: F) -> F:
     return command
 
 
+def engine_options(command: F) -> F:
+    """Add --scheduler and --cluster: run the command's tasks on a Dask cluster, not this machine's pool."""
+    command = click.option(
+        "--cluster", metavar="local:N", default=None,
+        help="Run the tasks on a new Dask cluster of N worker processes on this machine.",
+    )(command)  # fmt: skip
+    return click.option(
+        "--scheduler", metavar="tcp://HOST:PORT", default=None,
+        help="Run the tasks on an existing Dask cluster, by its scheduler's address (ftlog[cluster]).",
+    )(command)  # fmt: skip
+
+
 def read_spec(kwargs: dict[str, Any]) -> ReadSpec:
     """Pop the parsed reader options out of a command's keyword arguments; return how to read."""
     values: dict[str, Any] = {}
@@ -104,6 +116,7 @@ def rate_of(done: float, seconds: float, unit: str) -> str:
 
 __all__ = [
     "console",
+    "engine_options",
     "err",
     "progress_bar",
     "rate_of",

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -13,6 +14,7 @@ from rich.markup import escape
 
 from ftlog.cli.common import (
     console,
+    engine_options,
     err,
     progress_bar,
     rate_of,
@@ -50,6 +52,7 @@ NOTEWORTHY = ("chosen", "guessed", "assumed", "from ", "sorted", "moved", "pause
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar and no notes (the table and errors stay).")
 @click.option("--rrd", "rrd_dir", type=click.Path(file_okay=False, path_type=Path),
               help="Also write each trial converted as a Rerun recording DIR/ID.rrd.")  # fmt: skip
+@engine_options
 @reader_options
 def convert_command(
     inputs: tuple[Path, ...],
@@ -58,16 +61,36 @@ def convert_command(
     verbose: bool,
     quiet: bool,
     rrd_dir: Path | None,
+    scheduler: str | None,
+    cluster: str | None,
     **kwargs: Any,  # noqa: ANN401 - the shared input options
 ) -> int:
     """Convert recordings (bags, MCAP, CSV, … files or folders) into a dataset folder of Parquet trials.
 
-    Folders are walked; inputs are converted in parallel; one bad input does not stop the
-    others (it is reported and the exit code is 1). With -o X.rrd the trials go into one Rerun
-    file instead, one recording each.
+    Folders are walked; inputs are converted in parallel, by this machine's worker processes or
+    on a Dask cluster (--scheduler, --cluster); one bad input does not stop the others (it is
+    reported and the exit code is 1). With -o X.rrd the trials go into one Rerun file instead,
+    one recording each.
     """
+    from ftlog.cluster import engine  # noqa: PLC0415
+
     spec = read_spec(kwargs)
     state["quiet"] = quiet
+    with engine(scheduler, cluster) as executor:
+        return _convert_command(inputs, out, spec, Work(jobs, executor), verbose=verbose, rrd_dir=rrd_dir)
+
+
+@dataclass(frozen=True)
+class Work:
+    """Who runs the tasks: `jobs` local processes, or `executor` (a Dask cluster's Client) when given."""
+
+    jobs: int | None = None
+    executor: object | None = None
+
+
+def _convert_command(
+    inputs: tuple[Path, ...], out: Path, spec: ReadSpec, work: Work, *, verbose: bool, rrd_dir: Path | None
+) -> int:
     if out.suffix == ".rrd":  # the same conversion, into a dataset of its own that becomes the .rrd
         from ftlog.atomic import writable_file  # noqa: PLC0415
 
@@ -75,7 +98,7 @@ def convert_command(
         from ftlog.recovery import scratch_prefix  # noqa: PLC0415
 
         with tempfile.TemporaryDirectory(prefix=scratch_prefix("convert"), dir=out.parent) as scratch:
-            report = _convert(inputs, Path(scratch) / "dataset", spec, jobs, sink="rrd")
+            report = _convert(inputs, Path(scratch) / "dataset", spec, work, sink="rrd")
             _print_report(report, verbose=verbose, target=out)
             if report.rows():
                 from ftlog.recording import merge_rrds  # noqa: PLC0415 - rerun loads only when needed
@@ -85,7 +108,7 @@ def convert_command(
                     f"{len(report.rows())} trials written to {out}, one recording each", markup=False
                 )
         return 0 if report.ok and report.rows() else 1
-    report = _convert(inputs, out, spec, jobs)
+    report = _convert(inputs, out, spec, work)
     _print_report(report, verbose=verbose)
     if rrd_dir is not None:
         from ftlog.dataset import Dataset  # noqa: PLC0415
@@ -98,7 +121,7 @@ def convert_command(
 
 
 def _convert(
-    inputs: tuple[Path, ...], out: Path, spec: ReadSpec, jobs: int | None, sink: str = "parquet"
+    inputs: tuple[Path, ...], out: Path, spec: ReadSpec, work: Work, sink: str = "parquet"
 ) -> ConvertReport:
     """Run the batch conversion with the progress bar."""
     from ftlog.batch import convert  # noqa: PLC0415
@@ -126,8 +149,8 @@ def _convert(
 
         with reporting(advance, expect):
             return convert(
-                inputs, out, format=spec.format, options=spec.options, meta=spec.meta, jobs=jobs,
-                on_start=start, on_result=done, sink=sink,
+                inputs, out, format=spec.format, options=spec.options, meta=spec.meta, jobs=work.jobs,
+                executor=work.executor, on_start=start, on_result=done, sink=sink,
             )  # fmt: skip
 
 
