@@ -246,7 +246,16 @@ def _collect(pool: object, todo: list[Job]) -> Iterable[InputResult]:
     def gone(job: Job, why: str) -> InputResult:
         return InputResult(path=str(job.path), error=f"{job.path}: {why}")
 
-    yield from results_in_order(pool, convert_one, todo, gone)  # in input order: deterministic reports
+    yield from results_in_order(pool, convert_one, todo, gone, size=_bytes)  # in input order: deterministic
+
+
+def _bytes(job: Job) -> int:
+    """Return an input's size on disk (a bag folder's files summed), what packs small ones into a task."""
+    try:
+        files = [p for p in job.path.rglob("*") if p.is_file()] if job.path.is_dir() else [job.path]
+        return sum(p.stat().st_size for p in files)
+    except OSError:
+        return 0
 
 
 def _write_rrd(stage: Path, trial: Trial) -> dict[str, Any]:

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import logging
 import re
-from collections.abc import Callable, Iterable, Iterator
+import sys
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import Executor, Future
 from contextlib import contextmanager
+from dataclasses import dataclass
 from typing import Any, TypeVar
 
 from ftlog.errors import OptionsError
@@ -57,14 +59,7 @@ def engine(scheduler: str | None = None, cluster: str | None = None) -> Iterator
         return
     distributed = _distributed()
     if cluster:
-        workers = workers_of(cluster)
-        with (
-            distributed.LocalCluster(
-                n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                dashboard_address=None, silence_logs=logging.ERROR,
-            ) as local,
-            distributed.Client(local) as client,
-        ):  # fmt: skip
+        with _local_cluster(distributed, workers_of(cluster)) as local, distributed.Client(local) as client:
             yield client
         return
     try:
@@ -76,6 +71,27 @@ def engine(scheduler: str | None = None, cluster: str | None = None) -> Iterator
         ) from None
     with client:
         yield client
+
+
+@contextmanager
+def _local_cluster(distributed: Any, workers: int) -> Iterator[Any]:  # noqa: ANN401 - the module, a LocalCluster
+    """Start a LocalCluster of `workers` single-threaded processes on loopback; stop it after.
+
+    On Linux its first workers are forked from this process, which has ftlog imported: a worker
+    is ready in 0.1 s where a spawned one takes a second (1000 small inputs: 1.2x the pool's
+    time, not 1.7x). Only this process's main thread runs meanwhile, blocked in the start, so
+    no lock is held across the fork; a worker restarted later (after a crash) is spawned.
+    """
+    import dask  # noqa: PLC0415
+
+    method = "fork" if sys.platform.startswith("linux") else "spawn"
+    with dask.config.set({"distributed.worker.multiprocessing-method": method}):
+        local = distributed.LocalCluster(
+            n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+            dashboard_address=None, silence_logs=logging.CRITICAL,
+        )  # fmt: skip
+    with local:
+        yield local
 
 
 def lost(exc: BaseException) -> str:
@@ -91,15 +107,21 @@ def lost(exc: BaseException) -> str:
 
 
 def results_in_order(
-    engine: object, task: Callable[[T], Any], items: Iterable[T], on_lost: Callable[[T, str], Any]
+    engine: object,
+    task: Callable[[T], Any],
+    items: Iterable[T],
+    on_lost: Callable[[T, str], Any],
+    size: Callable[[T], int] | None = None,
 ) -> Iterator[Any]:
     """Yield `task(item)` for every item, in item order, run on `engine`; a result lost gives `on_lost`.
 
-    Tasks left when the caller stops early (Ctrl-C, an error) are cancelled.
+    On an Executor each item is a task. On Dask small items go in packs (see `packs`; `size`
+    gives an item's bytes), since a Dask task costs milliseconds of the scheduler's and
+    workers' time. Tasks left when the caller stops early (Ctrl-C, an error) are cancelled.
     """
     work = list(items)
     if not isinstance(engine, Executor):
-        yield from _on_dask(engine, task, work, on_lost)
+        yield from _on_dask(engine, task, work, on_lost, size)
         return
     futures: list[Future[Any]] = [engine.submit(task, item) for item in work]
     try:
@@ -113,7 +135,46 @@ def results_in_order(
             future.cancel()
 
 
-GATHER_AT_MOST = 256  # results fetched from the workers in one round trip
+PACK_BYTES = 16 << 20  # inputs smaller than this together go in one Dask task ...
+PACK_AT_MOST = 32  # ... of this many at most
+PACKS_PER_WORKER = 8  # and never so few tasks that a worker idles while another has a long queue
+GATHER_AT_MOST = 64  # tasks whose results are fetched from the workers in one round trip
+
+
+def packs(sizes: Sequence[int], workers: int) -> list[range]:
+    """Split items (their sizes in bytes) into runs of consecutive ones, each one Dask task.
+
+    A big item is a task of its own; small ones are packed up to PACK_BYTES or PACK_AT_MOST
+    items, fewer when there are few items per worker. A pack is retried whole when its worker
+    dies: its items' writes are idempotent (each to its own stage).
+    """
+    limit = max(1, min(PACK_AT_MOST, len(sizes) // (PACKS_PER_WORKER * max(1, workers))))
+    out, start, total = [], 0, 0
+    for i, item in enumerate(sizes):
+        if i > start and (i - start >= limit or total + item > PACK_BYTES):
+            out.append(range(start, i))
+            start, total = i, 0
+        total += item
+    if start < len(sizes):
+        out.append(range(start, len(sizes)))
+    return out
+
+
+@dataclass(frozen=True)
+class _Raised:
+    """An item's task raised inside its pack: the others of the pack still count."""
+
+    error: str
+
+
+def _run_pack(task: Callable[[T], Any], items: list[T]) -> list[Any]:
+    out: list[Any] = []
+    for item in items:
+        try:
+            out.append(task(item))
+        except Exception as exc:  # noqa: BLE001 - reported as that item's error
+            out.append(_Raised(f"its task failed: {type(exc).__name__}: {exc}"))
+    return out
 
 
 def _on_dask(
@@ -121,15 +182,19 @@ def _on_dask(
     task: Callable[[T], Any],
     work: list[T],
     on_lost: Callable[[T, str], Any],
+    size: Callable[[T], int] | None,
 ) -> Iterator[Any]:
-    """Yield the results of one Dask task per item, in item order.
+    """Yield the results of the items, in item order, from Dask tasks of packs of them.
 
     The tasks go in as one `map`; the results come back in runs: the next one waited for, and
-    with it every following one already done, in one `gather` (a round trip per result would
+    with it every following one already done, in one `gather` (a round trip per task would
     cost more than a small task).
     """
     distributed = _distributed()
-    futures: list[Any] = client.map(task, work, pure=False)
+    workers = sum(client.nthreads().values()) or 1
+    runs = packs([size(item) if size else 0 for item in work], workers)
+    futures: list[Any] = client.map(_run_pack, [task] * len(runs), [[work[i] for i in r] for r in runs],
+                                    pure=False)  # fmt: skip
     try:
         at = 0
         while at < len(futures):
@@ -137,14 +202,20 @@ def _on_dask(
             end = at + 1
             while end < len(futures) and end - at < GATHER_AT_MOST and futures[end].done():
                 end += 1
-            run = futures[at:end]
-            good = [f for f in run if f.status == "finished"]
+            batch = futures[at:end]
+            good = [f for f in batch if f.status == "finished"]
             got = iter(client.gather(good) if good else [])
-            for item, future in zip(work[at:end], run, strict=True):
-                if future.status == "finished":
-                    yield next(got)
-                else:
-                    yield on_lost(item, lost(_exception_of(future)))
+            for run, future in zip(runs[at:end], batch, strict=True):
+                results = next(got) if future.status == "finished" else None
+                why = None if results is not None else lost(_exception_of(future))
+                for k, i in enumerate(run):
+                    result = results[k] if results is not None else None
+                    if isinstance(result, _Raised):
+                        yield on_lost(work[i], result.error)
+                    elif why is not None:
+                        yield on_lost(work[i], why)
+                    else:
+                        yield result
             futures[at:end] = [None] * (end - at)  # results let go on the workers
             at = end
     finally:
@@ -158,4 +229,4 @@ def _exception_of(future: Any) -> BaseException:  # noqa: ANN401 - a distributed
         return exc
 
 
-__all__ = ["engine", "engine_of", "lost", "results_in_order", "workers_of"]
+__all__ = ["engine", "engine_of", "lost", "packs", "results_in_order", "workers_of"]

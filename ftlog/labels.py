@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from ftlog.errors import OptionsError
+from ftlog.errors import FtlogError, OptionsError
 from ftlog.schema import Trial
 from ftlog.sim.scene import ROUND_FROM
 from ftlog.vocab import T1_CLASSES, T2_CLASSES, TASKS
@@ -100,10 +100,28 @@ def label_trial(trial: Trial, *, theta_l: float | None = None, width: float = DE
     return trial.with_meta(replace(trial.meta, labels=labels, user=user))
 
 
+def label_file(root: str, row: dict[str, Any], theta_l: float | None = None) -> dict[str, Any] | str:
+    """Label the trial an index row names in the dataset at `root`, rewrite its file; return its new row.
+
+    One task of `ftlog label`: the trial is read, labelled and written back by whoever runs it
+    (this process, or a cluster worker that sees `root`). A trial that cannot be labelled gives
+    the reason instead, and its file is left as it was.
+    """
+    from ftlog.dataset import Dataset  # noqa: PLC0415 - pyarrow loads only for a dataset's files
+
+    dataset = Dataset(root)
+    try:
+        (trial,) = dataset.read_rows([row])
+        return dataset.write_file(label_trial(trial, theta_l=theta_l))
+    except FtlogError as exc:
+        return str(exc)
+
+
 __all__ = [
     "T1_CLASSES",
     "T2_CLASSES",
     "TASKS",
+    "label_file",
     "label_trial",
     "symmetric_angle",
     "t1_label",

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from ftlog.cluster import engine_of, results_in_order
 from ftlog.errors import FtlogError
 from ftlog.inputs import Input, find_inputs, read_input
 from ftlog.options import ReadSpec
@@ -85,23 +86,32 @@ def _one(args: tuple[Unit, Settings]) -> UnitResult:
 
 def run(
     units: Sequence[Unit], settings: Settings, *, jobs: int | None = None,
-    on_done: Callable[[UnitResult], None] | None = None,
+    on_done: Callable[[UnitResult], None] | None = None, executor: object | None = None,
 ) -> Iterator[UnitResult]:  # fmt: skip
-    """Yield the result of every unit, in unit order; with jobs > 1 in that many processes."""
+    """Yield the result of every unit, in unit order; with jobs > 1 in that many processes.
+
+    `executor` (a `concurrent.futures.Executor` or a Dask `distributed.Client`) runs one task
+    per unit instead; a unit whose task was lost (its worker died every time) has that error.
+    """
     work = [(unit, settings) for unit in units]
-    if (jobs or 1) <= 1 or len(units) <= 1:
-        results: Iterable[UnitResult] = map(_one, work)
-        for result in results:
-            if on_done:
-                on_done(result)
-            yield result
-        return
-    chunk = max(1, len(work) // (8 * (jobs or 1)))
-    with pool_of(jobs or 1) as pool:
-        for result in pool.map(_one, work, chunksize=chunk):
-            if on_done:
-                on_done(result)
-            yield result
+    for result in _results(work, jobs, executor):
+        if on_done:
+            on_done(result)
+        yield result
+
+
+def _results(
+    work: list[tuple[Unit, Settings]], jobs: int | None, executor: object | None
+) -> Iterator[UnitResult]:
+    if executor is not None:
+        gone = lambda item, why: UnitResult(path=str(item[0].path), error=f"{item[0].path}: {why}")  # noqa: E731
+        yield from results_in_order(engine_of(executor), _one, work, gone)
+    elif (jobs or 1) <= 1 or len(work) <= 1:
+        yield from map(_one, work)
+    else:
+        chunk = max(1, len(work) // (8 * (jobs or 1)))
+        with pool_of(jobs or 1) as pool:
+            yield from pool.map(_one, work, chunksize=chunk)
 
 
 __all__ = ["Settings", "Unit", "UnitResult", "run", "segment_unit", "units_of"]

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import json
 import math
+from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import click
 
-from ftlog.cli.common import console, progress_bar, read_spec, reader_options
+from ftlog.cli.common import console, engine_options, progress_bar, read_spec, reader_options
 from ftlog.errors import OptionsError
 from ftlog.vocab import DEFAULT_CHANNELS, MODELS, TASKS
 
@@ -81,25 +83,45 @@ def _theta(theta_l: float | None) -> float | None:
     default=None,
     help="T2's angle limit in degrees (default: from each trial's shape and clearance).",
 )
-def label_command(dataset: Path, theta_l: float | None) -> int:
-    """Label the trials of a dataset in place: T1 and T2 from the pose at contact, and the shape."""
+@engine_options
+def label_command(dataset: Path, theta_l: float | None, scheduler: str | None, cluster: str | None) -> int:
+    """Label the trials of a dataset in place: T1 and T2 from the pose at contact, and the shape.
+
+    One task per trial: in this process, or on a Dask cluster (--scheduler, --cluster) whose
+    workers see the dataset folder.
+    """
+    from ftlog.cluster import engine, results_in_order  # noqa: PLC0415
     from ftlog.dataset import Dataset  # noqa: PLC0415 - the library loads with the command
-    from ftlog.labels import label_trial  # noqa: PLC0415
+    from ftlog.labels import label_file  # noqa: PLC0415
 
     if not Dataset.is_dataset(dataset):
         raise OptionsError(f"{dataset} is not an ftlog dataset (convert the recordings first)")
     ds = Dataset(dataset)
-    labelled = [label_trial(t, theta_l=_theta(theta_l)) for t in ds]
-    ds.write(labelled)
+    rows = ds.index().to_pylist()
+    task = partial(label_file, str(ds.root), theta_l=_theta(theta_l))
+    with engine(scheduler, cluster) as executor:
+        if executor is None:
+            results = list(map(task, rows))
+        else:
+            lost = lambda row, why: f"{row['id']}: {why}"  # noqa: E731
+            results = list(results_in_order(executor, task, rows, lost))
+    labelled = [r for r in results if isinstance(r, dict)]
+    ds.update_index(labelled)  # the files rewritten, listed as they now are
+    failed = [r for r in results if isinstance(r, str)]
+    if failed:
+        raise OptionsError(
+            f"{len(failed)} of {len(rows)} trials not labelled, first: {failed[0]}"
+            + (f" ({len(labelled)} labelled)" if labelled else "")
+        )
     counts: dict[str, dict[str, int]] = {}
-    for trial in labelled:
-        for task, value in trial.meta.labels.items():
-            counts.setdefault(task, {}).setdefault(str(value), 0)
-            counts[task][str(value)] += 1
-    for task in TASKS:
-        if task in counts:
-            shown = ", ".join(f"{v} {n}" for v, n in sorted(counts[task].items()))
-            console.print(f"{task}: {shown}", markup=False)
+    for row in labelled:
+        for name, value in json.loads(row["labels"] or "{}").items():
+            counts.setdefault(name, {}).setdefault(str(value), 0)
+            counts[name][str(value)] += 1
+    for name in TASKS:
+        if name in counts:
+            shown = ", ".join(f"{v} {n}" for v, n in sorted(counts[name].items()))
+            console.print(f"{name}: {shown}", markup=False)
     console.print(f"{len(labelled)} trials labelled in {dataset}", markup=False)
     return 0
 

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Any
 
 import click
 
-from ftlog.cli.common import console, err, progress_bar, read_spec, reader_options, say
+from ftlog.cli.common import console, engine_options, err, progress_bar, read_spec, reader_options, say
 from ftlog.errors import OptionsError
 from ftlog.vocab import MIN_CONFIDENCE, SEGMENT_METHODS, STATUSES
 
@@ -88,6 +88,7 @@ TABLE_LIMIT = 40  # rows printed before the table is cut to the trials with prob
     "-j", "--jobs", type=click.IntRange(min=1), default=None, help="Worker processes (default: one per core)."
 )
 @click.option("-v", "--verbose", is_flag=True, help="Print every trial, not only those with problems.")
+@engine_options
 @reader_options
 def segment_command(
     inputs: tuple[Path, ...],
@@ -105,13 +106,17 @@ def segment_command(
     junit: Path | None,
     jobs: int | None,
     verbose: bool,
+    scheduler: str | None,
+    cluster: str | None,
     **kwargs: Any,  # noqa: ANN401 - the shared input options
 ) -> int:
     """Find the contact phases (non-contact, transient, steady) of every trial, from F/T alone.
 
-    Inputs are dataset folders, files or folders of files; they are segmented in parallel and
-    reported in input order. --check, --baseline and --junit make it a CI gate.
+    Inputs are dataset folders, files or folders of files; they are segmented in parallel (by
+    this machine's processes, or one task per trial on a Dask cluster: --scheduler, --cluster)
+    and reported in input order. --check, --baseline and --junit make it a CI gate.
     """
+    from ftlog.cluster import engine  # noqa: PLC0415
     from ftlog.dataset import Dataset  # noqa: PLC0415 - the library loads with the command
     from ftlog.gate import judge, parse_params, read_table, write_junit, write_table  # noqa: PLC0415
     from ftlog.segment import segmenter  # noqa: PLC0415
@@ -137,11 +142,13 @@ def segment_command(
     settings = Settings(method=method, params=params, keep=keep, align=align, min_confidence=min_confidence)
     segmenter(method, **params)  # refuse unknown parameters before any worker starts
     progress = progress_bar()
-    with progress:
+    with engine(scheduler, cluster) as executor, progress:
         task = progress.add_task("segmenting", total=len(units), rate="")
         workers = jobs or min(len(units), os.cpu_count() or 1)
         advance = lambda _: progress.update(task, advance=1)  # noqa: E731
-        results: list[UnitResult] = list(run(units, settings, jobs=workers, on_done=advance))
+        results: list[UnitResult] = list(
+            run(units, settings, jobs=workers, on_done=advance, executor=executor)
+        )
     rows = [row for r in results for row in r.rows]
     failed = [r for r in results if r.error]
     for r in failed:

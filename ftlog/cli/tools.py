@@ -9,9 +9,11 @@ from typing import Any
 
 import click
 
-from ftlog.cli.common import console, progress_bar, read_spec, reader_options
+from ftlog.cli.common import console, engine_options, progress_bar, read_spec, reader_options
 from ftlog.errors import OptionsError
 from ftlog.vocab import EXPORT_FORMATS
+
+Work = tuple[int | None, object | None]  # who simulates: -j local processes, or a Dask cluster's Client
 
 
 @click.command("export")
@@ -75,6 +77,7 @@ def export_command(paths: tuple[Path, ...], out: Path, fmt: str, **kwargs: Any) 
 @click.option("--to", "formats", multiple=True, type=click.Choice(list(EXPORT_FORMATS)),
               help="Also write the trials in this format, under OUT/FORMAT/ (repeatable).")  # fmt: skip
 @click.option("-j", "--jobs", type=click.IntRange(min=1), default=None, help="Grid: worker processes.")
+@engine_options
 def simulate_command(
     out: Path,
     shape: int,
@@ -95,13 +98,17 @@ def simulate_command(
     noslip: int,
     formats: tuple[str, ...],
     jobs: int | None,
+    scheduler: str | None,
+    cluster: str | None,
 ) -> int:
     """Simulate trials of the paper's protocol in MuJoCo (push down with 30 N at an offset).
 
     One trial by default; with --grid every shape x the offset grid (multiples of --step within
-    --limit in x and y) x --angles, in parallel, resumable: trials already in OUT are skipped.
+    --limit in x and y) x --angles, in parallel (this machine's processes, or a Dask cluster:
+    --scheduler, --cluster), resumable: trials already in OUT are skipped.
     Ground truth (true contact and settling times, whether the peg entered) is in meta.user.
     """
+    from ftlog.cluster import engine  # noqa: PLC0415
     from ftlog.dataset import Dataset  # noqa: PLC0415
     from ftlog.export import export  # noqa: PLC0415
     from ftlog.sim import Protocol, SceneParams  # noqa: PLC0415 - mujoco loads only here
@@ -130,8 +137,10 @@ def simulate_command(
     if out.suffix == ".rrd":  # simulated into a dataset of its own that becomes the .rrd
         if formats:
             raise click.UsageError("--to writes files beside a dataset folder; -o X.rrd makes none")
-        return _simulate_to_rrd(out, points, scene, protocol, jobs)
-    made, skipped = _simulate(points, out, scene, protocol, jobs)
+        with engine(scheduler, cluster) as executor:
+            return _simulate_to_rrd(out, points, scene, protocol, (jobs, executor))
+    with engine(scheduler, cluster) as executor:
+        made, skipped = _simulate(points, out, scene, protocol, (jobs, executor))
     dataset = Dataset(out)
     console.print(
         f"{made} trials simulated, {skipped} already in {out} kept; the dataset holds {len(dataset)}"
@@ -144,7 +153,7 @@ def simulate_command(
     return 0
 
 
-def _simulate(points: list[Any], out: Path, scene: Any, protocol: Any, jobs: int | None) -> tuple[int, int]:  # noqa: ANN401
+def _simulate(points: list[Any], out: Path, scene: Any, protocol: Any, work: Work) -> tuple[int, int]:  # noqa: ANN401
     """Run the grid points into the dataset `out` with the progress bar; return (made, kept)."""
     from ftlog.sim.grid import run_grid  # noqa: PLC0415
 
@@ -152,13 +161,13 @@ def _simulate(points: list[Any], out: Path, scene: Any, protocol: Any, jobs: int
     with progress:
         task = progress.add_task("simulating", total=None, rate="")
         return run_grid(
-            points, out, scene=scene, protocol=protocol, jobs=jobs,
+            points, out, scene=scene, protocol=protocol, jobs=work[0], executor=work[1],
             on_start=lambda total, _: progress.update(task, total=total),
             on_done=lambda _: progress.update(task, advance=1),
         )  # fmt: skip
 
 
-def _simulate_to_rrd(out: Path, points: list[Any], scene: Any, protocol: Any, jobs: int | None) -> int:  # noqa: ANN401
+def _simulate_to_rrd(out: Path, points: list[Any], scene: Any, protocol: Any, work: Work) -> int:  # noqa: ANN401
     """Simulate into a scratch dataset beside `out`, then write its trials as one .rrd, atomically."""
     from ftlog.atomic import writable_file  # noqa: PLC0415
     from ftlog.dataset import Dataset  # noqa: PLC0415
@@ -168,7 +177,7 @@ def _simulate_to_rrd(out: Path, points: list[Any], scene: Any, protocol: Any, jo
     writable_file(out)
     with tempfile.TemporaryDirectory(prefix=scratch_prefix("simulate"), dir=out.parent) as scratch:
         folder = Path(scratch) / "dataset"
-        _simulate(points, folder, scene, protocol, jobs)
+        _simulate(points, folder, scene, protocol, work)
         trials = list(Dataset(folder))
         save_rrds(trials, out)
     console.print(f"{len(trials)} trials simulated and written to {out}, one recording each", markup=False)

@@ -5,15 +5,18 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from concurrent.futures import Executor
 from dataclasses import dataclass, replace
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ftlog.cluster import engine_of, results_in_order
 from ftlog.dataset import SUFFIX, Dataset, file_name
-from ftlog.pool import process_pool, stop
+from ftlog.errors import FtlogError
+from ftlog.pool import pool_of
 from ftlog.sim.protocol import Protocol, simulate, trial_name
 from ftlog.sim.scene import SHAPES, SceneParams
 
@@ -78,7 +81,7 @@ def run_grid(
     *,
     scene: SceneParams | None = None,
     protocol: Protocol | None = None,
-    executor: Executor | None = None,
+    executor: Executor | object | None = None,  # or a distributed.Client
     jobs: int | None = None,
     on_start: Callable[[int, int], None] | None = None,
     on_done: Callable[[GridPoint], None] | None = None,
@@ -97,28 +100,34 @@ def run_grid(
         on_start(len(todo), skipped)
     scene = scene or SceneParams()
     protocol = protocol or Protocol()
-    own = executor is None and len(todo) > 1 and jobs != 1
-    pool = executor or (process_pool(min(jobs or os.cpu_count() or 1, len(todo))) if own else None)
+    task = partial(_run_one, scene=scene, protocol=protocol, root=str(dataset.root))
+    lost: list[str] = []
+
+    def gone(point: GridPoint, why: str) -> None:
+        lost.append(f"{point.trial_id}: {why}")
+
     try:
-        if pool is None:
+        if executor is not None:
+            for point, _ in zip(todo, results_in_order(engine_of(executor), task, todo, gone), strict=True):
+                if on_done is not None:
+                    on_done(point)
+        elif len(todo) <= 1 or jobs == 1:
             for point in todo:
-                _run_one(point, scene, protocol, str(dataset.root))
+                task(point)
                 if on_done is not None:
                     on_done(point)
         else:
-            futures = {pool.submit(_run_one, p, scene, protocol, str(dataset.root)): p for p in todo}
-            for future in as_completed(futures):
-                future.result()
-                if on_done is not None:
-                    on_done(futures[future])
-    except BaseException:
-        if own and isinstance(pool, ProcessPoolExecutor):
-            stop(pool)  # Ctrl-C: end the workers now, not after their runs
-        raise
+            with pool_of(min(jobs or os.cpu_count() or 1, len(todo))) as pool:
+                for point, _ in zip(todo, pool.map(task, todo), strict=True):
+                    if on_done is not None:
+                        on_done(point)
     finally:
-        if own and pool is not None:
-            pool.shutdown(cancel_futures=True)
         dataset.reindex()
+    if lost:
+        raise FtlogError(
+            f"{len(lost)} of {len(todo)} simulations did not come back (first: {lost[0]}); "
+            "run the same command again: the trials written are kept and only the others run"
+        )
     return len(todo), skipped
 
 
