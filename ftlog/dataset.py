@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+from collections import Counter
 from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -17,7 +18,7 @@ from ftlog.arrow import table_from_columns, table_from_rows, to_numpy
 from ftlog.errors import DatasetError, SchemaError
 from ftlog.names import safe_name
 from ftlog.recovery import locked, remove_stale, temp_prefix
-from ftlog.schema import POSE, Trial, TrialMeta
+from ftlog.schema import POSE, WRENCH, Trial, TrialMeta
 
 META_KEY = b"ftlog"
 INDEX = "index.parquet"
@@ -42,8 +43,10 @@ INDEX_SCHEMA = pa.schema(
         ("source_format", pa.string()),
         ("labels", pa.string()),
         ("meta", pa.string()),
+        ("warnings", pa.int64()),  # notes that say WARNING (implausible values, …)
+        *((f"{name}_{end}", pa.float64()) for name in (*WRENCH, *POSE) for end in ("min", "max")),
     ]
-)
+)  # the channel ranges let `info` sum up 10^5 trials from the index alone
 
 
 def file_name(trial_id: str) -> str:
@@ -106,6 +109,17 @@ def read_trial(path: Path | str) -> Trial:
         raise DatasetError(f"{path}: {exc}") from exc
 
 
+def _read_index(path: Path, columns: Sequence[str] | None, rows: int | None) -> pa.Table:
+    index = pq.ParquetFile(path)
+    present = index.schema_arrow.names
+    wanted = None if columns is None else [c for c in present if c in {"id", "file", *columns}]
+    if rows is None:
+        return index.read(columns=wanted)
+    batches = index.iter_batches(batch_size=max(1, rows), columns=wanted)
+    first = next(batches, None)
+    return pa.Table.from_batches([first]) if first is not None else index.schema_arrow.empty_table()
+
+
 def _open(path: Path, reader: Any) -> Any:  # noqa: ANN401 - pyarrow is untyped
     try:
         return reader(path)
@@ -145,7 +159,20 @@ def index_row(trial: Trial, file: str) -> dict[str, Any]:
         "source_format": meta.source.format,
         "labels": json.dumps(meta.labels, sort_keys=True),
         "meta": json.dumps(meta.to_dict(), allow_nan=False, sort_keys=True),
+        "warnings": sum("WARNING" in note for note in meta.source.notes),
+        **_ranges(trial),
     }
+
+
+def _ranges(trial: Trial) -> dict[str, float | None]:
+    """Return the min and max of every F/T and pose channel (None for a channel with no finite value)."""
+    out: dict[str, float | None] = {}
+    for name in (*WRENCH, *POSE):
+        values = trial[name]
+        finite = values[np.isfinite(values)]
+        out[f"{name}_min"] = float(finite.min()) if len(finite) else None
+        out[f"{name}_max"] = float(finite.max()) if len(finite) else None
+    return out
 
 
 class Dataset:
@@ -187,10 +214,10 @@ class Dataset:
             return []
         with locked(self.root):
             changed = [f"removed {name}" for name in remove_stale(self.root)]
-            listed = {str(f) for f in self.index().column("file").to_pylist()}
-            orphans = [
-                p for p in sorted(self.root.glob(f"*{SUFFIX}")) if p.name != INDEX and p.name not in listed
-            ]
+            listed = set(self.index(columns=("file",)).column("file").to_pylist())
+            with os.scandir(self.root) as entries:
+                names = [e.name for e in entries if e.name.endswith(SUFFIX) and e.name != INDEX]
+            orphans = [self.root / name for name in sorted(names) if name not in listed]
             rows = []
             for path in orphans:
                 try:
@@ -225,14 +252,18 @@ class Dataset:
         """Return True when `root` is a dataset folder."""
         return (Path(root) / INDEX).is_file()
 
-    def index(self) -> pa.Table:
-        """Return the index table (one row per trial), empty for a new dataset."""
+    def index(self, columns: Sequence[str] | None = None, rows: int | None = None) -> pa.Table:
+        """Return the index table (one row per trial), empty for a new dataset.
+
+        `columns` (with id and file always) and `rows` (the first ones) read part of a large index:
+        the metadata column of 10^5 trials is most of its bytes.
+        """
         path = self.root / INDEX
         if not path.exists():
             if not self.root.is_dir():
                 raise DatasetError(f"{self.root}: no such dataset folder")
             return table_from_rows([], INDEX_SCHEMA)
-        table = _open(path, lambda p: pq.ParquetFile(p).read())
+        table = _open(path, lambda p: _read_index(p, columns, rows))
         try:
             table.validate(full=True)  # invalid UTF-8 and the like, found here rather than later
         except (pa.ArrowException, UnicodeDecodeError) as exc:
@@ -244,7 +275,7 @@ class Dataset:
             raise DatasetError(f"{path}: not an ftlog index (no {', '.join(missing)} column)")
         ids = table.column("id").to_pylist()
         if len(set(ids)) != len(ids):
-            twice = sorted({i for i in ids if ids.count(i) > 1})
+            twice = sorted(i for i, n in Counter(ids).items() if n > 1)
             raise DatasetError(f"{path}: the index lists trial {twice[0]!r} more than once; it is damaged")
         return table
 

@@ -9,9 +9,11 @@ from typing import Any
 
 import numpy as np
 import pyarrow as pa
+import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from ftlog.dataset import Dataset
+from ftlog.arrow import to_numpy
+from ftlog.dataset import INDEX_SCHEMA, Dataset
 from ftlog.errors import DatasetError
 from ftlog.inputs import read_all
 from ftlog.options import ReadSpec
@@ -65,60 +67,105 @@ def footer_ranges(paths: list[Path]) -> dict[str, list[float] | None]:
     return {name: spans.get(name) for name in (*WRENCH, *POSE)}
 
 
-def describe_dataset(dataset: Dataset) -> dict[str, Any]:
-    """Return a JSON-ready description of a dataset, from its index and footers (no samples read)."""
-    rows = dataset.index().to_pylist()
-    trials = []
-    for row in rows:
-        try:
-            meta = json.loads(row["meta"])
-        except (TypeError, ValueError):
-            raise DatasetError(
-                f"{dataset.root}: the index row of {row['id']!r} holds damaged metadata"
-            ) from None
-        trials.append(
-            {
-                "id": row["id"],
-                "file": row["file"],
-                "samples": row["samples"],
-                "duration": row["duration"],
-                "sample_rate": row["sample_rate"],
-                "shape_sides": row["shape_sides"],
-                "has_pose": row["has_pose"],
-                "offset": meta.get("offset"),
-                "labels": json.loads(row["labels"]),
-                "source": row["source_file"],
-                "format": row["source_format"],
-                "dropped": meta.get("counts", {}).get("dropped", {}),
-                "notes": meta.get("source", {}).get("notes", []),
-            }
-        )
+def describe_dataset(dataset: Dataset, listed: int | None = None) -> dict[str, Any]:
+    """Return a JSON-ready description of a dataset, from its index (no samples read).
+
+    The sums, counts and channel ranges are computed over every trial on the index's columns;
+    `list` holds the first `listed` trials (all when None), and `warned` counts the trials whose
+    notes carry a WARNING. Only rows of an index written before it held channel ranges are
+    looked up in their files' footers.
+    """
+    table = dataset.index(columns=[c for c in INDEX_SCHEMA.names if c not in ("meta", "labels")])
+    shown = dataset.index(rows=listed) if listed is not None else dataset.index()
+    trials = [_listed(dataset, row) for row in shown.to_pylist()]
+    rates = pc.unique(pc.drop_null(table.column("sample_rate"))).to_pylist()
+    shapes = Counter(dict(zip(*_counts(table.column("shape_sides")), strict=True)))
+    formats = dict(zip(*_counts(pc.cast(table.column("source_format"), pa.string())), strict=True))
     return {
         "kind": "dataset",
         "path": str(dataset.root),
-        "trials": len(rows),
-        "samples": sum(int(r["samples"]) for r in rows),
-        "duration": sum(float(r["duration"]) for r in rows),
-        "sample_rates": sorted({r["sample_rate"] for r in rows if r["sample_rate"]}),
-        "shapes": {
-            str(k or "unknown"): v
-            for k, v in sorted(Counter(r["shape_sides"] for r in rows).items(), key=lambda kv: kv[0] or 1e9)
-        },
-        "formats": dict(Counter(str(r["source_format"]) for r in rows)),
-        "ranges": footer_ranges([dataset.file_path(str(r["file"])) for r in rows]),
+        "trials": table.num_rows,
+        "samples": int(pc.sum(table.column("samples")).as_py() or 0),
+        "duration": float(pc.sum(table.column("duration")).as_py() or 0.0),
+        "sample_rates": sorted(r for r in rates if r),
+        "shapes": {str(k or "unknown"): v for k, v in sorted(shapes.items(), key=lambda kv: kv[0] or 1e9)},
+        "formats": {str(k): v for k, v in formats.items()},
+        "ranges": _index_ranges(dataset, table),
+        "warned": _warned(dataset, table),
         "list": trials,
     }
 
 
-def describe(path: Path | str, spec: ReadSpec | None = None) -> dict[str, Any]:
-    """Describe a dataset folder (from its index), or any input ftlog reads (converted in memory)."""
+def _warned(dataset: Dataset, table: pa.Table) -> int:
+    """Return how many trials carry a WARNING note: from the index, or the metadata of an older index."""
+    if "warnings" in table.column_names and not table.column("warnings").null_count:
+        return int(np.count_nonzero(to_numpy(table.column("warnings")) > 0))  # pc.greater(…, 0) loads pandas
+    metas = dataset.index(columns=("meta",)).column("meta")
+    return int(pc.sum(pc.match_substring(metas, "WARNING")).as_py() or 0) if len(metas) else 0
+
+
+def _counts(column: pa.ChunkedArray) -> tuple[list[Any], list[int]]:
+    counted = pc.value_counts(column.combine_chunks()) if len(column) else pa.array([], pa.struct([]))
+    if not len(counted):
+        return [], []
+    return counted.field("values").to_pylist(), counted.field("counts").to_pylist()
+
+
+def _listed(dataset: Dataset, row: dict[str, Any]) -> dict[str, Any]:
+    try:
+        meta = json.loads(row["meta"])
+    except (TypeError, ValueError):
+        raise DatasetError(f"{dataset.root}: the index row of {row['id']!r} holds damaged metadata") from None
+    return {
+        "id": row["id"],
+        "file": row["file"],
+        "samples": row["samples"],
+        "duration": row["duration"],
+        "sample_rate": row["sample_rate"],
+        "shape_sides": row["shape_sides"],
+        "has_pose": row["has_pose"],
+        "offset": meta.get("offset"),
+        "labels": json.loads(row["labels"]),
+        "source": row["source_file"],
+        "format": row["source_format"],
+        "dropped": meta.get("counts", {}).get("dropped", {}),
+        "notes": meta.get("source", {}).get("notes", []),
+    }
+
+
+def _index_ranges(dataset: Dataset, table: pa.Table) -> dict[str, list[float] | None]:
+    """Return every channel's min and max over the trials: the index's columns, footers for old rows."""
+    names = [f"{c}_{end}" for c in (*WRENCH, *POSE) for end in ("min", "max")]
+    if not set(names) <= set(table.column_names):
+        old = table
+    else:  # a row without Fx's range was indexed before the index held ranges (or has no finite Fx)
+        known = pc.is_valid(table.column(f"{WRENCH[0]}_min"))
+        old = table.filter(pc.invert(known))
+        table = table.filter(known)
+    spans: dict[str, list[float]] = {}
+    if table.num_rows and set(names) <= set(table.column_names):
+        for c in (*WRENCH, *POSE):
+            low, high = pc.min(table.column(f"{c}_min")).as_py(), pc.max(table.column(f"{c}_max")).as_py()
+            if low is not None and high is not None:
+                spans[c] = [float(low), float(high)]
+    if old.num_rows:
+        for c, span in footer_ranges(
+            [dataset.file_path(str(f)) for f in old.column("file").to_pylist()]
+        ).items():
+            if span is not None:
+                spans[c] = [min(span[0], spans[c][0]), max(span[1], spans[c][1])] if c in spans else span
+    return {c: spans.get(c) for c in (*WRENCH, *POSE)}
+
+
+def describe(path: Path | str, spec: ReadSpec | None = None, listed: int | None = None) -> dict[str, Any]:
+    """Describe a dataset folder (from its index; `listed` trials in its list), or any input ftlog reads."""
     path = Path(path)
     if Dataset.is_interrupted(path):  # a convert killed before its first commit: repaired, then shown
         Dataset.create(path).update_index([])
     if Dataset.is_dataset(path):
         dataset = Dataset(path)
         repaired = dataset.recover()  # what an interrupted or crashed writer left, cleaned first
-        described = describe_dataset(dataset)
+        described = describe_dataset(dataset, listed)
         described["repaired"] = repaired
         return described
     trials = read_all([path], spec)

@@ -74,7 +74,7 @@ def test_eight_converts_into_one_dataset_lose_nothing(tmp_path: Path) -> None:
 
 def test_kill_9_at_random_points_then_every_rerun_succeeds(tmp_path: Path) -> None:
     out = tmp_path / "ds"
-    inputs = _inputs(tmp_path / "lab", 150)
+    inputs = _inputs(tmp_path / "lab", 500)
     rng = random.Random(13)  # noqa: S311 - seeded kill times, not secrets
     kills = 0
     for _ in range(12):
@@ -125,7 +125,7 @@ def test_info_on_a_dataset_killed_before_its_first_commit(tmp_path: Path) -> Non
 
 def test_ctrl_c_stops_a_conversion_within_a_second_and_leaves_no_partial_file(tmp_path: Path) -> None:
     out = tmp_path / "ds"
-    _inputs(tmp_path / "lab", 150)
+    _inputs(tmp_path / "lab", 500)
     command = _ftlog("convert", tmp_path / "lab", "-o", out, "-j", "2")
     run = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
     time.sleep(1.0)

@@ -33,6 +33,7 @@ if TYPE_CHECKING:
 
 # Notes printed without --verbose: choices among candidates and guesses the user may correct.
 SKIPPED_SHOWN = 5  # files passed over listed without -v
+LISTED = 40  # trials of a dataset `info` lists without -v (its sums and ranges cover them all)
 NOTEWORTHY = ("chosen", "guessed", "assumed", "from ", "sorted", "moved", "pauses", "no pose", "WARNING")
 
 
@@ -223,10 +224,13 @@ def _print_report(report: ConvertReport, *, verbose: bool, target: Path | None =
 )
 @reader_options
 def info_command(path: Path, as_json: bool, verbose: bool, **kwargs: Any) -> int:  # noqa: ANN401
-    """Print what a dataset folder or an input file holds: trials, rates, ranges, metadata."""
+    """Print what a dataset folder or an input file holds: trials, rates, ranges, metadata.
+
+    A dataset's sums and ranges cover every trial; its table lists the first 40 (-v: all).
+    """
     from ftlog.info import describe  # noqa: PLC0415
 
-    info = describe(path, read_spec(kwargs))
+    info = describe(path, read_spec(kwargs), listed=None if as_json or verbose else LISTED)
     for change in info.get("repaired", []):
         say(f"note: repaired: {change}")
     if as_json:
@@ -256,11 +260,16 @@ def info_command(path: Path, as_json: bool, verbose: bool, **kwargs: Any) -> int
                 Path(t["source"]).name,
             )
         console.print(table)
+        if len(info["list"]) < info["trials"]:
+            console.print(f"... and {info['trials'] - len(info['list'])} more trials (-v lists every one)")
         console.print(_ranges_table(info["ranges"], "channel ranges over all trials"))
         for t in info["list"]:
             for note in t["notes"]:
                 if verbose or any(word in note for word in NOTEWORTHY):
                     console.print(f"note: {t['id']}: {note}", markup=False)
+        unlisted = info["warned"] - sum(any("WARNING" in n for n in t["notes"]) for t in info["list"])
+        if unlisted > 0:
+            say(f"note: {unlisted} trials not listed carry a WARNING; -v shows their notes")
         return 0
     for trial in info["list"]:
         _print_trial(trial, verbose=verbose)
