@@ -5,10 +5,13 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import tempfile
 import time
 import traceback
-from collections.abc import Callable, Iterable, Mapping
+import uuid
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from concurrent.futures import Executor
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from functools import partial
 from pathlib import Path
@@ -23,6 +26,7 @@ from ftlog.inputs import Input, find_inputs, folder_topics, passed_over, stream_
 from ftlog.options import ReadSpec
 from ftlog.pool import pool_of
 from ftlog.recovery import remove_own
+from ftlog.remote import STAGE, RemoteDataset, filesystem, is_url
 from ftlog.schema import Trial
 
 STAGE_PREFIX = ".stage-"
@@ -49,7 +53,7 @@ class InputResult:
 class ConvertReport:
     """The outcome of a conversion: one result per input, plus files passed over in folders."""
 
-    out: Path
+    out: Path | str  # a folder, or a URL
     results: list[InputResult] = field(default_factory=list)
     skipped: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)  # about the run as a whole, printed once
@@ -77,6 +81,7 @@ class Job:
     stage: Path  # a hidden folder inside the dataset where the worker writes its trial files
     spec: ReadSpec
     sink: str = "parquet"  # what each trial becomes: a Parquet trial file, or a Rerun recording (rrd)
+    store: str | None = None  # a dataset at a URL: `stage` is a key prefix in its object store
 
     @property
     def path(self) -> Path:
@@ -113,18 +118,27 @@ def convert(
         registry.get(format)  # an unknown format is a usage error, before any work
     spec = ReadSpec(format=format, options=dict(options or {}), meta=meta or metadata.MetaSpec())
     found, skipped = find_inputs(paths, spec)
-    target = Path(out).resolve()
-    found = [s for s in found if not s.path.resolve().is_relative_to(target)]  # never re-read the output
-    created = not Path(out).exists()
-    dataset = Dataset.create(out)
+    remote = is_url(out)
+    if not remote:
+        target = Path(out).resolve()
+        found = [s for s in found if s.url or not s.path.resolve().is_relative_to(target)]  # not the output
+    created = not remote and not Path(out).exists()
+    dataset: Dataset | RemoteDataset = RemoteDataset(str(out)) if remote else Dataset.create(out)
     report = ConvertReport(out=dataset.root, skipped=skipped)
     if not found:
         if created:
             shutil.rmtree(dataset.root, ignore_errors=True)
         return report
     existing = {str(r["id"]): str(r["source_file"]) for r in dataset.index().to_pylist()}
-    stage = f"{STAGE_PREFIX}{os.getpid()}-"
-    todo = [Job(source, dataset.root / f"{stage}{i}", spec, sink) for i, source in enumerate(found)]
+    run = f"{os.getpid()}-{uuid.uuid4().hex[:8]}-"
+    if isinstance(dataset, RemoteDataset):
+        todo = [Job(source, Path(f"{dataset.path}/{STAGE}/{run}{i}"), spec, sink, store=dataset.url)
+                for i, source in enumerate(found)]  # fmt: skip
+    else:
+        todo = [
+            Job(source, dataset.root / f"{STAGE_PREFIX}{run}{i}", spec, sink)
+            for i, source in enumerate(found)
+        ]
     if on_start is not None:
         on_start(len(todo))
     made: dict[str, str] = {}
@@ -133,7 +147,7 @@ def convert(
     def commit() -> None:  # the inputs' trial files, then their index rows: what is listed is whole
         rows = []
         for job, result in pending:
-            _commit(job, result, dataset.root, existing, made)
+            _commit(job, result, dataset, existing, made)
             rows.extend(result.rows)
         if rows:
             dataset.update_index(rows)
@@ -156,15 +170,20 @@ def convert(
         _same_topic_per_folder(todo, report, dataset, existing, made)
     finally:
         for job in todo:
-            _discard(job.stage)
-        remove_own(dataset.root)  # an index write cut short by Ctrl-C leaves no temporary file
+            _discard(job)
+        if isinstance(dataset, Dataset):
+            remove_own(dataset.root)  # an index write cut short by Ctrl-C leaves no temporary file
         if created and not report.rows():  # nothing converted: no empty dataset left behind
             shutil.rmtree(dataset.root, ignore_errors=True)
     return report
 
 
 def _same_topic_per_folder(
-    todo: list[Job], report: ConvertReport, dataset: Dataset, existing: dict[str, str], made: dict[str, str]
+    todo: list[Job],
+    report: ConvertReport,
+    dataset: Dataset | RemoteDataset,
+    existing: dict[str, str],
+    made: dict[str, str],
 ) -> None:
     """Re-convert the bags of a folder whose F/T topic differs from the one most of the folder's took."""
     jobs = {str(job.path): job for job in todo}
@@ -188,8 +207,8 @@ def _same_topic_per_folder(
             continue  # the topic is not in this file (or not readable): the file keeps its own choice
         for row in result.rows:
             made.pop(row["id"], None)
-        _commit(redo, again, dataset.root, existing, made)
-        _discard(redo.stage)
+        _commit(redo, again, dataset, existing, made)
+        _discard(redo)
         dataset.update_index(again.rows)
         report.results[result_index] = again
         report.notes.append(
@@ -199,9 +218,14 @@ def _same_topic_per_folder(
 
 
 def _commit(
-    job: Job, result: InputResult, root: Path, existing: dict[str, str], made: dict[str, str]
+    job: Job,
+    result: InputResult,
+    dataset: Dataset | RemoteDataset,
+    existing: dict[str, str],
+    made: dict[str, str],
 ) -> None:
     """Move a worker's staged files into the dataset, unless their ids clash with others'."""
+    root = dataset.root
     if result.ok:
         for row in result.rows:
             source = str(row["source_file"])
@@ -220,15 +244,25 @@ def _commit(
         result.rows = []
         return
     for row in result.rows:
-        (job.stage / row["file"]).replace(root / row["file"])
+        if isinstance(dataset, RemoteDataset):  # a copy inside the store, then the staged one removed
+            dataset.fs.copy(f"{job.stage}/{row['file']}", f"{dataset.path}/{row['file']}")
+            dataset.fs.rm_file(f"{job.stage}/{row['file']}")
+        else:
+            (job.stage / row["file"]).replace(dataset.root / row["file"])
         made[row["id"]] = str(job.path)
 
 
-def _discard(stage: Path) -> None:
-    if stage.is_dir():
-        for child in stage.iterdir():
+def _discard(job: Job) -> None:
+    """Remove what is left of a job's stage (its files not moved: clashes, an interrupted run)."""
+    if job.store is not None:
+        fs, _ = filesystem(job.store)
+        if fs.exists(str(job.stage)):
+            fs.rm(str(job.stage), recursive=True)
+        return
+    if job.stage.is_dir():
+        for child in job.stage.iterdir():
             child.unlink()
-        stage.rmdir()
+        job.stage.rmdir()
 
 
 def _run(todo: list[Job], executor: Executor | object | None, jobs: int | None) -> Iterable[InputResult]:
@@ -267,15 +301,29 @@ def _write_rrd(stage: Path, trial: Trial) -> dict[str, Any]:
     return index_row(trial, name)
 
 
+@contextmanager
+def _stage_of(job: Job) -> Iterator[Path]:
+    """Yield the local folder a job writes trial files into: its stage, or a scratch one to upload from."""
+    if job.store is None:
+        job.stage.mkdir(exist_ok=True)
+        yield job.stage
+        return
+    with tempfile.TemporaryDirectory(prefix="ftlog-stage-") as scratch:
+        yield Path(scratch)
+
+
 def convert_one(job: Job) -> InputResult:
     """Convert one input into trial files in its stage folder; never raises."""
     result = InputResult(path=str(job.path))
     try:
-        job.stage.mkdir(exist_ok=True)
-        write = Dataset(job.stage).write_file if job.sink == "parquet" else partial(_write_rrd, job.stage)
-        for trial in stream_input(job.source, job.spec):  # one by one, none held while the next is made
-            result.rows.append(write(trial))
-            del trial
+        with _stage_of(job) as stage:
+            write = Dataset(stage).write_file if job.sink == "parquet" else partial(_write_rrd, stage)
+            for trial in stream_input(job.source, job.spec):  # one by one, none held while the next is made
+                result.rows.append(row := write(trial))
+                del trial
+                if job.store is not None:  # up into the store's stage, the local copy let go
+                    RemoteDataset(job.store).put_file(stage / row["file"], f"{job.stage}/{row['file']}")
+                    (stage / row["file"]).unlink()
     except FormatError as exc:
         if job.source.optional and not isinstance(exc, BugError):
             result.passed_over = passed_over(job.source, exc)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from collections import Counter
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +18,7 @@ from ftlog.dataset import INDEX_SCHEMA, Dataset
 from ftlog.errors import DatasetError
 from ftlog.inputs import read_all
 from ftlog.options import ReadSpec
+from ftlog.remote import RemoteDataset, is_url
 from ftlog.schema import POSE, STAMP, WRENCH, Trial
 
 
@@ -43,12 +45,12 @@ def describe_trial(trial: Trial) -> dict[str, Any]:
     return out
 
 
-def footer_ranges(paths: list[Path]) -> dict[str, list[float] | None]:
-    """Return min and max of every F/T and pose channel over trial files, from their footers."""
+def footer_ranges(paths: Sequence[Path | str], fs: Any = None) -> dict[str, list[float] | None]:  # noqa: ANN401
+    """Return min and max of every F/T and pose channel over trial files (on `fs` if given), from footers."""
     spans: dict[str, list[float]] = {}
     for path in paths:
         try:
-            metadata = pq.ParquetFile(path).metadata
+            metadata = pq.ParquetFile(fs.open(path, "rb") if fs is not None else path).metadata
         except (OSError, pa.ArrowInvalid) as exc:
             raise DatasetError(f"{path}: a trial file of the dataset is missing or damaged ({exc})") from None
         names = metadata.schema.names
@@ -67,7 +69,7 @@ def footer_ranges(paths: list[Path]) -> dict[str, list[float] | None]:
     return {name: spans.get(name) for name in (*WRENCH, *POSE)}
 
 
-def describe_dataset(dataset: Dataset, listed: int | None = None) -> dict[str, Any]:
+def describe_dataset(dataset: Dataset | RemoteDataset, listed: int | None = None) -> dict[str, Any]:
     """Return a JSON-ready description of a dataset, from its index (no samples read).
 
     The sums, counts and channel ranges are computed over every trial on the index's columns;
@@ -96,7 +98,7 @@ def describe_dataset(dataset: Dataset, listed: int | None = None) -> dict[str, A
     }
 
 
-def _warned(dataset: Dataset, table: pa.Table) -> int:
+def _warned(dataset: Dataset | RemoteDataset, table: pa.Table) -> int:
     """Return how many trials carry a WARNING note: from the index, or the metadata of an older index."""
     if "warnings" in table.column_names and not table.column("warnings").null_count:
         return int(np.count_nonzero(to_numpy(table.column("warnings")) > 0))  # pc.greater(…, 0) loads pandas
@@ -111,7 +113,7 @@ def _counts(column: pa.ChunkedArray) -> tuple[list[Any], list[int]]:
     return counted.field("values").to_pylist(), counted.field("counts").to_pylist()
 
 
-def _listed(dataset: Dataset, row: dict[str, Any]) -> dict[str, Any]:
+def _listed(dataset: Dataset | RemoteDataset, row: dict[str, Any]) -> dict[str, Any]:
     try:
         meta = json.loads(row["meta"])
     except (TypeError, ValueError):
@@ -133,7 +135,7 @@ def _listed(dataset: Dataset, row: dict[str, Any]) -> dict[str, Any]:
     }
 
 
-def _index_ranges(dataset: Dataset, table: pa.Table) -> dict[str, list[float] | None]:
+def _index_ranges(dataset: Dataset | RemoteDataset, table: pa.Table) -> dict[str, list[float] | None]:
     """Return every channel's min and max over the trials: the index's columns, footers for old rows."""
     names = [f"{c}_{end}" for c in (*WRENCH, *POSE) for end in ("min", "max")]
     if not set(names) <= set(table.column_names):
@@ -159,6 +161,13 @@ def _index_ranges(dataset: Dataset, table: pa.Table) -> dict[str, list[float] | 
 
 def describe(path: Path | str, spec: ReadSpec | None = None, listed: int | None = None) -> dict[str, Any]:
     """Describe a dataset folder (from its index; `listed` trials in its list), or any input ftlog reads."""
+    if is_url(path) and RemoteDataset.is_dataset(str(path)):
+        remote = describe_dataset(RemoteDataset(str(path)), listed)
+        remote["repaired"] = []
+        return remote
+    if is_url(path):
+        trials = read_all([path], spec)
+        return _described(str(path), "inputs", trials, spec)
     path = Path(path)
     if Dataset.is_interrupted(path):  # a convert killed before its first commit: repaired, then shown
         Dataset.create(path).update_index([])
@@ -169,9 +178,13 @@ def describe(path: Path | str, spec: ReadSpec | None = None, listed: int | None 
         described["repaired"] = repaired
         return described
     trials = read_all([path], spec)
+    return _described(str(path), "file" if path.is_file() else "inputs", trials, spec)
+
+
+def _described(path: str, kind: str, trials: list[Trial], spec: ReadSpec | None) -> dict[str, Any]:
     return {
-        "kind": "file" if path.is_file() else "inputs",
-        "path": str(path),
+        "kind": kind,
+        "path": path,
         "format": trials[0].meta.source.format if trials else (spec.format if spec else None),
         "trials": len(trials),
         "samples": sum(len(t) for t in trials),

@@ -8,8 +8,9 @@ is paired with it, and clashing file stems get their folders in the trial id.
 
 from __future__ import annotations
 
+import tempfile
 from collections import Counter
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -21,6 +22,7 @@ from ftlog.errors import BugError, FormatError, FtlogError, OptionsError
 from ftlog.options import ReadSpec
 from ftlog.plausible import checked
 from ftlog.pose import relative_to_hole
+from ftlog.remote import RemoteDataset, download, filesystem, is_url, list_inputs, read_trial_bytes
 from ftlog.schema import Trial
 
 # Files beside recordings that are no recordings: sidecars, docs, scripts; passed over quietly.
@@ -122,12 +124,13 @@ def pair_pose_files(inputs: Sequence[Path]) -> tuple[list[Path], dict[Path, Path
     return [p for p in inputs if p not in used], pairs
 
 
-def trial_ids(inputs: Sequence[Path]) -> list[str]:
-    """Return the id base of each input: its stem, qualified by its folders where stems clash."""
-    stems = [p.stem if p.is_file() else p.name for p in inputs]
+def trial_ids(inputs: Sequence[Path], is_file: Callable[[Path], bool] = Path.is_file) -> list[str]:
+    """Return the id base of each input: its stem (a folder's name), qualified by folders where they clash."""
+    stems = [p.stem if is_file(p) else p.name for p in inputs]
+    counts = Counter(stems)
     ids = list(stems)
     for i, stem in enumerate(stems):
-        if stems.count(stem) > 1:
+        if counts[stem] > 1:
             parts = inputs[i].resolve().parts
             ids[i] = "-".join([*parts[-3:-1], stem])
     return ids
@@ -188,6 +191,7 @@ class Input:
     # Found in a folder with an ending prose and tables share (.txt, .dat): when it turns out to be no
     # recording, it is passed over and counted; a file named on the command line fails the run.
     optional: bool = False
+    url: str | None = None  # on object storage: read from there (`path` is its key, for ids)
 
 
 def find_inputs(paths: Iterable[Path | str], spec: ReadSpec | None = None) -> tuple[list[Input], list[str]]:
@@ -211,6 +215,10 @@ def find_inputs(paths: Iterable[Path | str], spec: ReadSpec | None = None) -> tu
         plain.clear()
 
     for raw in paths:
+        if is_url(raw):
+            flush()
+            found.extend(_remote_inputs(str(raw), given))
+            continue
         path = Path(raw)
         if Dataset.is_dataset(path):
             flush()
@@ -227,6 +235,22 @@ def find_inputs(paths: Iterable[Path | str], spec: ReadSpec | None = None) -> tu
     return found, skipped
 
 
+def _remote_inputs(url: str, options: dict[str, Any]) -> list[Input]:
+    """Return the inputs at a URL: a dataset's trials, or the recordings under it."""
+    if RemoteDataset.is_dataset(url):
+        dataset = RemoteDataset(url)
+        files = dataset.index(columns=("file",)).column("file").to_pylist()
+        return [Input(Path(str(f)), in_dataset=True, url=f"{dataset.url}/{f}") for f in files]
+    urls = list_inputs(url)
+    if not urls:
+        raise OptionsError(f"{url}: no recordings ftlog reads there")
+    paths = [Path(u.split("://", 1)[1]) for u in urls]
+    bases = trial_ids(paths, is_file=registry.claims)  # a key a converter claims is a file; else a bag folder
+    return [
+        Input(p, id_base=base, options=options, url=u) for p, base, u in zip(paths, bases, urls, strict=True)
+    ]
+
+
 def read_input(source: Input, spec: ReadSpec | None = None) -> list[Trial]:
     """Read the trials of one source (a dataset's trial as it is stored)."""
     return list(stream_input(source, spec))
@@ -234,12 +258,29 @@ def read_input(source: Input, spec: ReadSpec | None = None) -> list[Trial]:
 
 def stream_input(source: Input, spec: ReadSpec | None = None) -> Iterator[Trial]:
     """Yield the trials of one source one at a time (a long recording's trials are never all held)."""
+    if source.url is not None:
+        yield from _stream_remote(source, spec)
+        return
     if source.in_dataset:
         yield read_trial(source.path)
         return
     spec = spec or ReadSpec()
     yield from stream_trials(source.path, format=spec.format, options=source.options, meta=spec.meta,
                              id_base=source.id_base)  # fmt: skip
+
+
+def _stream_remote(source: Input, spec: ReadSpec | None) -> Iterator[Trial]:
+    """Read an input on object storage: a dataset's trial in place, a recording through a local copy."""
+    assert source.url is not None
+    if source.in_dataset:
+        fs, key = filesystem(source.url)
+        yield read_trial_bytes(fs.cat_file(key), source.url)
+        return
+    with tempfile.TemporaryDirectory(prefix="ftlog-input-") as scratch:
+        local = download(source.url, Path(scratch))
+        for trial in stream_input(replace(source, path=local, url=None), spec):
+            meta = trial.meta
+            yield trial.with_meta(meta.replaced(source=replace(meta.source, file=source.url)))
 
 
 def iter_trials(paths: Iterable[Path | str], spec: ReadSpec | None = None) -> Iterator[Trial]:

@@ -12,6 +12,7 @@ import pytest
 from ftlog.cli import main
 from ftlog.synthetic import make_trial
 
+from .s3server import s3  # noqa: F401 - the SeaweedFS fixture of the object storage tests
 from .webviewer import browser  # noqa: F401 - the headless Chromium fixture of the browser tests
 
 ROOT = Path(__file__).resolve().parents[1]

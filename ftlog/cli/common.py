@@ -66,6 +66,45 @@ def reader_options(command: F) -> F:
     return command
 
 
+class Location(click.ParamType):  # type: ignore[type-arg]
+    """A local path (checked as click.Path checks it), or an object store's URL (s3://…) kept as text."""
+
+    name = "path"
+
+    def __init__(self, **path: Any) -> None:  # noqa: ANN401 - click.Path's keywords
+        self.path = click.Path(path_type=Path, **path)
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Any:  # noqa: ANN401
+        """Return a URL as it is, a path as click.Path returns it."""
+        from ftlog.remote import is_url  # noqa: PLC0415
+
+        if isinstance(value, str) and is_url(value):
+            return value
+        return self.path.convert(value, param, ctx)
+
+
+def _set_storage(_ctx: click.Context, _param: click.Parameter, values: tuple[str, ...]) -> None:
+    from ftlog.remote import set_storage_options  # noqa: PLC0415
+
+    options = {}
+    for value in values:
+        key, sep, text = value.partition("=")
+        if not sep or not key.strip():
+            raise click.BadParameter(f"{value!r}: give KEY=VALUE (e.g. endpoint_url=http://127.0.0.1:8333)")
+        options[key.strip()] = text.strip()
+    set_storage_options(options)
+
+
+def storage_options(command: F) -> F:
+    """Add --storage-option KEY=VALUE: options of the object store behind s3://… paths."""
+    return click.option(
+        "--storage-option", "storage", multiple=True, metavar="KEY=VALUE", expose_value=False,
+        callback=_set_storage, is_eager=True,
+        help="An option of the object store for s3://… paths (endpoint_url=…, key=…, secret=…); repeatable. "
+        "By default AWS_ACCESS_KEY_ID, AWS_SECRET_ACCESS_KEY, AWS_ENDPOINT_URL and AWS_REGION are used.",
+    )(command)  # fmt: skip
+
+
 def engine_options(command: F) -> F:
     """Add --scheduler and --cluster: run the command's tasks on a Dask cluster, not this machine's pool."""
     command = click.option(
@@ -115,6 +154,7 @@ def rate_of(done: float, seconds: float, unit: str) -> str:
 
 
 __all__ = [
+    "Location",
     "console",
     "engine_options",
     "err",
@@ -125,4 +165,5 @@ __all__ = [
     "safe_text",
     "say",
     "state",
+    "storage_options",
 ]

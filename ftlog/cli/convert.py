@@ -13,6 +13,7 @@ import click
 from rich.markup import escape
 
 from ftlog.cli.common import (
+    Location,
     console,
     engine_options,
     err,
@@ -23,6 +24,7 @@ from ftlog.cli.common import (
     safe_text,
     say,
     state,
+    storage_options,
 )
 
 if TYPE_CHECKING:
@@ -38,12 +40,12 @@ NOTEWORTHY = ("chosen", "guessed", "assumed", "from ", "sorted", "moved", "pause
 
 
 @click.command("convert")
-@click.argument("inputs", nargs=-1, required=True, type=click.Path(exists=True, path_type=Path))
+@click.argument("inputs", nargs=-1, required=True, type=Location(exists=True))
 @click.option(
     "-o",
     "--out",
     required=True,
-    type=click.Path(path_type=Path),
+    type=Location(),
     help="The dataset folder to write (created; an existing dataset is updated), or X.rrd for Rerun.",
 )
 @click.option(
@@ -54,6 +56,7 @@ NOTEWORTHY = ("chosen", "guessed", "assumed", "from ", "sorted", "moved", "pause
 @click.option("--rrd", "rrd_dir", type=click.Path(file_okay=False, path_type=Path),
               help="Also write each trial converted as a Rerun recording DIR/ID.rrd.")  # fmt: skip
 @engine_options
+@storage_options
 @reader_options
 def convert_command(
     inputs: tuple[Path, ...],
@@ -92,7 +95,9 @@ class Work:
 def _convert_command(
     inputs: tuple[Path, ...], out: Path, spec: ReadSpec, work: Work, *, verbose: bool, rrd_dir: Path | None
 ) -> int:
-    if out.suffix == ".rrd":  # the same conversion, into a dataset of its own that becomes the .rrd
+    if (
+        isinstance(out, Path) and out.suffix == ".rrd"
+    ):  # the same conversion, into a dataset of its own that becomes the .rrd
         from ftlog.atomic import writable_file  # noqa: PLC0415
 
         writable_file(out)
@@ -104,7 +109,7 @@ def _convert_command(
             if report.rows():
                 from ftlog.recording import merge_rrds  # noqa: PLC0415 - rerun loads only when needed
 
-                merge_rrds([report.out / str(row["file"]) for row in report.rows()], out)
+                merge_rrds([Path(report.out) / str(row["file"]) for row in report.rows()], out)
                 console.print(
                     f"{len(report.rows())} trials written to {out}, one recording each", markup=False
                 )
@@ -114,8 +119,9 @@ def _convert_command(
     if rrd_dir is not None:
         from ftlog.dataset import Dataset  # noqa: PLC0415
         from ftlog.recording import save_rrd_dir  # noqa: PLC0415 - rerun loads only when needed
+        from ftlog.remote import RemoteDataset, is_url  # noqa: PLC0415
 
-        dataset = Dataset(report.out)
+        dataset = RemoteDataset(str(report.out)) if is_url(report.out) else Dataset(report.out)
         save_rrd_dir(dataset.read_rows(report.rows()), rrd_dir)
         console.print(f"{len(report.rows())} Rerun recordings written to {rrd_dir}", markup=False)
     return 0 if report.ok else 1
@@ -217,11 +223,12 @@ def _print_report(report: ConvertReport, *, verbose: bool, target: Path | None =
 
 
 @click.command("info")
-@click.argument("path", type=click.Path(exists=True, path_type=Path))
+@click.argument("path", type=Location(exists=True))
 @click.option("--json", "as_json", is_flag=True, help="Print JSON for machines.")
 @click.option(
     "-v", "--verbose", is_flag=True, help="Print every note of every trial (else: choices and warnings)."
 )
+@storage_options
 @reader_options
 def info_command(path: Path, as_json: bool, verbose: bool, **kwargs: Any) -> int:  # noqa: ANN401
     """Print what a dataset folder or an input file holds: trials, rates, ranges, metadata.

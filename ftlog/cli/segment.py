@@ -8,7 +8,17 @@ from typing import TYPE_CHECKING, Any
 
 import click
 
-from ftlog.cli.common import console, engine_options, err, progress_bar, read_spec, reader_options, say
+from ftlog.cli.common import (
+    Location,
+    console,
+    engine_options,
+    err,
+    progress_bar,
+    read_spec,
+    reader_options,
+    say,
+    storage_options,
+)
 from ftlog.errors import OptionsError
 from ftlog.vocab import MIN_CONFIDENCE, SEGMENT_METHODS, STATUSES
 
@@ -19,7 +29,7 @@ TABLE_LIMIT = 40  # rows printed before the table is cut to the trials with prob
 
 
 @click.command("segment")
-@click.argument("inputs", nargs=-1, required=True, type=click.Path(exists=True, path_type=Path))
+@click.argument("inputs", nargs=-1, required=True, type=Location(exists=True))
 @click.option(
     "--method",
     type=click.Choice(list(SEGMENT_METHODS)),
@@ -89,6 +99,7 @@ TABLE_LIMIT = 40  # rows printed before the table is cut to the trials with prob
 )
 @click.option("-v", "--verbose", is_flag=True, help="Print every trial, not only those with problems.")
 @engine_options
+@storage_options
 @reader_options
 def segment_command(
     inputs: tuple[Path, ...],

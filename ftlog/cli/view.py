@@ -8,13 +8,13 @@ from typing import Any
 
 import click
 
-from ftlog.cli.common import console, err, read_spec, reader_options
+from ftlog.cli.common import Location, console, err, read_spec, reader_options, storage_options
 from ftlog.errors import OptionsError
 from ftlog.vocab import LOCAL_VIEWER, VIEW_BLUEPRINTS
 
 
 @click.command("view")
-@click.argument("paths", nargs=-1, required=True, type=click.Path(exists=True, path_type=Path))
+@click.argument("paths", nargs=-1, required=True, type=Location(exists=True))
 @click.option("--save", type=click.Path(dir_okay=False, path_type=Path),
               help="Write the recording to this .rrd (one trial) instead of viewing it.")  # fmt: skip
 @click.option("--save-blueprint", type=click.Path(dir_okay=False, path_type=Path),
@@ -30,6 +30,7 @@ from ftlog.vocab import LOCAL_VIEWER, VIEW_BLUEPRINTS
               help="The layout: trial (the default; one recording per trial), overview (one recording "
               "comparing them all), sim (recorded against simulated F/T, as replay writes). Given with "
               ".rrd files, it replaces their own layout.")  # fmt: skip
+@storage_options
 @reader_options
 def view_command(
     paths: tuple[Path, ...],
@@ -63,8 +64,8 @@ def view_command(
         web_command,
     )
 
-    recordings = [p for p in paths if p.suffix == ".rrd"]
-    others = [p for p in paths if p.suffix != ".rrd"]
+    recordings = [p for p in paths if isinstance(p, Path) and p.suffix == ".rrd"]
+    others = [p for p in paths if p not in recordings]  # datasets and inputs, local or at a URL
     trials = read_all(others, read_spec(kwargs)) if others else []
     layout = blueprint or "trial"
     if save_blueprint is not None:

@@ -1,0 +1,253 @@
+"""Datasets and inputs on object storage (s3://… or any fsspec URL): read in place, written without renames.
+
+A dataset at a URL is the trial files (the same names and bytes as in a local folder) and an
+index kept as fragments under `_index/`: each commit puts one new fragment (an object put is
+atomic, and no name is ever reused), and a reader merges them in name order, a later row of a
+trial replacing an earlier one. Nothing is renamed, so two writers, or a task run twice after a
+worker died, can never lose a row; `compact` merges the fragments into one.
+"""
+
+from __future__ import annotations
+
+import io
+import re
+import tempfile
+import time
+import uuid
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from ftlog.arrow import table_from_rows
+from ftlog.dataset import INDEX, INDEX_SCHEMA, SUFFIX, read_trial
+from ftlog.errors import DatasetError, OptionsError
+from ftlog.schema import Trial
+
+URL = re.compile(r"^[a-zA-Z][a-zA-Z0-9+.-]*://")
+FRAGMENTS = "_index"  # the index's fragments, under the dataset's root
+STAGE = "_stage"  # where tasks put their trial files before the command moves them into place
+INSTALL = "pip install 'ftlog[cluster]' (s3fs)"
+_options: dict[str, str] = {}  # --storage-option KEY=VALUE, for every filesystem opened
+
+
+def is_url(path: object) -> bool:
+    """Return True for a URL with a scheme (s3://bucket/key), False for a local path."""
+    return isinstance(path, str) and bool(URL.match(path)) and not path.startswith("file://")
+
+
+def set_storage_options(options: Mapping[str, str]) -> None:
+    """Pass these options (endpoint_url=…, key=…) to every filesystem opened from now on."""
+    _options.clear()
+    _options.update(options)
+
+
+def filesystem(url: str) -> tuple[Any, str]:
+    """Return (fsspec filesystem, path within it) of a URL; credentials come from the usual environment."""
+    try:
+        import fsspec  # type: ignore[import-untyped]  # noqa: PLC0415 - loads only for a URL
+    except ImportError:
+        raise OptionsError(f"{url}: reading URLs needs fsspec: {INSTALL}") from None
+    options: dict[str, Any] = dict(_options)
+    if url.startswith("s3://"):
+        client = {k: options.pop(k) for k in ("endpoint_url", "region_name") if k in options}
+        if client:
+            options["client_kwargs"] = {**options.get("client_kwargs", {}), **client}
+    try:
+        fs, path = fsspec.core.url_to_fs(url, **options)
+    except (ImportError, ValueError) as exc:
+        raise OptionsError(f"{url}: {exc} ({INSTALL})") from None
+    return fs, str(path).rstrip("/")
+
+
+def _storage_error(url: str, exc: Exception) -> DatasetError:
+    return DatasetError(
+        f"{url}: the object store refused ({type(exc).__name__}: {exc}); check the URL and credentials"
+    )
+
+
+class RemoteDataset:
+    """A dataset at a URL: the index merged from its fragments, trial files read in place."""
+
+    def __init__(self, url: str) -> None:
+        self.url = url.rstrip("/")
+        self.fs, self.path = filesystem(self.url)
+        self.root = self.url  # what messages and descriptions name
+
+    def __repr__(self) -> str:
+        return f"RemoteDataset({self.url!r})"
+
+    @classmethod
+    def is_dataset(cls, url: str) -> bool:
+        """Return True when the URL holds a dataset (index fragments, or a copied index.parquet)."""
+        fs, path = filesystem(url)
+        try:
+            return bool(fs.exists(f"{path}/{FRAGMENTS}") or fs.exists(f"{path}/{INDEX}"))
+        except (OSError, PermissionError) as exc:
+            raise _storage_error(url, exc) from None
+
+    def _fragments(self) -> list[str]:
+        try:
+            names = self.fs.ls(f"{self.path}/{FRAGMENTS}", detail=False) if self.fs.exists(
+                f"{self.path}/{FRAGMENTS}"
+            ) else []  # fmt: skip
+        except (OSError, PermissionError) as exc:
+            raise _storage_error(self.url, exc) from None
+        found = sorted(str(n) for n in names if str(n).endswith(SUFFIX))
+        legacy = f"{self.path}/{INDEX}"  # a local dataset copied up as it is
+        return ([legacy] if self.fs.exists(legacy) else []) + found
+
+    def _read(self, key: str, columns: Sequence[str] | None = None) -> pa.Table:
+        try:
+            with self.fs.open(key, "rb") as stream:
+                table = pq.read_table(stream, columns=columns)
+        except FileNotFoundError:
+            raise DatasetError(f"{self.url}: {key} is gone (compacted while read?); read again") from None
+        except (pa.ArrowException, OSError) as exc:
+            raise DatasetError(f"{self.url}: {key} is not a readable index fragment ({exc})") from None
+        return table
+
+    def index(self, columns: Sequence[str] | None = None, rows: int | None = None) -> pa.Table:
+        """Return the index: every fragment, in order, the last row of each trial kept, sorted by id."""
+        wanted = None if columns is None else [c for c in INDEX_SCHEMA.names if c in {"id", "file", *columns}]
+        tables = []
+        for key in self._fragments():
+            table = self._read(key)
+            missing = [c for c in INDEX_SCHEMA.names if c not in table.column_names]
+            for name in missing:  # a fragment of an older ftlog
+                table = table.append_column(name, pa.nulls(table.num_rows, INDEX_SCHEMA.field(name).type))
+            tables.append(table.select(INDEX_SCHEMA.names).cast(INDEX_SCHEMA))
+        if not tables:
+            merged = table_from_rows([], INDEX_SCHEMA)
+        else:
+            merged = pa.concat_tables(tables)
+            ids = merged.column("id").to_pylist()
+            last = {trial_id: i for i, trial_id in enumerate(ids)}  # a later fragment's row wins
+            order = sorted(last, key=str)
+            merged = merged.take(pa.array([last[i] for i in order], pa.int64()))
+        if rows is not None:
+            merged = merged.slice(0, rows)
+        return merged.select(wanted) if wanted is not None else merged
+
+    def ids(self) -> list[str]:
+        """Return the trial ids in index order."""
+        return [str(v) for v in self.index(columns=("id",)).column("id").to_pylist()]
+
+    def __len__(self) -> int:
+        return len(self.ids())
+
+    def file_path(self, file: str) -> str:
+        """Return the key of a trial file the index names, refusing one outside the dataset."""
+        if Path(file).name != file or file in {"", ".", "..", INDEX} or not file.endswith(SUFFIX):
+            raise DatasetError(f"{self.url}: the index names {file!r}, not a trial file inside the dataset")
+        return f"{self.path}/{file}"
+
+    def read_rows(self, rows: Iterable[dict[str, Any]]) -> Iterator[Trial]:
+        """Yield the trials some index rows name, each read from its object."""
+        for row in rows:
+            yield self._trial(str(row["id"]), str(row["file"]))
+
+    def __iter__(self) -> Iterator[Trial]:
+        return self.read_rows(self.index(columns=("id", "file")).to_pylist())
+
+    def _trial(self, trial_id: str, file: str) -> Trial:
+        key = self.file_path(file)
+        try:
+            data = self.fs.cat_file(key)
+        except FileNotFoundError:
+            raise DatasetError(f"{self.url}: the index lists {file!r}, which is not there") from None
+        trial = read_trial_bytes(data, f"{self.url}/{file}")
+        if trial.meta.id != trial_id:
+            raise DatasetError(
+                f"{self.url}: the index says {file!r} holds trial {trial_id!r}, not {trial.meta.id!r}"
+            )
+        return trial
+
+    def update_index(self, rows: Sequence[dict[str, Any]]) -> None:
+        """Commit rows: put them as one new index fragment (a name no one else will use)."""
+        if not rows:
+            return
+        self._put_fragment(
+            table_from_rows(list(rows), INDEX_SCHEMA), f"{time.time_ns():020d}-{uuid.uuid4().hex}"
+        )
+
+    def _put_fragment(self, table: pa.Table, name: str) -> None:
+        sink = io.BytesIO()
+        pq.write_table(table, sink, compression="zstd")
+        try:
+            self.fs.pipe_file(f"{self.path}/{FRAGMENTS}/{name}{SUFFIX}", sink.getvalue())
+        except (OSError, PermissionError) as exc:
+            raise _storage_error(self.url, exc) from None
+
+    def compact(self) -> int:
+        """Merge the index's fragments into one and delete those merged; return how many were merged.
+
+        The merged fragment sorts right after the newest one it holds, so a fragment another
+        writer puts meanwhile still sorts after it and wins, and is not deleted.
+        """
+        keys = self._fragments()
+        if len(keys) < 2:  # one fragment is compact already
+            return len(keys)
+        merged = self.index()
+        newest = Path(keys[-1]).name.removesuffix(SUFFIX)
+        self._put_fragment(merged, f"{newest}~{uuid.uuid4().hex[:8]}")
+        self.fs.rm(keys)
+        return len(keys)
+
+    def put_file(self, local: Path, key: str) -> None:
+        """Upload a local file to a key of this dataset's store (one put: whole or not at all)."""
+        try:
+            self.fs.put_file(str(local), key)
+        except (OSError, PermissionError) as exc:
+            raise _storage_error(self.url, exc) from None
+
+
+def read_trial_bytes(data: bytes, name: str) -> Trial:
+    """Read one trial from the bytes of its Parquet file (`name` for messages)."""
+    with tempfile.TemporaryDirectory(prefix="ftlog-remote-") as scratch:
+        local = Path(scratch) / Path(name).name
+        local.write_bytes(data)
+        try:
+            return read_trial(local)
+        except DatasetError as exc:
+            raise DatasetError(str(exc).replace(str(local), name)) from None
+
+
+def list_inputs(url: str) -> list[str]:
+    """Return the URLs of the recordings under a URL: files a converter claims, ROS 2 bag folders whole."""
+    from ftlog.converters import registry  # noqa: PLC0415
+
+    fs, path = filesystem(url)
+    scheme = url.split("://", 1)[0]
+    try:
+        if fs.isfile(path):
+            return [url]
+        keys = sorted(str(k) for k in fs.find(path))
+    except (OSError, PermissionError) as exc:
+        raise _storage_error(url, exc) from None
+    bags = sorted({k.rsplit("/", 1)[0] for k in keys if k.endswith("/metadata.yaml")})
+    inside = tuple(f"{b}/" for b in bags)
+    files = [k for k in keys if not k.startswith(inside) and registry.claims(Path(k))]
+    return [f"{scheme}://{k}" for k in sorted([*bags, *files])]
+
+
+def download(url: str, folder: Path) -> Path:
+    """Copy the object (or the folder of objects) at a URL into `folder`; return the local path."""
+    fs, path = filesystem(url)
+    local = folder / Path(path).name
+    try:
+        if fs.isdir(path):
+            fs.get(f"{path}/", str(local), recursive=True)
+        else:
+            fs.get_file(path, str(local))
+    except FileNotFoundError:
+        raise DatasetError(f"{url}: no such object") from None
+    except (OSError, PermissionError) as exc:
+        raise _storage_error(url, exc) from None
+    return local
+
+
+__all__ = ["RemoteDataset", "download", "filesystem", "is_url", "list_inputs", "read_trial_bytes"]
+__all__ += ["set_storage_options"]

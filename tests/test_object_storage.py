@@ -1,0 +1,131 @@
+"""Recordings and datasets on a real S3 server (SeaweedFS): the same bytes as a local folder, no rename."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import uuid
+from pathlib import Path
+
+import pyarrow.parquet as pq
+import pytest
+
+import ftlog
+from ftlog.dataset import INDEX
+from ftlog.remote import FRAGMENTS, RemoteDataset
+
+s3fs = pytest.importorskip("s3fs")
+pytestmark = pytest.mark.slow  # a SeaweedFS server and whole processes: make test and .ci/run
+
+HEADER = "t,Fx,Fy,Fz,Mx,My,Mz\n"
+BIN = Path(sys.executable).parent
+
+
+def _lab(folder: Path, n: int, first: int = 0) -> Path:
+    folder.mkdir(parents=True)
+    for k in range(first, first + n):
+        lines = (f"{i / 100},{0.01 * k},0,{-30.0 if i > 80 + k else -0.1},0,0,0\n" for i in range(300))
+        (folder / f"push-{k:03d}.csv").write_text(HEADER + "".join(lines))
+    return folder
+
+
+def _ftlog(*args: str | Path) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([str(BIN / "ftlog"), *map(str, args)], capture_output=True, text=True, timeout=300,
+                          check=False, env=os.environ.copy())  # fmt: skip
+
+
+def _bucket() -> str:
+    return f"s3://ftlog/{uuid.uuid4().hex[:10]}"
+
+
+def _keys(url: str) -> list[str]:
+    fs = s3fs.S3FileSystem(skip_instance_cache=True)
+    root = url.removeprefix("s3://")
+    return sorted(str(k).removeprefix(root + "/") for k in fs.find(root))
+
+
+@pytest.mark.usefixtures("s3")
+def test_a_dataset_on_s3_holds_the_local_folders_bytes_and_rows(tmp_path: Path) -> None:
+    lab = _lab(tmp_path / "lab", 6)
+    url = _bucket()
+    local = _ftlog("convert", lab, "-o", tmp_path / "local", "-q")
+    remote = _ftlog("convert", lab, "-o", url, "-q")
+    assert remote.returncode == local.returncode == 0, remote.stderr
+    assert f"written to {url}" in remote.stdout
+    fs = s3fs.S3FileSystem(skip_instance_cache=True)
+    files = sorted(p for p in (tmp_path / "local").iterdir() if p.name != INDEX)
+    assert len(files) == 6
+    for path in files:  # byte for byte
+        assert fs.cat_file(f"{url.removeprefix('s3://')}/{path.name}") == path.read_bytes()
+    assert RemoteDataset(url).index().to_pylist() == pq.read_table(tmp_path / "local" / INDEX).to_pylist()
+    keys = _keys(url)  # the trial files and index fragments, nothing staged left over
+    assert [k for k in keys if not k.startswith(f"{FRAGMENTS}/")] == [p.name for p in files]
+    shown = _ftlog("info", url)
+    assert shown.returncode == 0, shown.stderr
+    assert f"dataset {url}: 6 trials" in shown.stdout
+    loaded = ftlog.load(url)
+    assert [t.meta.id for t in loaded] == [t.meta.id for t in ftlog.load(tmp_path / "local")]
+
+
+@pytest.mark.usefixtures("s3")
+def test_recordings_on_s3_convert_on_a_cluster_into_s3(tmp_path: Path) -> None:
+    lab = _lab(tmp_path / "lab", 5)
+    inputs = _bucket()
+    fs = s3fs.S3FileSystem(skip_instance_cache=True)
+    fs.put(f"{lab}/", inputs.removeprefix("s3://") + "/", recursive=True)
+    out = _bucket()
+    done = _ftlog("convert", inputs, "-o", out, "-q", "--cluster", "local:2")
+    assert done.returncode == 0, done.stderr
+    trials = ftlog.load(out)
+    assert len(trials) == 5
+    assert {t.meta.source.file for t in trials} == {f"{inputs}/push-{k:03d}.csv" for k in range(5)}
+    here = {t.meta.id: t for t in ftlog.load(lab)}
+    for trial in trials:  # the samples are the local file's
+        assert (trial["Fz"] == here[trial.meta.id]["Fz"]).all()
+
+
+@pytest.mark.usefixtures("s3")
+def test_two_writers_at_once_lose_nothing_and_compacting_keeps_every_row(
+    tmp_path: Path, s3: dict[str, str]
+) -> None:
+    url = _bucket()
+    first, second = _lab(tmp_path / "a", 20), _lab(tmp_path / "b", 20, first=20)
+    commands = [[str(BIN / "ftlog"), "convert", str(lab), "-o", url, "-q"] for lab in (first, second)]
+    runs = [subprocess.Popen(c, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE) for c in commands]
+    for run in runs:
+        _, err = run.communicate(timeout=300)
+        assert run.returncode == 0, err
+    dataset = RemoteDataset(url)
+    ids = dataset.ids()
+    assert ids == [f"push-{k:03d}" for k in range(40)]  # every trial, once
+    rows = dataset.index().to_pylist()
+    merged = dataset.compact()
+    assert merged >= 2  # at least one fragment from each writer
+    assert [k for k in _keys(url) if k.startswith(f"{FRAGMENTS}/")].__len__() == 1
+    assert dataset.index().to_pylist() == rows
+    again = _ftlog("convert", first, "-o", url, "-q")  # the same inputs again: replaced, not doubled
+    assert again.returncode == 0, again.stderr
+    assert RemoteDataset(url).ids() == ids
+    assert len([k for k in _keys(url) if not k.startswith(f"{FRAGMENTS}/")]) == 40  # no stray object
+
+
+@pytest.mark.usefixtures("s3")
+def test_object_store_errors_are_one_line(tmp_path: Path) -> None:
+    lab = _lab(tmp_path / "lab", 1)
+    url = _bucket()
+    assert _ftlog("convert", lab, "-o", url, "-q").returncode == 0
+    env = {**os.environ, "AWS_SECRET_ACCESS_KEY": "wrong"}
+    refused = subprocess.run([str(BIN / "ftlog"), "info", url], capture_output=True, text=True, env=env,
+                             timeout=120, check=False)  # fmt: skip
+    assert refused.returncode != 0
+    (line,) = refused.stderr.strip().splitlines()
+    assert "the object store refused" in line
+    nothing = _ftlog("info", f"{url}-nothing")
+    assert nothing.returncode == 2
+    assert nothing.stderr.strip().splitlines() == [
+        f"ftlog: error: {url}-nothing: no recordings ftlog reads there"
+    ]
+    bad = _ftlog("info", url, "--storage-option", "novalue")
+    assert bad.returncode == 2
+    assert "KEY=VALUE" in bad.stderr
