@@ -129,3 +129,16 @@ def test_object_store_errors_are_one_line(tmp_path: Path) -> None:
     bad = _ftlog("info", url, "--storage-option", "novalue")
     assert bad.returncode == 2
     assert "KEY=VALUE" in bad.stderr
+
+
+@pytest.mark.usefixtures("s3")
+def test_view_saves_a_dataset_at_a_url_as_a_recording(tmp_path: Path) -> None:
+    lab = _lab(tmp_path / "lab", 2)
+    url = _bucket()
+    assert _ftlog("convert", lab, "-o", url, "-q").returncode == 0
+    saved = _ftlog("view", url, "--save", tmp_path / "both.rrd")
+    assert saved.returncode == 0, saved.stderr
+    from rerun.chunk import RrdReader
+
+    ids = sorted(r.recording_id for r in RrdReader(tmp_path / "both.rrd").recordings())
+    assert ids == ["push-000", "push-001"]  # each trial read from the store, a recording
