@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 import uuid
@@ -142,3 +143,32 @@ def test_view_saves_a_dataset_at_a_url_as_a_recording(tmp_path: Path) -> None:
 
     ids = sorted(r.recording_id for r in RrdReader(tmp_path / "both.rrd").recordings())
     assert ids == ["push-000", "push-001"]  # each trial read from the store, a recording
+
+
+@pytest.mark.usefixtures("s3")
+def test_a_worker_killed_while_writing_to_s3_leaves_a_whole_dataset(tmp_path: Path) -> None:
+    distributed = pytest.importorskip("distributed")
+    lab = _lab(tmp_path / "lab", 40)
+    url = _bucket()
+    with (
+        distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                 dashboard_address=None) as cluster,
+        distributed.Client(cluster) as client,
+    ):  # fmt: skip
+        pids = list(client.run(os.getpid).values())
+        killed: list[int] = []
+
+        def on_result(_: object) -> None:
+            if not killed:  # the first input is back: the others are running or queued
+                os.kill(pids[0], signal.SIGKILL)
+                killed.append(pids[0])
+
+        report = ftlog.convert([lab], url, executor=client, on_result=on_result)
+    assert killed
+    assert report.ok, [r.error for r in report.failed]
+    dataset = RemoteDataset(url)
+    assert dataset.ids() == [f"push-{k:03d}" for k in range(40)]  # none lost, none twice
+    objects = [k for k in _keys(url) if not k.startswith(f"{FRAGMENTS}/")]
+    assert objects == sorted(f"push-{k:03d}.parquet" for k in range(40))  # nothing staged left
+    for trial in dataset:
+        assert len(trial) == 300
