@@ -199,27 +199,50 @@ def _on_dask(
         at = 0
         while at < len(futures):
             distributed.wait(futures[at])
-            end = at + 1
-            while end < len(futures) and end - at < GATHER_AT_MOST and futures[end].done():
-                end += 1
-            batch = futures[at:end]
-            good = [f for f in batch if f.status == "finished"]
-            got = iter(client.gather(good) if good else [])
-            for run, future in zip(runs[at:end], batch, strict=True):
-                results = next(got) if future.status == "finished" else None
-                why = None if results is not None else lost(_exception_of(future))
-                for k, i in enumerate(run):
-                    result = results[k] if results is not None else None
-                    if isinstance(result, _Raised):
-                        yield on_lost(work[i], result.error)
-                    elif why is not None:
+            statuses = [f.status for f in futures[at : at + GATHER_AT_MOST]]  # one look: they change
+            run = 0
+            while run < len(statuses) and statuses[run] in TERMINAL:
+                run += 1
+            if run == 0:  # its worker died after it finished: the scheduler runs it again
+                continue
+            batch, kinds = futures[at : at + run], statuses[:run]
+            results = _gathered(client, [f for f, k in zip(batch, kinds, strict=True) if k == "finished"])
+            for packed, future, kind in zip(runs[at : at + run], batch, kinds, strict=True):
+                got = next(results) if kind == "finished" else None
+                why = lost(got) if isinstance(got, BaseException) else None
+                if kind != "finished":
+                    why = lost(_exception_of(future))
+                for k, i in enumerate(packed):
+                    item = got[k] if why is None and got is not None else None
+                    if why is not None:
                         yield on_lost(work[i], why)
+                    elif isinstance(item, _Raised):
+                        yield on_lost(work[i], item.error)
                     else:
-                        yield result
-            futures[at:end] = [None] * (end - at)  # results let go on the workers
-            at = end
+                        yield item
+            futures[at : at + run] = [None] * run  # results let go on the workers
+            at += run
     finally:
         client.cancel([f for f in futures if f is not None])
+
+
+TERMINAL = ("finished", "error", "cancelled")  # a Dask future's states that do not change again
+
+
+def _gathered(client: Any, futures: list[Any]) -> Iterator[Any]:  # noqa: ANN401 - a distributed.Client
+    """Yield the results of finished futures: one round trip, or one each (an exception for one lost)."""
+    if not futures:
+        return iter(())
+    try:
+        return iter(client.gather(futures))
+    except Exception:  # noqa: BLE001 - a result lost with its worker: each future on its own, waited for
+        out: list[Any] = []
+        for future in futures:
+            try:
+                out.append(future.result())
+            except Exception as exc:  # noqa: BLE001 - that pack's error
+                out.append(exc)
+        return iter(out)
 
 
 def _exception_of(future: Any) -> BaseException:  # noqa: ANN401 - a distributed.Future

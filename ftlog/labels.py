@@ -108,9 +108,14 @@ def label_file(root: str, row: dict[str, Any], theta_l: float | None = None) -> 
     the reason instead, and its file is left as it was.
     """
     from ftlog.dataset import Dataset  # noqa: PLC0415 - pyarrow loads only for a dataset's files
+    from ftlog.remote import RemoteDataset, is_url  # noqa: PLC0415
 
-    dataset = Dataset(root)
     try:
+        if is_url(root):  # the labelled file put over the old one (one put: whole or not at all)
+            remote = RemoteDataset(root)
+            (trial,) = remote.read_rows([row])
+            return remote.write_file(label_trial(trial, theta_l=theta_l))
+        dataset = Dataset(root)
         (trial,) = dataset.read_rows([row])
         return dataset.write_file(label_trial(trial, theta_l=theta_l))
     except FtlogError as exc:

@@ -22,7 +22,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ftlog.arrow import table_from_rows
-from ftlog.dataset import INDEX, INDEX_SCHEMA, SUFFIX, read_trial
+from ftlog.dataset import INDEX, INDEX_SCHEMA, SUFFIX, file_name, index_row, read_trial, write_trial
 from ftlog.errors import DatasetError, OptionsError
 from ftlog.schema import Trial
 
@@ -195,6 +195,14 @@ class RemoteDataset:
         self._put_fragment(merged, f"{newest}~{uuid.uuid4().hex[:8]}")
         self.fs.rm(keys)
         return len(keys)
+
+    def write_file(self, trial: Trial) -> dict[str, Any]:
+        """Write one trial's file (over one of the same name), not touching the index; return its row."""
+        name = file_name(trial.meta.id)
+        with tempfile.TemporaryDirectory(prefix="ftlog-remote-") as scratch:
+            write_trial(trial, Path(scratch) / name)
+            self.put_file(Path(scratch) / name, self.file_path(name))
+        return index_row(trial, name)
 
     def put_file(self, local: Path, key: str) -> None:
         """Upload a local file to a key of this dataset's store (one put: whole or not at all)."""

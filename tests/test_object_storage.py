@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -172,3 +173,21 @@ def test_a_worker_killed_while_writing_to_s3_leaves_a_whole_dataset(tmp_path: Pa
     assert objects == sorted(f"push-{k:03d}.parquet" for k in range(40))  # nothing staged left
     for trial in dataset:
         assert len(trial) == 300
+
+
+@pytest.mark.usefixtures("s3")
+def test_label_and_segment_a_dataset_in_place_on_s3(tmp_path: Path) -> None:
+    url = _bucket()
+    made = _ftlog("simulate", "-o", tmp_path / "sim", "--grid", "--shapes", "4", "--angles", "0",
+                  "--step", "4", "--limit", "4", "--duration", "1.5")  # fmt: skip
+    assert made.returncode == 0, made.stderr
+    assert _ftlog("convert", tmp_path / "sim", "-o", url, "-q").returncode == 0
+    labelled = _ftlog("label", url)
+    assert labelled.returncode == 0, labelled.stderr
+    assert "9 trials labelled" in labelled.stdout
+    trials = ftlog.load(url)  # the files on the store carry the labels, as the index does
+    assert {t.meta.labels["shape"] for t in trials} == {"4"}
+    assert all(json.loads(str(r["labels"]))["t1"] for r in RemoteDataset(url).index().to_pylist())
+    segmented = _ftlog("segment", url, "--out", tmp_path / "phases.csv")
+    assert segmented.returncode == 0, segmented.stderr
+    assert len((tmp_path / "phases.csv").read_text().splitlines()) == 1 + 9

@@ -10,7 +10,15 @@ from typing import TYPE_CHECKING, Any
 
 import click
 
-from ftlog.cli.common import console, engine_options, progress_bar, read_spec, reader_options
+from ftlog.cli.common import (
+    Location,
+    console,
+    engine_options,
+    progress_bar,
+    read_spec,
+    reader_options,
+    storage_options,
+)
 from ftlog.errors import OptionsError
 from ftlog.vocab import DEFAULT_CHANNELS, MODELS, TASKS
 
@@ -76,7 +84,7 @@ def _theta(theta_l: float | None) -> float | None:
 
 
 @click.command("label")
-@click.argument("dataset", type=click.Path(exists=True, file_okay=False, path_type=Path))
+@click.argument("dataset", type=Location(exists=True, file_okay=False))
 @click.option(
     "--theta-l",
     type=float,
@@ -84,6 +92,7 @@ def _theta(theta_l: float | None) -> float | None:
     help="T2's angle limit in degrees (default: from each trial's shape and clearance).",
 )
 @engine_options
+@storage_options
 def label_command(dataset: Path, theta_l: float | None, scheduler: str | None, cluster: str | None) -> int:
     """Label the trials of a dataset in place: T1 and T2 from the pose at contact, and the shape.
 
@@ -93,10 +102,12 @@ def label_command(dataset: Path, theta_l: float | None, scheduler: str | None, c
     from ftlog.cluster import engine, results_in_order  # noqa: PLC0415
     from ftlog.dataset import Dataset  # noqa: PLC0415 - the library loads with the command
     from ftlog.labels import label_file  # noqa: PLC0415
+    from ftlog.remote import RemoteDataset, is_url  # noqa: PLC0415
 
-    if not Dataset.is_dataset(dataset):
+    remote = is_url(dataset)
+    if not (RemoteDataset.is_dataset(str(dataset)) if remote else Dataset.is_dataset(dataset)):
         raise OptionsError(f"{dataset} is not an ftlog dataset (convert the recordings first)")
-    ds = Dataset(dataset)
+    ds: Dataset | RemoteDataset = RemoteDataset(str(dataset)) if remote else Dataset(dataset)
     rows = ds.index().to_pylist()
     task = partial(label_file, str(ds.root), theta_l=_theta(theta_l))
     with engine(scheduler, cluster) as executor:
@@ -127,7 +138,7 @@ def label_command(dataset: Path, theta_l: float | None, scheduler: str | None, c
 
 
 @click.command("train")
-@click.argument("paths", nargs=-1, required=True, type=click.Path(exists=True, path_type=Path))
+@click.argument("paths", nargs=-1, required=True, type=Location(exists=True))
 @click.option(
     "--task", type=click.Choice(list(TASKS)), required=True, help="t1 (move), t2 (rotate) or shape."
 )
@@ -146,6 +157,7 @@ def label_command(dataset: Path, theta_l: float | None, scheduler: str | None, c
     help="The model file to write (.skops).",
 )
 @_feature_options
+@storage_options
 @reader_options
 def train_command(
     paths: tuple[Path, ...],
@@ -177,7 +189,7 @@ def train_command(
 
 @click.command("predict")
 @click.argument("model_file", type=click.Path(exists=True, dir_okay=False, path_type=Path))
-@click.argument("paths", nargs=-1, required=True, type=click.Path(exists=True, path_type=Path))
+@click.argument("paths", nargs=-1, required=True, type=Location(exists=True))
 @click.option(
     "--dataset",
     "dataset_out",
@@ -190,6 +202,7 @@ def train_command(
     type=click.Path(file_okay=False, path_type=Path),
     help="Write each trial as DIR/ID.rrd with its prediction lane.",
 )
+@storage_options
 @reader_options
 def predict_command(
     model_file: Path,
@@ -230,7 +243,7 @@ def experiment_group() -> None:
 
 
 @experiment_group.command("paper")
-@click.argument("paths", nargs=-1, required=True, type=click.Path(exists=True, path_type=Path))
+@click.argument("paths", nargs=-1, required=True, type=Location(exists=True))
 @click.option(
     "-o",
     "--out",
@@ -247,6 +260,7 @@ def experiment_group() -> None:
 )
 @click.option("--folds", type=click.IntRange(min=2), default=5, show_default=True, help="Stratified k-fold.")
 @click.option("--theta-l", type=float, default=None, help="Relabel T2 with this angle limit, degrees.")
+@storage_options
 @reader_options
 def experiment_paper(
     paths: tuple[Path, ...],

@@ -9,7 +9,15 @@ from typing import Any
 
 import click
 
-from ftlog.cli.common import console, engine_options, progress_bar, read_spec, reader_options
+from ftlog.cli.common import (
+    Location,
+    console,
+    engine_options,
+    progress_bar,
+    read_spec,
+    reader_options,
+    storage_options,
+)
 from ftlog.errors import OptionsError
 from ftlog.vocab import EXPORT_FORMATS
 
@@ -17,7 +25,7 @@ Work = tuple[int | None, object | None]  # who simulates: -j local processes, or
 
 
 @click.command("export")
-@click.argument("paths", nargs=-1, required=True, type=click.Path(exists=True, path_type=Path))
+@click.argument("paths", nargs=-1, required=True, type=Location(exists=True))
 @click.option("-o", "--out", required=True, type=click.Path(path_type=Path), help="The folder to write into.")
 @click.option(
     "--to",
@@ -27,6 +35,7 @@ Work = tuple[int | None, object | None]  # who simulates: -j local processes, or
     help="csv (the paper's layout, mm and degrees), rosbag1, rosbag2 (MCAP storage), rosbag2-sqlite3, mcap, "
     "rrd (a Rerun recording with the trial layout).",
 )
+@storage_options
 @reader_options
 def export_command(paths: tuple[Path, ...], out: Path, fmt: str, **kwargs: Any) -> int:  # noqa: ANN401
     """Write the trials of a dataset or any input as CSV, ROS 1 or 2 bags, MCAP or Rerun files.
