@@ -276,11 +276,28 @@ def _stream_remote(source: Input, spec: ReadSpec | None) -> Iterator[Trial]:
         fs, key = filesystem(source.url)
         yield read_trial_bytes(fs.cat_file(key), source.url)
         return
+    yielded = False
     with tempfile.TemporaryDirectory(prefix="ftlog-input-") as scratch:
-        local = download(source.url, Path(scratch))
-        for trial in stream_input(replace(source, path=local, url=None), spec):
-            meta = trial.meta
-            yield trial.with_meta(meta.replaced(source=replace(meta.source, file=source.url)))
+        local, ranged = download(source.url, Path(scratch) / "ranged")
+        try:
+            for trial in _read_copy(source, local, spec, [s.note() for s in ranged]):
+                yielded = True
+                yield trial
+        except FormatError:
+            if not ranged or yielded:
+                raise
+            # the ranged copy lacked something the reader wanted: the whole object, once more
+            local, _ = download(source.url, Path(scratch) / "whole", ranged=False)
+            yield from _read_copy(source, local, spec, [])
+
+
+def _read_copy(source: Input, local: Path, spec: ReadSpec | None, notes: list[str]) -> Iterator[Trial]:
+    """Read the local copy of an input at a URL; the trials name the URL as their source file."""
+    assert source.url is not None
+    for trial in stream_input(replace(source, path=local, url=None), spec):
+        meta = trial.meta
+        said = replace(meta.source, file=source.url, notes=[*meta.source.notes, *notes])
+        yield trial.with_meta(meta.replaced(source=said))
 
 
 def iter_trials(paths: Iterable[Path | str], spec: ReadSpec | None = None) -> Iterator[Trial]:

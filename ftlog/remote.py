@@ -24,6 +24,7 @@ import pyarrow.parquet as pq
 from ftlog.arrow import table_from_rows
 from ftlog.dataset import INDEX, INDEX_SCHEMA, SUFFIX, file_name, index_row, read_trial, write_trial
 from ftlog.errors import DatasetError, OptionsError
+from ftlog.ranged import Sparse, sparse_mcap
 from ftlog.schema import Trial
 
 URL = re.compile(r"^[a-zA-Z][a-zA-Z0-9+.-]*://")
@@ -241,20 +242,35 @@ def list_inputs(url: str) -> list[str]:
     return [f"{scheme}://{k}" for k in sorted([*bags, *files])]
 
 
-def download(url: str, folder: Path) -> Path:
-    """Copy the object (or the folder of objects) at a URL into `folder`; return the local path."""
+def download(url: str, folder: Path, *, ranged: bool = True) -> tuple[Path, list[Sparse]]:
+    """Copy the object (or the folder of objects) at a URL into `folder`; return the local path.
+
+    With `ranged`, an MCAP object is copied by ranges where that leaves out chunks ftlog cannot
+    use (see ftlog.ranged); the list says what each such copy fetched.
+    """
     fs, path = filesystem(url)
     local = folder / Path(path).name
+    sparse: list[Sparse] = []
     try:
-        if fs.isdir(path):
-            fs.get(f"{path}/", str(local), recursive=True)
-        else:
-            fs.get_file(path, str(local))
+        keys = [path] if fs.isfile(path) else sorted(str(k) for k in fs.find(path))
+    except (OSError, PermissionError) as exc:
+        raise _storage_error(url, exc) from None
+    if not keys:
+        raise DatasetError(f"{url}: no such object")
+    try:
+        for key in keys:
+            target = local if key == path else local / key[len(path) + 1 :]
+            target.parent.mkdir(parents=True, exist_ok=True)
+            copy = sparse_mcap(fs, key, target) if ranged and key.endswith(".mcap") else None
+            if copy is not None:
+                sparse.append(copy)
+            else:
+                fs.get_file(key, str(target))
     except FileNotFoundError:
         raise DatasetError(f"{url}: no such object") from None
     except (OSError, PermissionError) as exc:
         raise _storage_error(url, exc) from None
-    return local
+    return local, sparse
 
 
 __all__ = ["RemoteDataset", "download", "filesystem", "is_url", "list_inputs", "read_trial_bytes"]

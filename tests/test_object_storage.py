@@ -10,18 +10,24 @@ import sys
 import uuid
 from pathlib import Path
 
+import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
 import ftlog
 from ftlog.dataset import INDEX
+from ftlog.ranged import sparse_mcap
 from ftlog.remote import FRAGMENTS, RemoteDataset
+
+from . import bags
 
 s3fs = pytest.importorskip("s3fs")
 pytestmark = pytest.mark.slow  # a SeaweedFS server and whole processes: make test and .ci/run
 
 HEADER = "t,Fx,Fy,Fz,Mx,My,Mz\n"
 BIN = Path(sys.executable).parent
+WRENCH = "geometry_msgs/msg/WrenchStamped"
+IMAGE = "sensor_msgs/msg/Image"
 
 
 def _lab(folder: Path, n: int, first: int = 0) -> Path:
@@ -191,3 +197,55 @@ def test_label_and_segment_a_dataset_in_place_on_s3(tmp_path: Path) -> None:
     segmented = _ftlog("segment", url, "--out", tmp_path / "phases.csv")
     assert segmented.returncode == 0, segmented.stderr
     assert len((tmp_path / "phases.csv").read_text().splitlines()) == 1 + 9
+
+
+def _camera_mcap(path: Path) -> Path:
+    """An MCAP of a push (/ft, WrenchStamped) beside a camera (/camera, 20 Images of 400 kB)."""
+    store = bags.typestore(ros1=False)
+    stamps, values = bags.signal(300)
+    wrench = [(int(s), store.serialize_cdr(bags.wrench(store, int(s), v, ros1=False), WRENCH))
+              for s, v in zip(stamps, values, strict=True)]  # fmt: skip
+    rng = np.random.default_rng(0)
+    image = store.types[IMAGE]
+    frames = []
+    for k in range(20):
+        ns = int(stamps[0]) + k * 150_000_000
+        pixels = rng.integers(0, 255, 400_000, dtype=np.uint8)
+        frame = image(header=bags._header(store, ns, "camera", k, ros1=False), height=400, width=1000,
+                      encoding="mono8", is_bigendian=0, step=1000, data=pixels)  # fmt: skip
+        frames.append((ns, store.serialize_cdr(frame, IMAGE)))
+    return bags.write_mcap(path, [
+        ("/ft", "cdr", WRENCH, "ros2msg", bags.ros2_schema(WRENCH), wrench),
+        ("/camera", "cdr", IMAGE, "ros2msg", bags.ros2_schema(IMAGE), frames),
+    ])  # fmt: skip
+
+
+@pytest.mark.usefixtures("s3")
+def test_an_mcap_on_s3_is_read_by_ranges_leaving_the_camera_out(tmp_path: Path) -> None:
+    path = _camera_mcap(tmp_path / "push.mcap")
+    url = f"{_bucket()}/push.mcap"
+    s3fs.S3FileSystem(skip_instance_cache=True).put_file(str(path), url.removeprefix("s3://"))
+    copy = sparse_mcap(
+        s3fs.S3FileSystem(skip_instance_cache=True), url.removeprefix("s3://"), tmp_path / "c.mcap"
+    )
+    assert copy is not None
+    assert copy.fetched < 0.2 * copy.size  # the camera's chunks stayed on the store
+    (remote,) = ftlog.load(url)
+    (local,) = ftlog.load(path)
+    for name in ("Fx", "Fy", "Fz", "Mx", "My", "Mz", "t"):
+        assert (remote[name] == local[name]).all()
+    assert remote.meta.source.file == url
+    assert any("by ranged requests" in note for note in remote.meta.source.notes)
+
+
+@pytest.mark.usefixtures("s3")
+def test_a_ranged_copy_that_lacks_what_the_reader_asks_for_is_fetched_whole(tmp_path: Path) -> None:
+    path = _camera_mcap(tmp_path / "push.mcap")
+    url = f"{_bucket()}/push.mcap"
+    s3fs.S3FileSystem(skip_instance_cache=True).put_file(str(path), url.removeprefix("s3://"))
+    split = {"split_topic": "/camera"}  # the camera's frames as trial markers: its chunks are needed
+    remote = ftlog.load(url, **split)
+    local = ftlog.load(path, **split)
+    assert [len(t) for t in remote] == [len(t) for t in local]
+    assert len(remote) > 1
+    assert not any("by ranged requests" in n for t in remote for n in t.meta.source.notes)
