@@ -1,4 +1,4 @@
-"""MCAP recordings on object storage read by ranges: the summary first, then only the chunks ftlog can use.
+"""MCAP files and ROS 1 bags on object storage read by ranges: the index first, then the chunks ftlog can use.
 
 The copy is a sparse local file of the object's size: its header, its summary and every chunk
 (with the message indexes after it) that holds a channel other than camera images, point
@@ -106,4 +106,80 @@ def sparse_mcap(fs: Any, key: str, local: Path) -> Sparse | None:  # noqa: ANN40
     return Sparse(fetched=fetched, size=size, skipped=skipped)
 
 
-__all__ = ["HEAVY", "Sparse", "sparse_mcap"]
+HEAD = 4096  # bytes fetched at a ROS 1 chunk left out: its record header, to find its index records
+
+
+def _write(local: Path, size: int, ranges: list[tuple[int, int]], blobs: list[bytes]) -> None:
+    with local.open("wb") as out:
+        out.truncate(size)  # holes where nothing was fetched
+        for (start, _), blob in zip(ranges, blobs, strict=True):
+            out.seek(start)
+            out.write(blob)
+
+
+def _fetch(fs: Any, key: str, ranges: list[tuple[int, int]]) -> list[bytes]:  # noqa: ANN401
+    starts, ends = [s for s, _ in ranges], [e for _, e in ranges]
+    return list(fs.cat_ranges([key] * len(ranges), starts, ends, on_error="raise"))  # at once, concurrently
+
+
+def sparse_ros1(fs: Any, key: str, local: Path) -> Sparse | None:  # noqa: ANN401 - an fsspec filesystem
+    """Write a ranged copy of the ROS 1 bag object `key` at `local`; None where ranges do not pay.
+
+    Its header and index are fetched, then every chunk holding a connection other than images,
+    point clouds and laser scans whole, and of the others only their record header and the
+    index records after them (which the reader counts on opening).
+    """
+    from ftlog.converters.ros1bulk import MAGIC, OP_CHUNK_INFO, OP_CONNECTION, _fields  # noqa: PLC0415
+
+    size = int(fs.size(key))
+    head = fs.cat_file(key, start=0, end=min(size, HEAD))
+    if not head.startswith(MAGIC):
+        return None
+    try:
+        (header_len,) = struct.unpack_from("<I", head, len(MAGIC))
+        header = _fields(head[len(MAGIC) + 4 : len(MAGIC) + 4 + header_len])
+        index_pos = struct.unpack("<Q", header["index_pos"])[0]
+        conns, chunks = (struct.unpack("<I", header[k])[0] for k in ("conn_count", "chunk_count"))
+        if not 0 < index_pos < size:
+            return None
+        index = fs.cat_file(key, start=index_pos, end=size)
+        heavy, positions, pos = set(), [], 0
+        for _ in range(conns + chunks):
+            (length,) = struct.unpack_from("<I", index, pos)
+            fields = _fields(index[pos + 4 : pos + 4 + length])
+            (data_len,) = struct.unpack_from("<I", index, pos + 4 + length)
+            data = index[pos + 8 + length : pos + 8 + length + data_len]
+            if fields.get("op") == bytes([OP_CONNECTION]):
+                kind = _fields(data).get("type", b"").decode()
+                if kind in HEAVY:
+                    heavy.add(struct.unpack("<I", fields["conn"])[0])
+            elif fields.get("op") == bytes([OP_CHUNK_INFO]):
+                held = {conn for conn, _ in struct.iter_unpack("<II", data)}
+                positions.append((struct.unpack("<Q", fields["chunk_pos"])[0], bool(held) and held <= heavy))
+            pos += 8 + length + data_len
+    except (KeyError, struct.error, UnicodeDecodeError):
+        return None  # an index ftlog's reader would refuse as well: fetched whole, it says why
+    positions.sort()
+    if not positions or not any(skip for _, skip in positions):
+        return None
+    ends = [p for p, _ in positions[1:]] + [index_pos]
+    wanted = [(0, positions[0][0])] + [
+        (p, e) for (p, skip), e in zip(positions, ends, strict=True) if not skip
+    ]
+    heads = [(p, min(p + HEAD, e)) for (p, skip), e in zip(positions, ends, strict=True) if skip]
+    if sum(e - s for s, e in wanted) + len(heads) * HEAD > WORTH * size:
+        return None
+    blobs = _fetch(fs, key, wanted + heads)
+    tails = []
+    for (start, end), blob in zip(heads, blobs[len(wanted) :], strict=True):
+        (length,) = struct.unpack_from("<I", blob, 0)
+        (data_len,) = struct.unpack_from("<I", blob, 4 + length)
+        tail = (min(start + 8 + length + data_len, end), end)
+        if tail[1] > tail[0]:  # its index data records, when the chunk has any
+            tails.append(tail)
+    ranges = [*wanted, *heads, *tails, (index_pos, size)]
+    _write(local, size, ranges, [*blobs, *_fetch(fs, key, tails), index])
+    return Sparse(fetched=sum(e - s for s, e in ranges) + HEAD, size=size, skipped=len(heads))
+
+
+__all__ = ["HEAVY", "Sparse", "sparse_mcap", "sparse_ros1"]

@@ -24,7 +24,7 @@ import pyarrow.parquet as pq
 from ftlog.arrow import table_from_rows
 from ftlog.dataset import INDEX, INDEX_SCHEMA, SUFFIX, file_name, index_row, read_trial, write_trial
 from ftlog.errors import DatasetError, OptionsError
-from ftlog.ranged import Sparse, sparse_mcap
+from ftlog.ranged import Sparse, sparse_mcap, sparse_ros1
 from ftlog.schema import Trial
 
 URL = re.compile(r"^[a-zA-Z][a-zA-Z0-9+.-]*://")
@@ -242,6 +242,9 @@ def list_inputs(url: str) -> list[str]:
     return [f"{scheme}://{k}" for k in sorted([*bags, *files])]
 
 
+RANGED = {".mcap": sparse_mcap, ".bag": sparse_ros1}  # formats whose index says where each chunk is
+
+
 def download(url: str, folder: Path, *, ranged: bool = True) -> tuple[Path, list[Sparse]]:
     """Copy the object (or the folder of objects) at a URL into `folder`; return the local path.
 
@@ -261,7 +264,10 @@ def download(url: str, folder: Path, *, ranged: bool = True) -> tuple[Path, list
         for key in keys:
             target = local if key == path else local / key[len(path) + 1 :]
             target.parent.mkdir(parents=True, exist_ok=True)
-            copy = sparse_mcap(fs, key, target) if ranged and key.endswith(".mcap") else None
+            sparse_copy = (
+                {".mcap": sparse_mcap, ".bag": sparse_ros1}.get(Path(key).suffix) if ranged else None
+            )
+            copy = sparse_copy(fs, key, target) if sparse_copy is not None else None
             if copy is not None:
                 sparse.append(copy)
             else:

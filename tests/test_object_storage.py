@@ -16,7 +16,7 @@ import pytest
 
 import ftlog
 from ftlog.dataset import INDEX
-from ftlog.ranged import sparse_mcap
+from ftlog.ranged import sparse_mcap, sparse_ros1
 from ftlog.remote import FRAGMENTS, RemoteDataset
 
 from . import bags
@@ -249,3 +249,38 @@ def test_a_ranged_copy_that_lacks_what_the_reader_asks_for_is_fetched_whole(tmp_
     assert [len(t) for t in remote] == [len(t) for t in local]
     assert len(remote) > 1
     assert not any("by ranged requests" in n for t in remote for n in t.meta.source.notes)
+
+
+def _camera_bag(path: Path) -> Path:
+    """A ROS 1 bag of a push (/ft) and then a camera's 20 frames of 400 kB, in chunks of their own."""
+    store = bags.typestore(ros1=True)
+    stamps, values = bags.signal(300)
+    messages = [
+        ("/ft", WRENCH, int(s), bags.wrench(store, int(s), v)) for s, v in zip(stamps, values, strict=True)
+    ]
+    rng = np.random.default_rng(1)
+    for k in range(20):
+        ns = int(stamps[0]) + k * 150_000_000
+        header = bags._header(store, ns, "camera", k, ros1=True)
+        pixels = rng.integers(0, 255, 400_000, dtype=np.uint8)
+        frame = store.types[IMAGE](header=header, height=400, width=1000, encoding="mono8", is_bigendian=0,
+                                   step=1000, data=pixels)  # fmt: skip
+        messages.append(("/camera", IMAGE, ns, frame))
+    return bags.write_ros1(path, messages, chunk_bytes=64_000)
+
+
+@pytest.mark.usefixtures("s3")
+def test_a_ros1_bag_on_s3_is_read_by_ranges_leaving_the_camera_out(tmp_path: Path) -> None:
+    path = _camera_bag(tmp_path / "push.bag")
+    url = f"{_bucket()}/push.bag"
+    fs = s3fs.S3FileSystem(skip_instance_cache=True)
+    fs.put_file(str(path), url.removeprefix("s3://"))
+    copy = sparse_ros1(fs, url.removeprefix("s3://"), tmp_path / "copy.bag")
+    assert copy is not None
+    assert copy.skipped >= 18
+    assert copy.fetched < 0.2 * copy.size
+    (remote,) = ftlog.load(url)
+    (local,) = ftlog.load(path)
+    for name in ("Fx", "Fz", "Mz", "t"):
+        assert (remote[name] == local[name]).all()
+    assert any("by ranged requests" in note for note in remote.meta.source.notes)
