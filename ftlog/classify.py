@@ -21,7 +21,7 @@ from sklearn.tree import DecisionTreeClassifier
 from ftlog import __version__
 from ftlog.atomic import write_atomically
 from ftlog.errors import OptionsError
-from ftlog.features import FeatureParams, feature_matrix
+from ftlog.features import Featured, FeatureParams, feature_matrix
 from ftlog.labels import TASKS, label_trial
 from ftlog.scaling import ChannelMaxAbs
 from ftlog.schema import Trial
@@ -68,13 +68,15 @@ def pipeline(model: str, params: FeatureParams) -> Pipeline:
     return Pipeline([("scale", ChannelMaxAbs(frames=params.frames)), ("classify", makers[model]())])
 
 
-def targets(trials: Sequence[Trial], task: str) -> np.ndarray[Any, Any]:
+def targets(trials: Sequence[Trial | Featured], task: str) -> np.ndarray[Any, Any]:
     """Return the labels of `task` for trials (labelled from their pose when they lack it)."""
     if task not in TASKS:
         raise OptionsError(f"unknown task {task!r}; known: {', '.join(TASKS)}")
     values = []
     for trial in trials:
-        labels = trial.meta.labels if task in trial.meta.labels else label_trial(trial).meta.labels
+        labels = trial.meta.labels
+        if task not in labels and isinstance(trial, Trial):  # a Featured was labelled where it was read
+            labels = label_trial(trial).meta.labels
         if task not in labels:
             raise OptionsError(f"{trial.meta.id}: no {task} label (it needs the shape and clearance)")
         values.append(str(labels[task]))

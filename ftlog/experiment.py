@@ -14,8 +14,10 @@ from sklearn.model_selection import StratifiedKFold, train_test_split
 
 from ftlog.classify import MODELS, PAPER_NAMES, fit, pipeline, targets
 from ftlog.errors import OptionsError
-from ftlog.features import DEFAULT_CHANNELS, FeatureParams, feature_matrix
+from ftlog.features import DEFAULT_CHANNELS, Featured, FeatureParams, feature_matrix, featured
+from ftlog.inputs import Input, read_input
 from ftlog.labels import label_trial
+from ftlog.options import ReadSpec
 from ftlog.schema import Trial
 
 Array = np.ndarray[Any, Any]
@@ -83,7 +85,7 @@ Measured = tuple[float | None, float | None, float | None, int, str]
 class Experiment:
     """The trials (labelled) and how to evaluate: split, folds, window origin."""
 
-    trials: list[Trial]
+    trials: list[Trial | Featured]  # Featured: read and reduced by a cluster's workers
     relative_to: str = "start"
     folds: int = FOLDS
     test_size: float = TEST_SIZE
@@ -91,7 +93,7 @@ class Experiment:
     _measured: dict[tuple[Any, ...], Measured] = field(default_factory=dict, init=False, repr=False)
     _matrices: dict[tuple[Any, ...], Array] = field(default_factory=dict, init=False, repr=False)
 
-    def of_shape(self, n: int | None) -> list[Trial]:
+    def of_shape(self, n: int | None) -> list[Trial | Featured]:
         """Return the trials of one shape (all for None)."""
         return [t for t in self.trials if n is None or t.meta.shape_sides == n]
 
@@ -110,7 +112,7 @@ class Experiment:
         setting: str,
         model: str,
         task: str,
-        trials: Sequence[Trial],
+        trials: Sequence[Trial | Featured],
         params: FeatureParams,
         paper: float | None,
     ) -> Cell:
@@ -127,13 +129,15 @@ class Experiment:
         self.cells.append(cell)
         return cell
 
-    def _features(self, trials: Sequence[Trial], params: FeatureParams) -> Array:
+    def _features(self, trials: Sequence[Trial | Featured], params: FeatureParams) -> Array:
         key = (tuple(t.meta.id for t in trials), params)
         if key not in self._matrices:
             self._matrices[key] = feature_matrix(trials, params)
         return self._matrices[key]
 
-    def _measure(self, model: str, task: str, trials: Sequence[Trial], params: FeatureParams) -> Measured:
+    def _measure(
+        self, model: str, task: str, trials: Sequence[Trial | Featured], params: FeatureParams
+    ) -> Measured:
         notes = []
         usable = [t for t in trials if len(t) >= params.l + params.frames * params.d]
         if len(usable) < len(trials):
@@ -164,7 +168,7 @@ def _params(
 
 
 # One measurement: table, setting, model, task, trials, features, the paper's number.
-Step = tuple[str, str, str, str, list[Trial], FeatureParams, float | None]
+Step = tuple[str, str, str, str, list[Trial | Featured], FeatureParams, float | None]
 
 
 def plan(exp: Experiment) -> list[Step]:
@@ -319,6 +323,21 @@ def report(exp: Experiment, out: Path) -> tuple[Path, Path]:
     return csv, md
 
 
+def feature_params(relative_to: str = "start") -> list[FeatureParams]:
+    """Return every set of feature parameters the paper's experiment measures with."""
+    return list(dict.fromkeys(step[5] for step in plan(Experiment([], relative_to=relative_to))))
+
+
+def featured_input(
+    source: Input, spec: ReadSpec, *, theta_l: float | None, relative_to: str = "start"
+) -> list[Featured]:
+    """Read one input, label its trials as `prepare` does, and reduce them to their features (a task)."""
+    trials = read_input(source, spec)
+    return (
+        [featured(t, feature_params(relative_to)) for t in prepare(trials, theta_l=theta_l)] if trials else []
+    )
+
+
 def prepare(trials: Sequence[Trial], *, theta_l: float | None = None) -> list[Trial]:
     """Return the trials labelled (existing labels kept unless theta_l asks to redo T2)."""
     if not trials:
@@ -329,4 +348,14 @@ def prepare(trials: Sequence[Trial], *, theta_l: float | None = None) -> list[Tr
     ]
 
 
-__all__ = ["Cell", "Experiment", "Step", "findings", "plan", "prepare", "report"]
+__all__ = [
+    "Cell",
+    "Experiment",
+    "Step",
+    "feature_params",
+    "featured_input",
+    "findings",
+    "plan",
+    "prepare",
+    "report",
+]

@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
 
 from ftlog.errors import OptionsError
-from ftlog.schema import TIME, WRENCH, Trial
+from ftlog.schema import TIME, WRENCH, Trial, TrialMeta
 from ftlog.vocab import DEFAULT_CHANNELS
 
 Array = np.ndarray[Any, Any]
@@ -68,8 +68,35 @@ def _first_row(trial: Trial, params: FeatureParams) -> int:
     return int(np.searchsorted(np.asarray(trial[TIME]), onset))
 
 
-def features(trial: Trial, params: FeatureParams) -> Array:
+@dataclass(frozen=True)
+class Featured:
+    """A trial reduced where it was read to what an experiment needs: metadata, length, feature vectors."""
+
+    meta: TrialMeta
+    samples: int
+    vectors: Mapping[FeatureParams, Array]
+
+    def __len__(self) -> int:
+        return self.samples
+
+
+def featured(trial: Trial, params: Iterable[FeatureParams]) -> Featured:
+    """Return a trial's metadata and length, with its feature vector for each of `params` it can give."""
+    vectors = {}
+    for p in params:
+        try:
+            vectors[p] = features(trial, p)
+        except OptionsError:  # too short, or no contact onset: the measurements that need it say so
+            continue
+    return Featured(trial.meta, len(trial), vectors)
+
+
+def features(trial: Trial | Featured, params: FeatureParams) -> Array:
     """Return one trial's feature vector (channels x frames, channel-major)."""
+    if isinstance(trial, Featured):
+        if params not in trial.vectors:
+            raise OptionsError(f"{trial.meta.id}: {len(trial)} samples hold no features {params}")
+        return trial.vectors[params]
     start = _first_row(trial, params) + params.l
     stop = start + params.frames * params.d
     if stop > len(trial):
@@ -82,7 +109,7 @@ def features(trial: Trial, params: FeatureParams) -> Array:
     return np.ascontiguousarray(frames.T.ravel())
 
 
-def feature_matrix(trials: Sequence[Trial], params: FeatureParams) -> Array:
+def feature_matrix(trials: Sequence[Trial | Featured], params: FeatureParams) -> Array:
     """Return the features of many trials, one row each."""
     if not trials:
         raise OptionsError("no trials to take features from")

@@ -87,6 +87,34 @@ def test_segment_on_a_local_cluster_gives_the_pools_rows(tmp_path: Path, client:
     assert {row["contact"] is not None for r in dask for row in r.rows} == {True}  # every push found
 
 
+def test_the_experiments_features_made_on_workers_are_the_features(tmp_path: Path, client: object) -> None:
+    from functools import partial
+
+    from ftlog.experiment import feature_params, featured_input
+    from ftlog.features import features
+    from ftlog.inputs import find_inputs
+    from ftlog.options import ReadSpec
+    from ftlog.sim import Protocol
+    from ftlog.sim.grid import grid, run_grid
+
+    run_grid(
+        grid(shapes=(4,), angles=(0.0,), step=0.003, limit=0.003),
+        tmp_path / "ds",
+        protocol=Protocol(duration=10.1),
+    )
+    found, _ = find_inputs([tmp_path / "ds"])
+    task = partial(featured_input, spec=ReadSpec(), theta_l=None)
+    reduced = [f for got in results_in_order(client, task, found, lambda *_: None) for f in got]
+    here = {t.meta.id: t for t in ftlog.Dataset(tmp_path / "ds")}
+    assert sorted(r.meta.id for r in reduced) == sorted(here)
+    params = feature_params()
+    for r in reduced:
+        assert r.meta.labels["t1"]  # labelled where it was read
+        assert set(r.vectors) == set(params)
+        for p in params:
+            assert (r.vectors[p] == features(here[r.meta.id], p)).all()
+
+
 def _kill_worker(pid: int) -> None:
     os.kill(pid, signal.SIGKILL)
 

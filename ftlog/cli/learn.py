@@ -23,7 +23,8 @@ from ftlog.errors import OptionsError
 from ftlog.vocab import DEFAULT_CHANNELS, MODELS, TASKS
 
 if TYPE_CHECKING:
-    from ftlog.features import FeatureParams
+    from ftlog.features import Featured, FeatureParams
+    from ftlog.schema import Trial
 
 CHANNELS_HELP = f"F/T channels of the features, comma-separated (default {','.join(DEFAULT_CHANNELS)})."
 
@@ -260,6 +261,7 @@ def experiment_group() -> None:
 )
 @click.option("--folds", type=click.IntRange(min=2), default=5, show_default=True, help="Stratified k-fold.")
 @click.option("--theta-l", type=float, default=None, help="Relabel T2 with this angle limit, degrees.")
+@engine_options
 @storage_options
 @reader_options
 def experiment_paper(
@@ -268,17 +270,37 @@ def experiment_paper(
     relative_to: str,
     folds: int,
     theta_l: float | None,
+    scheduler: str | None,
+    cluster: str | None,
     **kwargs: Any,  # noqa: ANN401
 ) -> int:
     """Regenerate the paper's Tables 1, 2 and 4, the inputs study and shape recognition.
 
     Each accuracy is measured on one stratified split and by stratified k-fold, beside the
-    paper's number; the report says which of the paper's findings hold on this data.
+    paper's number; the report says which of the paper's findings hold on this data. On a Dask
+    cluster (--scheduler, --cluster) each input is read and reduced to its features by a worker.
     """
-    from ftlog.experiment import Experiment, plan, prepare, report  # noqa: PLC0415 - scikit-learn
-    from ftlog.inputs import read_all  # noqa: PLC0415
+    from ftlog.cluster import engine, results_in_order  # noqa: PLC0415
+    from ftlog.experiment import Experiment, featured_input, plan, prepare, report  # noqa: PLC0415 - sklearn
+    from ftlog.inputs import find_inputs, read_all  # noqa: PLC0415
 
-    trials = prepare(read_all(paths, read_spec(kwargs)), theta_l=_theta(theta_l))
+    spec = read_spec(kwargs)
+    trials: list[Trial | Featured] = []
+    with engine(scheduler, cluster) as executor:
+        if executor is None:
+            trials.extend(prepare(read_all(paths, spec), theta_l=_theta(theta_l)))
+        else:  # each input read, labelled and reduced to its features by a worker: only those come back
+            found, _ = find_inputs(paths, spec)
+            reduce = partial(featured_input, spec=spec, theta_l=_theta(theta_l), relative_to=relative_to)
+            failed: list[str] = []
+            for got in results_in_order(
+                executor, reduce, found, lambda s, why: failed.append(f"{s.path}: {why}")
+            ):
+                trials.extend(got or [])
+            if failed:
+                raise OptionsError(f"{len(failed)} of {len(found)} inputs not read, first: {failed[0]}")
+            if not trials:
+                raise OptionsError("no trials to run the experiment on")
     exp = Experiment(trials, relative_to=relative_to, folds=folds)
     steps = plan(exp)
     progress = progress_bar()

@@ -107,3 +107,19 @@ def test_the_policy_inserts_where_random_moves_do_not(cli, protocol_dataset, tmp
         == 0
     )
     assert cli("policy", t2, "--shape", "4", "--episodes", "1").code == 2  # a t2 model where t1 belongs
+
+
+def test_the_papers_experiment_on_a_cluster(protocol_dataset, tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    few = list(Dataset(protocol_dataset))[:5]  # too few to train on: every cell says so, quickly
+    Dataset.create(tmp_path / "few").write(few)
+    command = [str(Path(sys.executable).parent / "ftlog"), "experiment", "paper", str(tmp_path / "few"),
+               "-o", str(tmp_path / "there"), "--folds", "3", "--cluster", "local:2"]  # fmt: skip
+    done = subprocess.run(command, capture_output=True, text=True, timeout=600, check=False)
+    assert done.returncode == 0, done.stderr
+    tables = pd.read_csv(tmp_path / "there" / "tables.csv")
+    assert len(tables) == 16 + 12 + 3 + 10 + 1
+    assert tables["note"].str.contains("only").all()  # the workers' trials arrived, their count is known
