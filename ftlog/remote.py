@@ -10,6 +10,7 @@ worker died, can never lose a row; `compact` merges the fragments into one.
 from __future__ import annotations
 
 import io
+import os
 import re
 import tempfile
 import time
@@ -56,11 +57,19 @@ def filesystem(url: str) -> tuple[Any, str]:
         client = {k: options.pop(k) for k in ("endpoint_url", "region_name") if k in options}
         if client:
             options["client_kwargs"] = {**options.get("client_kwargs", {}), **client}
+    scheme = url.split("://", 1)[0]
+    key = (os.getpid(), scheme, repr(sorted(options.items())))
     try:
-        fs, path = fsspec.core.url_to_fs(url, **options)
+        if key not in _filesystems:  # per process: one made before a fork is bound to the parent's loop
+            _filesystems[key] = fsspec.filesystem(scheme, skip_instance_cache=True, **options)
+        fs = _filesystems[key]
+        path = fs._strip_protocol(url)  # noqa: SLF001 - fsspec's own way from a URL to its path
     except (ImportError, ValueError) as exc:
         raise OptionsError(f"{url}: {exc} ({INSTALL})") from None
     return fs, str(path).rstrip("/")
+
+
+_filesystems: dict[tuple[int, str, str], Any] = {}
 
 
 def _storage_error(url: str, exc: Exception) -> DatasetError:

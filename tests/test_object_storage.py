@@ -284,3 +284,20 @@ def test_a_ros1_bag_on_s3_is_read_by_ranges_leaving_the_camera_out(tmp_path: Pat
     for name in ("Fx", "Fz", "Mz", "t"):
         assert (remote[name] == local[name]).all()
     assert any("by ranged requests" in note for note in remote.meta.source.notes)
+
+
+@pytest.mark.usefixtures("s3")
+def test_pool_workers_read_inputs_on_s3_with_clients_of_their_own(tmp_path: Path) -> None:
+    lab = _lab(tmp_path / "lab", 6)
+    inputs = _bucket()
+    s3fs.S3FileSystem(skip_instance_cache=True).put(
+        f"{lab}/", inputs.removeprefix("s3://") + "/", recursive=True
+    )
+    for command in (
+        ("segment", inputs, "-j", "2"),
+        ("convert", inputs, "-o", tmp_path / "ds", "-j", "2", "-q"),
+    ):
+        done = _ftlog(*command)
+        assert done.returncode == 0, done.stderr
+        assert "Traceback" not in done.stderr  # a client made before the fork, used after it, printed one
+        assert "Task exception" not in done.stderr
