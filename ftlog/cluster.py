@@ -78,14 +78,18 @@ def _local_cluster(distributed: Any, workers: int) -> Iterator[Any]:  # noqa: AN
     """Start a LocalCluster of `workers` single-threaded processes on loopback; stop it after.
 
     On Linux its first workers are forked from this process, which has ftlog imported: a worker
-    is ready in 0.1 s where a spawned one takes a second (1000 small inputs: 1.2x the pool's
+    is ready in 0.1 s where a spawned one takes a second (1000 small inputs: 1.2-1.3x the pool's
     time, not 1.7x). Only this process's main thread runs meanwhile, blocked in the start, so
     no lock is held across the fork; a worker restarted later (after a crash) is spawned.
     """
     import dask  # noqa: PLC0415
 
     method = "fork" if sys.platform.startswith("linux") else "spawn"
-    with dask.config.set({"distributed.worker.multiprocessing-method": method}):
+    settings = {
+        "distributed.worker.multiprocessing-method": method,
+        "distributed.worker.profile.enabled": False,  # a thread sampling the stack 100 times a second
+    }
+    with dask.config.set(settings):
         local = distributed.LocalCluster(
             n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
             dashboard_address=None, silence_logs=logging.CRITICAL,
