@@ -85,6 +85,7 @@ class RemoteDataset:
         self.url = url.rstrip("/")
         self.fs, self.path = filesystem(self.url)
         self.root = self.url  # what messages and descriptions name
+        self._tables: dict[str, pa.Table] = {}  # fragments read, by key
 
     def __repr__(self) -> str:
         return f"RemoteDataset({self.url!r})"
@@ -99,36 +100,40 @@ class RemoteDataset:
             raise _storage_error(url, exc) from None
 
     def _fragments(self) -> list[str]:
+        """Return the keys of the index's fragments in name order: one LIST, one look for a copied index."""
         try:
-            names = self.fs.ls(f"{self.path}/{FRAGMENTS}", detail=False) if self.fs.exists(
-                f"{self.path}/{FRAGMENTS}"
-            ) else []  # fmt: skip
+            try:
+                names = self.fs.ls(f"{self.path}/{FRAGMENTS}", detail=False, refresh=True)
+            except FileNotFoundError:
+                names = []
+            legacy = f"{self.path}/{INDEX}"  # a local dataset copied up as it is
+            first = [legacy] if self.fs.exists(legacy) else []
         except (OSError, PermissionError) as exc:
             raise _storage_error(self.url, exc) from None
-        found = sorted(str(n) for n in names if str(n).endswith(SUFFIX))
-        legacy = f"{self.path}/{INDEX}"  # a local dataset copied up as it is
-        return ([legacy] if self.fs.exists(legacy) else []) + found
+        return first + sorted(str(n) for n in names if str(n).endswith(SUFFIX))
 
-    def _read(self, key: str, columns: Sequence[str] | None = None) -> pa.Table:
+    def _read(self, key: str) -> pa.Table:
+        """Return one fragment in the index's schema, read once: no fragment is ever rewritten."""
+        if key in self._tables:
+            return self._tables[key]
         try:
             with self.fs.open(key, "rb") as stream:
-                table = pq.read_table(stream, columns=columns)
+                table = pq.read_table(stream)
         except FileNotFoundError:
             raise DatasetError(f"{self.url}: {key} is gone (compacted while read?); read again") from None
         except (pa.ArrowException, OSError) as exc:
             raise DatasetError(f"{self.url}: {key} is not a readable index fragment ({exc})") from None
+        for name in [c for c in INDEX_SCHEMA.names if c not in table.column_names]:  # an older ftlog's
+            table = table.append_column(name, pa.nulls(table.num_rows, INDEX_SCHEMA.field(name).type))
+        table = table.select(INDEX_SCHEMA.names).cast(INDEX_SCHEMA)
+        if not key.endswith(f"/{INDEX}"):  # a copied index.parquet may be replaced: read it each time
+            self._tables[key] = table
         return table
 
     def index(self, columns: Sequence[str] | None = None, rows: int | None = None) -> pa.Table:
         """Return the index: every fragment, in order, the last row of each trial kept, sorted by id."""
         wanted = None if columns is None else [c for c in INDEX_SCHEMA.names if c in {"id", "file", *columns}]
-        tables = []
-        for key in self._fragments():
-            table = self._read(key)
-            missing = [c for c in INDEX_SCHEMA.names if c not in table.column_names]
-            for name in missing:  # a fragment of an older ftlog
-                table = table.append_column(name, pa.nulls(table.num_rows, INDEX_SCHEMA.field(name).type))
-            tables.append(table.select(INDEX_SCHEMA.names).cast(INDEX_SCHEMA))
+        tables = [self._read(key) for key in self._fragments()]
         if not tables:
             merged = table_from_rows([], INDEX_SCHEMA)
         else:

@@ -122,4 +122,6 @@ def test_the_papers_experiment_on_a_cluster(protocol_dataset, tmp_path):
     assert done.returncode == 0, done.stderr
     tables = pd.read_csv(tmp_path / "there" / "tables.csv")
     assert len(tables) == 16 + 12 + 3 + 10 + 1
-    assert tables["note"].str.contains("only").all()  # the workers' trials arrived, their count is known
+    assert tables["note"].str.contains("only").all()  # too few to train on, every cell
+    shapes = tables[tables["task"] == "shape"]
+    assert list(shapes["note"]) == ["only 5 trials"]  # all five came back from the workers
