@@ -97,10 +97,10 @@ def read_meta(path: Path | str) -> TrialMeta:
     return _meta_of(schema, path)
 
 
-def read_trial(path: Path | str) -> Trial:
-    """Read one trial back from its Parquet file."""
+def read_trial(path: Path | str, data: bytes | None = None) -> Trial:
+    """Read one trial back from its Parquet file (or from its bytes, `path` naming them in messages)."""
     path = Path(path)
-    table = _open(path, lambda p: pq.ParquetFile(p).read())
+    table = _open(path, lambda p: pq.ParquetFile(p if data is None else pa.BufferReader(data)).read())
     meta = _meta_of(table.schema, path)
     columns = {name: to_numpy(table.column(name)) for name in table.column_names}
     try:

@@ -228,14 +228,11 @@ class RemoteDataset:
 
 
 def read_trial_bytes(data: bytes, name: str) -> Trial:
-    """Read one trial from the bytes of its Parquet file (`name` for messages)."""
-    with tempfile.TemporaryDirectory(prefix="ftlog-remote-") as scratch:
-        local = Path(scratch) / Path(name).name
-        local.write_bytes(data)
-        try:
-            return read_trial(local)
-        except DatasetError as exc:
-            raise DatasetError(str(exc).replace(str(local), name)) from None
+    """Read one trial from the bytes of its Parquet file (`name`, its URL, for messages)."""
+    try:
+        return read_trial(name, data)
+    except DatasetError as exc:  # a Path of the URL reads s3:/…: the message names the URL itself
+        raise DatasetError(str(exc).replace(str(Path(name)), name)) from None
 
 
 def list_inputs(url: str) -> list[str]:

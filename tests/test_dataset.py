@@ -174,3 +174,13 @@ def test_columns_of_several_chunks_and_with_nulls_come_back_whole():
     with_null = to_numpy(pa.array([1.0, None]))
     assert with_null[0] == 1.0
     assert np.isnan(with_null[1])
+
+
+def test_a_trial_reads_from_its_bytes_and_a_damaged_one_is_named_by_its_url(tmp_path):
+    from ftlog.remote import read_trial_bytes
+
+    trial = make_trial()
+    write_trial(trial, tmp_path / "t.parquet")
+    assert read_trial_bytes((tmp_path / "t.parquet").read_bytes(), "s3://lab/ds/t.parquet") == trial
+    with pytest.raises(DatasetError, match=r"^s3://lab/ds/bad\.parquet: not a readable Parquet file"):
+        read_trial_bytes(b"not parquet", "s3://lab/ds/bad.parquet")
