@@ -164,6 +164,12 @@ class Messages:
         return cls(data, starts, lengths, np.asarray(log_ns, dtype=np.int64))
 
     @classmethod
+    def gathered(cls, buffer: Array, starts: Array, lengths: Array, log_ns: Array) -> Messages:
+        """Copy the messages at starts/lengths of `buffer` back to back (the buffer can then go)."""
+        data = gather(buffer, starts, lengths)
+        return cls(data, np.cumsum(lengths) - lengths, lengths.astype(np.int64), log_ns.astype(np.int64))
+
+    @classmethod
     def concat(cls, parts: Sequence[Messages]) -> Messages:
         """Join the messages of several chunks, in order."""
         if not parts:
@@ -189,6 +195,18 @@ class Messages:
         return Messages(self.data, self.starts[order], self.lengths[order], self.log_ns[order])
 
 
+def strided(buffer: Array, dtype: str | np.dtype[Any]) -> Array:
+    """Return `buffer` seen as a value of `dtype` at every byte: view[i] reads buffer[i : i + size].
+
+    Indexing this view copies whole values at once, about ten times faster than indexing the
+    bytes with an (n, size) array of offsets.
+    """
+    kind = np.dtype(dtype)
+    contiguous = np.ascontiguousarray(buffer, np.uint8)  # no copy for a message buffer
+    count = max(0, len(contiguous) - kind.itemsize + 1)
+    return np.ndarray((count,), kind, buffer=contiguous, offset=0, strides=(1,))
+
+
 def gather(buffer: Array, starts: Array, lengths: Array) -> Array:
     """Return the bytes of the slices [start, start + length) of `buffer`, back to back."""
     if not len(starts):
@@ -201,7 +219,9 @@ def gather(buffer: Array, starts: Array, lengths: Array) -> Array:
                 buffer[starts[0] :], shape=(len(starts), size), strides=(int(steps[0]), 1)
             )
             return view.ravel()
-        return buffer[starts[:, None] + np.arange(size)].ravel()
+        if not size:
+            return np.zeros(0, np.uint8)
+        return strided(buffer, np.dtype((np.void, size)))[starts].view(np.uint8).ravel()
     begins = np.concatenate([[0], np.cumsum(lengths)[:-1]])
     return buffer[np.repeat(starts - begins, lengths) + np.arange(int(lengths.sum()))]
 
@@ -218,10 +238,10 @@ def _rows(data: Array, starts: Array, size: int) -> Array:
         return picked
     out = np.empty((len(starts), size), np.uint8)
     step = max(1, (1 << 20) // size)  # 1 M index entries at a time
-    columns = np.arange(size)
+    values = strided(data, np.dtype((np.void, size)))
     for first in range(0, len(starts), step):
         block = starts[first : first + step]
-        out[first : first + len(block)] = data[block[:, None] + columns]
+        out[first : first + len(block)] = values[block].view(np.uint8).reshape(len(block), size)
     return out
 
 

@@ -17,6 +17,7 @@ from ftlog.progress import report
 from .bagstreams import Connection
 from .msglayout import Leaf, Messages, leaves, spans_in_order
 from .ros1bulk import Bag1, BulkUnavailable
+from .sqlitepages import MessageTable, PagesUnavailable, Rows, TopicStats, topic_stats
 from .typebook import TypeBook
 
 Array = np.ndarray[Any, Any]
@@ -57,18 +58,35 @@ LATE = (
 
 
 def topic_pages(db: sqlite3.Connection, topic_id: int) -> Iterator[Messages]:
-    """Yield the messages of one topic of a ROS 2 sqlite3 file in storage order, PAGE row ids per query.
+    """Yield the messages of one topic of a ROS 2 sqlite3 file in storage order, PAGE rows per query.
 
-    Pages are ranges of the table's row ids (its primary key: no sort, no id fetched per row).
+    Each query goes on from the last row id of the one before (the table's primary key: no sort),
+    so row ids far apart cost nothing.
     """
-    first, last = db.execute("SELECT MIN(id), MAX(id) FROM messages").fetchone()
-    if not isinstance(first, int) or not isinstance(last, int):
-        return
-    query = "SELECT timestamp, data FROM messages WHERE id >= ? AND id < ? AND topic_id = ? ORDER BY id"
-    for start in range(first, last + 1, PAGE):
-        rows = db.execute(query, (start, start + PAGE, topic_id)).fetchall()
-        if rows:
-            yield _packed(rows, 0)
+    query = "SELECT id, timestamp, data FROM messages WHERE id > ? AND topic_id = ? ORDER BY id LIMIT ?"
+    after = -(2**63)
+    while rows := db.execute(query, (after, topic_id, PAGE)).fetchall():
+        after = rows[-1][0]
+        yield _packed(rows, 1)
+        if len(rows) < PAGE:
+            return
+
+
+def _with_overflow(db: sqlite3.Connection, rows: Rows, picked: Array) -> Messages:
+    """Return the picked rows of a block; those whose bytes overflow their page are read by row id."""
+    starts, lengths = rows.starts[picked].tolist(), rows.lengths[picked].tolist()
+    raws = [
+        rows.buffer[start : start + length].tobytes() for start, length in zip(starts, lengths, strict=True)
+    ]
+    spilled = np.flatnonzero(rows.overflow[picked]) if rows.overflow is not None else np.zeros(0, np.int64)
+    ids = rows.rowid[picked][spilled].tolist()
+    found: dict[int, bytes] = {}
+    query = "SELECT id, data FROM messages WHERE id = ?"
+    for rowid in ids:  # rows of a page or more each: one query apiece costs little beside them
+        found.update((int(i), _blob(data)) for i, data in db.execute(query, (rowid,)))
+    for k, rowid in zip(spilled.tolist(), ids, strict=True):
+        raws[k] = found.get(rowid, b"")
+    return Messages.from_list(raws, rows.log_ns[picked])
 
 
 class Recording(Protocol):
@@ -234,7 +252,9 @@ class Db3Recording(_OneEncoding):
     """ROS 2 .db3 files (a bag folder's, or a bare one) read from their own tables, without rosbags.
 
     Topics and types come from each file's `topics` table, definitions from `message_definitions`
-    where the file has one (rosbags' built-in store otherwise), messages from one query per topic.
+    where the file has one (rosbags' built-in store otherwise). Messages are read from the
+    `messages` table's pages in bulk (sqlitepages), or with sqlite3 queries where the pages are
+    not in the shape that reader decodes.
     """
 
     encoding = "cdr"
@@ -246,29 +266,32 @@ class Db3Recording(_OneEncoding):
         self.types = TypeBook(Stores.LATEST)
         self.dbs: list[sqlite3.Connection] = []
         self._ids: dict[tuple[str, str], list[tuple[sqlite3.Connection, int]]] = {}
-        totals: dict[tuple[str, str], int] = {}
+        self._tables: dict[int, MessageTable | None] = {}  # by id(db)
+        self._stats: dict[int, dict[int, TopicStats]] = {}
+        claimed = counts or {}
         try:
             for path in self.paths:
                 db = sqlite3.connect(f"file:{path}?mode=ro&immutable=1", uri=True)
                 self.dbs.append(db)
-                self._add(path, db, totals)
+                self._add(path, db)
         except BaseException:
             self.close()
             raise
-        claimed = counts or {}
         types_of = Counter(topic for topic, _ in self._ids)  # a topic of one type: the metadata's count
+        needed = any(types_of[topic] > 1 or topic not in claimed for topic, _ in self._ids)
+        totals = self._totals() if needed else {}
         self.connections = [
             Connection(
                 topic,
                 msgtype,
-                claimed.get(topic, totals[key]) if types_of[topic] == 1 else totals[key],
+                claimed[topic] if types_of[topic] == 1 and topic in claimed else totals[key],
                 "cdr",
             )
             for key in self._ids
             for topic, msgtype in [key]
         ]
 
-    def _add(self, path: Path, db: sqlite3.Connection, totals: dict[tuple[str, str], int]) -> None:
+    def _add(self, path: Path, db: sqlite3.Connection) -> None:
         tables = {row[0] for row in db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
         if not {"topics", "messages"} <= tables:
             raise BulkUnavailable(f"{path}: an SQLite file without the topics and messages of a ROS 2 bag")
@@ -276,33 +299,108 @@ class Db3Recording(_OneEncoding):
             query = "SELECT topic_type, encoding, encoded_message_definition FROM message_definitions"
             for msgtype, encoding, text in db.execute(query):
                 self.types.add(str(msgtype), str(text), "idl" if "idl" in str(encoding) else "msg")
-        counts = dict(db.execute("SELECT topic_id, COUNT(*) FROM messages GROUP BY topic_id").fetchall())
         for topic_id, name, msgtype in db.execute("SELECT id, name, type FROM topics"):
             key = (str(name), str(msgtype))
             self._ids.setdefault(key, []).append((db, int(topic_id)))
-            totals[key] = totals.get(key, 0) + int(counts.get(topic_id, 0))
             self.types.add(str(msgtype), "")
+        try:
+            self._tables[id(db)] = MessageTable.open(path, db)
+        except PagesUnavailable:
+            self._tables[id(db)] = None
+
+    def _stats_of(self, db: sqlite3.Connection) -> dict[int, TopicStats] | None:
+        """Return a file's per-topic counts, spans and order, one pass over its pages (None: no pages)."""
+        key = id(db)
+        table = self._tables.get(key)
+        if key not in self._stats and table is not None:
+            try:
+                self._stats[key] = topic_stats(table)
+            except PagesUnavailable:
+                self._tables[key] = None
+        return self._stats.get(key)
+
+    def _totals(self) -> dict[tuple[str, str], int]:
+        """Count every topic's messages in the files (what a bag without metadata says of itself)."""
+        counts: dict[int, dict[int, int]] = {}
+        for db in self.dbs:
+            stats = self._stats_of(db)
+            if stats is not None:
+                counts[id(db)] = {topic_id: entry.count for topic_id, entry in stats.items()}
+            else:
+                query = "SELECT topic_id, COUNT(*) FROM messages GROUP BY topic_id"
+                counts[id(db)] = dict(db.execute(query).fetchall())
+        return {key: sum(int(counts[id(db)].get(i, 0)) for db, i in ids) for key, ids in self._ids.items()}
+
+    def _pages(self, db: sqlite3.Connection, topic_id: int) -> Iterator[Messages]:
+        """Yield one topic's messages from the table's pages, a block at a time, in storage order.
+
+        A page found damaged before the first block falls back to sqlite3's queries; after it,
+        the file is damaged (the leaf pages' row counts matched SQLite's when it was opened).
+        """
+        table = self._tables[id(db)]
+        assert table is not None
+        given = False
+        try:
+            for rows in table.blocks():
+                picked = rows.topic == topic_id
+                if not picked.any():
+                    continue
+                if rows.overflow is not None and np.any(rows.overflow & picked):
+                    block = _with_overflow(db, rows, picked)
+                elif picked.all():
+                    block = Messages.gathered(rows.buffer, rows.starts, rows.lengths, rows.log_ns)
+                else:
+                    block = Messages.gathered(
+                        rows.buffer, rows.starts[picked], rows.lengths[picked], rows.log_ns[picked]
+                    )
+                given = True
+                yield block
+        except PagesUnavailable as error:
+            if given:
+                raise sqlite3.DatabaseError(f"the messages table's pages are damaged: {error}") from None
+            self._tables[id(db)] = None
+            yield from topic_pages(db, topic_id)
+
+    def _reader(self, db: sqlite3.Connection, topic_id: int) -> Iterator[Messages]:
+        """Yield one topic's messages of one file a block at a time: from its pages, or by queries."""
+        if self._tables.get(id(db)) is not None:
+            return self._pages(db, topic_id)
+        return topic_pages(db, topic_id)
 
     def messages(self, topic: str, msgtype: str) -> Messages:
         """Return the raw messages of one topic and type in log-time order."""
-        parts = [topic_messages(db, topic_id) for db, topic_id in self._ids.get((topic, msgtype), [])]
+        parts = []
+        for db, topic_id in self._ids.get((topic, msgtype), []):
+            if self._tables.get(id(db)) is not None:
+                parts.append(Messages.concat(list(self._pages(db, topic_id))))
+            else:
+                parts.append(topic_messages(db, topic_id))
         messages = Messages.concat(parts).sorted_by_time()
         self.read += len(messages)
         report(len(messages))
         return messages
 
     def blocks(self, topic: str, msgtype: str) -> Iterator[Messages]:
-        """Yield the raw messages of one topic and type, PAGE at a time in storage order, file by file."""
+        """Yield the raw messages of one topic and type a block at a time in storage order, file by file."""
         for db, topic_id in self._ids.get((topic, msgtype), []):
-            for page in topic_pages(db, topic_id):
+            for page in self._reader(db, topic_id):
                 self.read += len(page)
                 report(len(page))
                 yield page
 
     def in_order(self, topic: str, msgtype: str) -> bool:
-        """Return whether the topic's messages are stored in log-time order (one query over its times)."""
+        """Return whether the topic's messages are stored in log-time order (one pass over its times)."""
         spans = []
         for db, topic_id in self._ids.get((topic, msgtype), []):
+            stats = self._stats_of(db)
+            if stats is not None:
+                entry = stats.get(topic_id)
+                if entry is None:
+                    continue
+                if entry.late:
+                    return False
+                spans.append((entry.first, entry.last))
+                continue
             if db.execute(LATE, (topic_id,)).fetchone()[0]:
                 return False
             query = "SELECT MIN(timestamp), MAX(timestamp) FROM messages WHERE topic_id = ?"
@@ -313,9 +411,18 @@ class Db3Recording(_OneEncoding):
 
     def first_time(self, topic: str, msgtype: str) -> int:
         """Return the log time of the first message of a topic."""
-        found = [db.execute("SELECT MIN(timestamp) FROM messages WHERE topic_id = ?", (i,)).fetchone()[0]
-                 for db, i in self._ids.get((topic, msgtype), [])]  # fmt: skip
-        return min((int(f) for f in found if f is not None), default=NO_TIME)
+        found: list[int] = []
+        for db, topic_id in self._ids.get((topic, msgtype), []):
+            stats = self._stats_of(db)
+            if stats is not None:
+                if topic_id in stats:
+                    found.append(stats[topic_id].first)
+                continue
+            query = "SELECT MIN(timestamp) FROM messages WHERE topic_id = ?"
+            first = db.execute(query, (topic_id,)).fetchone()[0]
+            if isinstance(first, int):
+                found.append(first)
+        return min(found, default=NO_TIME)
 
     def close(self) -> None:
         """Release the files."""

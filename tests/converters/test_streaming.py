@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ftlog.converters import bagsession, read, recordings
+from ftlog.converters import bagsession, read, recordings, sqlitepages
 from ftlog.schema import COLUMNS
 
 from ..bags import START, pose, ros2_schema, signal, typestore, wrench, write_mcap, write_ros1, write_ros2
@@ -50,6 +50,20 @@ def whole(monkeypatch, path, **options):
         return list(read(path, **options))
 
 
+@pytest.fixture(params=["pages", "queries"])
+def db3(request, monkeypatch):
+    """Read sqlite3 bags from their pages a page per block, or with sqlite3's queries."""
+    if request.param == "pages":
+        monkeypatch.setattr(sqlitepages, "BLOCK_BYTES", 1)  # a block per page: blocks end anywhere
+    else:
+        monkeypatch.setattr(sqlitepages.MessageTable, "open", _unavailable)
+    return request.param
+
+
+def _unavailable(*_):
+    raise sqlitepages.PagesUnavailable("turned off by the test")
+
+
 @pytest.fixture
 def choices(monkeypatch):
     """Record whether each read took the streaming path."""
@@ -72,7 +86,7 @@ def same_trials(streamed, reference):
 
 
 @pytest.mark.parametrize("kind", ["ros1", "mcap", "sqlite3"])
-def test_split_by_gap_as_a_stream_matches_the_whole_read(tmp_path, monkeypatch, choices, kind):
+def test_split_by_gap_as_a_stream_matches_the_whole_read(tmp_path, monkeypatch, choices, kind, db3):
     monkeypatch.setattr(recordings, "PAGE", 97)  # sqlite3 pages that end anywhere in a push
     path = write(kind, tmp_path, pushes(kind == "ros1"))
     streamed = list(read(path, split_gap=1.0))
@@ -86,7 +100,7 @@ def test_split_by_gap_as_a_stream_matches_the_whole_read(tmp_path, monkeypatch, 
 
 
 @pytest.mark.parametrize("kind", ["ros1", "sqlite3"])
-def test_split_by_markers_as_a_stream_matches_the_whole_read(tmp_path, monkeypatch, choices, kind):
+def test_split_by_markers_as_a_stream_matches_the_whole_read(tmp_path, monkeypatch, choices, kind, db3):
     monkeypatch.setattr(recordings, "PAGE", 101)
     path = write(kind, tmp_path, pushes(kind == "ros1", markers=True))
     streamed = list(read(path, split_topic="/trial"))
@@ -95,7 +109,7 @@ def test_split_by_markers_as_a_stream_matches_the_whole_read(tmp_path, monkeypat
     same_trials(streamed, whole(monkeypatch, path, split_topic="/trial"))
 
 
-def test_a_message_stamped_in_the_trial_before_joins_it_or_is_counted(tmp_path, monkeypatch, choices):
+def test_a_message_stamped_in_the_trial_before_joins_it_or_is_counted(tmp_path, monkeypatch, choices, db3):
     """A late copy logged just after a split joins its trial; one logged chunks later is counted."""
     monkeypatch.setattr(recordings, "PAGE", 50)
     store = typestore(ros1=False)
@@ -134,7 +148,7 @@ def test_chunks_that_overlap_in_time_are_read_whole(tmp_path, choices):
     np.testing.assert_array_equal(second["stamp_ns"], stamps[300:])
 
 
-def test_undecodable_and_unstamped_messages_are_counted_in_their_own_trial(tmp_path, monkeypatch):
+def test_undecodable_and_unstamped_messages_are_counted_in_their_own_trial(tmp_path, monkeypatch, db3):
     monkeypatch.setattr(recordings, "PAGE", 64)
     store = typestore(ros1=False)
     stamps, values = signal(300)
