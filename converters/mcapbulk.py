@@ -20,7 +20,7 @@ from ftlog.progress import report
 
 from .bagstreams import Connection
 from .inflate import inflate, release_all
-from .msglayout import Leaf, Messages, flat_leaves, gather, leaves, spans_in_order
+from .msglayout import Leaf, Messages, flat_leaves, gather, leaves, spans_in_order, strided
 from .ros1bulk import BulkUnavailable
 from .typebook import TypeBook
 
@@ -312,18 +312,18 @@ class McapBulkRecording:
         if len(at) and (at.max() + MESSAGE_HEADER > len(buffer) or at.min() < 0):
             msg = f"a message index entry points outside the chunk at offset {index.chunk_start_offset}"
             raise ValueError(msg)
-        lengths = buffer[(at + 1)[:, None] + np.arange(8)].copy().view("<u8")[:, 0].astype(np.int64) - 22
+        lengths = strided(buffer, "<u8")[at + 1].astype(np.int64) - 22
         # The index lies outside the chunk's CRC: each entry must land on a message record of its
         # channel, and the record's own log time (inside the CRC) is the one taken.
         opcodes = buffer[at]
-        channels = buffer[(at + 9)[:, None] + np.arange(2)].copy().view("<u2")[:, 0]
+        channels = strided(buffer, "<u2")[at + 9]
         if len(at) and (np.any(opcodes != OP_MESSAGE) or np.any(channels != channel)):
             msg = (
                 f"the message index of channel {channel} does not match the records of the chunk at offset "
                 f"{index.chunk_start_offset} (a damaged index)"
             )
             raise ValueError(msg)
-        log_times = buffer[(at + 15)[:, None] + np.arange(8)].copy().view("<u8")[:, 0].astype(np.int64)
+        log_times = strided(buffer, "<u8")[at + 15].astype(np.int64)
         same_times = np.array_equal(log_times, entries["log_time"].astype(np.int64))
         distinct = bool(np.all(np.diff(at) > 0)) or len(np.unique(at)) == len(at)  # in file order: no sort
         if not distinct or not same_times:

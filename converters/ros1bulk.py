@@ -13,7 +13,7 @@ from rosbags.typesys import Stores
 from rosbags.typesys.msg import normalize_msgtype
 
 from .inflate import inflate, release, release_all
-from .msglayout import Messages, gather
+from .msglayout import Messages, gather, strided
 from .typebook import TypeBook
 
 MAGIC = b"#ROSBAG V2.0\n"
@@ -215,7 +215,7 @@ def _span(fields: dict[str, bytes]) -> tuple[int, int] | None:
 
 def _u32(buffer: Array, at: Array) -> Array:
     """Return the little-endian uint32 values at byte offsets `at`."""
-    return buffer[at[:, None] + np.arange(4)].copy().view("<u4")[:, 0].astype(np.int64)
+    return strided(buffer, "<u4")[at].astype(np.int64)
 
 
 def _locate(buffer: Array, offsets: Array, chunk_pos: int) -> tuple[Array, Array]:
