@@ -83,3 +83,23 @@ def test_the_readmes_duckdb_and_polars_queries(tmp_path: Path) -> None:
     for name in squares["file"]:  # each row names its trial file, which reads on its own
         assert pq.read_table(ds.root / name).num_rows > 0
     assert all(json.loads(labels) == {} for labels in squares["labels"])
+
+
+def test_trial_files_read_alike_in_pyarrow_duckdb_and_polars(tmp_path: Path) -> None:
+    """Trial files are LZ4 with byte-split doubles and delta-coded integers: other readers get every value."""
+    duckdb = pytest.importorskip("duckdb")
+    pl = pytest.importorskip("polars")
+    ds = _dataset(tmp_path / "ds", 5)
+    path = ds.root / pq.read_table(ds.root / INDEX)["file"][0].as_py()
+    chunk = pq.ParquetFile(path).metadata.row_group(0)
+    columns = {chunk.column(i).path_in_schema: chunk.column(i) for i in range(chunk.num_columns)}
+    assert "BYTE_STREAM_SPLIT" in columns["Fx"].encodings
+    assert "DELTA_BINARY_PACKED" in columns["stamp_ns"].encodings
+    assert columns["Fx"].compression == "LZ4"
+    reference = pq.read_table(path)
+    by_duckdb = duckdb.execute("SELECT * FROM read_parquet(?)", [str(path)]).fetchnumpy()
+    by_polars = pl.read_parquet(path)
+    for name in ("t", "cont", "stamp_ns", "Fx", "Mz", "Px", "Az"):
+        expected = reference[name].to_numpy()
+        np.testing.assert_array_equal(np.asarray(by_duckdb[name]), expected, err_msg=name)
+        np.testing.assert_array_equal(by_polars[name].to_numpy(), expected, err_msg=name)
