@@ -17,14 +17,17 @@ from ftlog.cli.common import (
     progress_bar,
     read_spec,
     reader_options,
+    say,
     storage_options,
 )
 from ftlog.errors import OptionsError
 from ftlog.vocab import DEFAULT_CHANNELS, MODELS, TASKS
 
 if TYPE_CHECKING:
+    from collections.abc import Iterable
+
     from ftlog.features import Featured, FeatureParams
-    from ftlog.schema import Trial
+    from ftlog.schema import Trial, TrialMeta
 
 CHANNELS_HELP = f"F/T channels of the features, comma-separated (default {','.join(DEFAULT_CHANNELS)})."
 
@@ -178,6 +181,7 @@ def train_command(
 
     params = _features(frame, lower, upper, channels, relative_to)
     trials = read_all(paths, read_spec(kwargs))
+    _warn_mixed(t.meta for t in trials)
     fitted = train(trials, task=task, model=model, params=params)
     save_model(fitted, out)
     console.print(
@@ -186,6 +190,15 @@ def train_command(
         markup=False,
     )
     return 0
+
+
+def _warn_mixed(metas: Iterable[TrialMeta]) -> None:
+    """Say so when simulated trials of several simulator versions are trained or measured together."""
+    from ftlog.sim.version import mixed  # noqa: PLC0415
+
+    warning = mixed(metas)
+    if warning:
+        say(warning)
 
 
 @click.command("predict")
@@ -301,6 +314,7 @@ def experiment_paper(
                 raise OptionsError(f"{len(failed)} of {len(found)} inputs not read, first: {failed[0]}")
             if not trials:
                 raise OptionsError("no trials to run the experiment on")
+    _warn_mixed(t.meta for t in trials)
     exp = Experiment(trials, relative_to=relative_to, folds=folds)
     steps = plan(exp)
     progress = progress_bar()

@@ -11,6 +11,7 @@ import numpy as np
 
 from ftlog.schema import Counts, Offset, Source, Trial, TrialMeta
 from ftlog.sim.scene import SceneParams, build_xml, peg_bottom
+from ftlog.sim.version import SIM_VERSION, stamp
 from ftlog.synthetic import START_NS, ft150
 
 Array = np.ndarray[Any, Any]
@@ -94,7 +95,7 @@ def simulate(
                 record.wrench.append(data.sensordata[:6] - tare)
                 record.pose.append(_pose(data, peg_geom, peg_body, scene))
         mujoco.mj_step(model, data)
-        if contact_time is None and step >= settle_steps and _touching(data, peg_geom):
+        if contact_time is None and step >= settle_steps and _touching(model, data, peg_body):
             contact_time = (step + 1 - settle_steps) * dt
     return _trial(record, contact_time, scene, protocol, (x, y, angle), trial_id)
 
@@ -104,8 +105,12 @@ def trial_name(shape_sides: int, x: float, y: float, angle: float, seed: int) ->
     return f"sim-n{shape_sides}-x{x * 1e3:+.1f}-y{y * 1e3:+.1f}-a{np.degrees(angle):+.0f}-s{seed}"
 
 
-def _touching(data: mujoco.MjData, peg: int) -> bool:
-    return any(peg in (data.contact[i].geom1, data.contact[i].geom2) for i in range(data.ncon))
+def _touching(model: mujoco.MjModel, data: mujoco.MjData, body: int) -> bool:
+    """Return True when any geom of the peg's body (its mesh, its bed's spheres) touches something."""
+    bodies = model.geom_bodyid
+    return any(
+        body in (bodies[data.contact[i].geom1], bodies[data.contact[i].geom2]) for i in range(data.ncon)
+    )
 
 
 def _pose(data: mujoco.MjData, peg: int, body: int, scene: SceneParams) -> Array:
@@ -159,6 +164,7 @@ def _trial(
     }
     x, y, angle = offset
     name = trial_id or trial_name(scene.shape_sides, x, y, angle, protocol.seed)
+    made = f"MuJoCo {mujoco.__version__} simulation of the paper's protocol (simulator {SIM_VERSION})"
     meta = TrialMeta(
         id=name,
         shape_sides=scene.shape_sides,
@@ -167,11 +173,13 @@ def _trial(
         sensor_frame="ft_sensor",
         sample_rate=protocol.rate,
         source=Source(
-            format="mujoco", notes=[f"MuJoCo {mujoco.__version__} simulation of the paper's protocol"]
+            format="mujoco",
+            notes=[made],
         ),
         counts=Counts(read={"simulation": n}, written=n),
         user={
             "synthetic": True,
+            "simulator": stamp(mujoco.__version__),
             "true_contact_time": contact_time,
             "true_settling_time": settling,
             "entered_hole": entered,

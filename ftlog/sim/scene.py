@@ -27,7 +27,8 @@ class SceneParams:
     the hole's extra width across flats. `friction` is the sliding friction of PLA on PLA;
     `grasp_stiffness` (N·m/rad) and `grasp_damping` of the two hinges between the F/T body and
     the peg set how much the peg tilts at contact, and so the transient and the size of the
-    moments; `chamfer` cuts the hole's top edges at 45 degrees (m), which guides a peg that
+    moments (`grasp_armature`, kg·m², the hinges' added inertia, keeps a stiff grasp stable at
+    the 1 ms step); `chamfer` cuts the hole's top edges at 45 degrees (m), which guides a peg that
     lands within it into the hole; `noslip` adds MuJoCo's no-slip iterations, which stop the slow creep of a peg
     resting on an edge (steadier steady phase, slower steps).
     """
@@ -41,6 +42,11 @@ class SceneParams:
     friction: float = 0.3
     grasp_stiffness: float = 20.0
     grasp_damping: float = 0.2
+    grasp_armature: float = 0.0
+    contact_timeconst: float = 0.002
+    bed_pitch: float = 0.0
+    bed_radius: float = 0.0005
+    bed_drop: float = 0.0002
     chamfer: float = 0.0
     noslip: int = 0
     timestep: float = 0.001
@@ -48,11 +54,16 @@ class SceneParams:
     def __post_init__(self) -> None:
         if self.shape_sides < 3:
             raise OptionsError(f"shape_sides must be >= 3 (200 for the round peg), got {self.shape_sides}")
-        for name in ("size", "depth", "wall", "peg_height", "timestep"):
+        for name in ("size", "depth", "wall", "peg_height", "timestep", "contact_timeconst", "bed_radius"):
             if not getattr(self, name) > 0:
                 raise OptionsError(f"scene {name} must be > 0, got {getattr(self, name)}")
-        if self.clearance < 0 or self.friction < 0 or self.chamfer < 0 or self.grasp_stiffness <= 0:
-            raise OptionsError("clearance, chamfer and friction must be >= 0 and grasp_stiffness > 0")
+        if (
+            min(self.clearance, self.friction, self.chamfer, self.grasp_armature) < 0
+            or self.grasp_stiffness <= 0
+        ):
+            raise OptionsError(
+                "clearance, chamfer, friction and grasp_armature must be >= 0, grasp_stiffness > 0"
+            )
 
     @property
     def round(self) -> bool:
@@ -69,10 +80,58 @@ def _peg_geom(params: SceneParams) -> tuple[str, str]:
     half = params.peg_height / 2
     common = f'name="peg" pos="0 0 {-half:.6f}" mass="0.05" rgba=".85 .35 .2 1"'
     if params.round:
-        return "", f'<geom type="cylinder" size="{params.size / 2:.6f} {half:.6f}" {common}/>'
+        return "", f'<geom type="cylinder" size="{params.size / 2:.6f} {half:.6f}" {common}/>' + _bed(params)
     corners = peg_outline(params)
     vertex = " ".join(f"{x:.7f} {y:.7f} {z:.7f}" for z in (-half, half) for x, y in corners)
-    return f'<mesh name="peg" vertex="{vertex}"/>', f'<geom type="mesh" mesh="peg" {common}/>'
+    return f'<mesh name="peg" vertex="{vertex}"/>', f'<geom type="mesh" mesh="peg" {common}/>' + _bed(params)
+
+
+def bed_points(params: SceneParams) -> list[tuple[float, float]]:
+    """Return the centres (x, y in m) of the bed's spheres: a grid inside the face, and its edges."""
+    if params.bed_pitch <= 0:
+        return []
+    pitch, inset = params.bed_pitch, params.bed_radius
+    outline = [(x, y) for x, y in peg_outline(params)]
+    if params.round:  # the circle: a grid inside, and a ring
+        radius = params.size / 2 - inset
+        ring = max(8, math.ceil(2 * math.pi * radius / pitch))
+        edge = [(radius * math.cos(2 * math.pi * k / ring), radius * math.sin(2 * math.pi * k / ring))
+                for k in range(ring)]  # fmt: skip
+
+        def inside(x: float, y: float) -> bool:
+            return math.hypot(x, y) <= radius - pitch / 2
+
+    else:
+        n = len(outline)
+        shrink = 1 - inset / (params.size / 2)  # corners inset toward the centre
+        corners = [(x * shrink, y * shrink) for x, y in outline]
+        edge = []
+        for k in range(n):
+            (x1, y1), (x2, y2) = corners[k], corners[(k + 1) % n]
+            steps = max(1, math.ceil(math.hypot(x2 - x1, y2 - y1) / pitch))
+            edge += [(x1 + (x2 - x1) * j / steps, y1 + (y2 - y1) * j / steps) for j in range(steps)]
+
+        def inside(x: float, y: float) -> bool:
+            for k in range(n):
+                (x1, y1), (x2, y2) = corners[k], corners[(k + 1) % n]
+                if ((x2 - x1) * (y - y1) - (y2 - y1) * (x - x1)) / math.hypot(x2 - x1, y2 - y1) < pitch / 2:
+                    return False
+            return True
+
+    reach = params.size / 2 / math.cos(math.pi / max(3, len(outline)))
+    count = math.floor(reach / pitch)
+    grid = [(i * pitch, j * pitch) for i in range(-count, count + 1) for j in range(-count, count + 1)]
+    return edge + [(x, y) for x, y in grid if inside(x, y)]
+
+
+def _bed(params: SceneParams) -> str:
+    """Return the MJCF of the bed's spheres (massless, on the peg's body)."""
+    z = -params.peg_height - params.bed_drop + params.bed_radius
+    return "".join(
+        f'<geom type="sphere" size="{params.bed_radius:.6f}" pos="{x:.6f} {y:.6f} {z:.6f}" mass="0" '
+        'rgba=".85 .35 .2 1"/>'
+        for x, y in bed_points(params)
+    )
 
 
 @dataclass(frozen=True)
@@ -148,12 +207,15 @@ def _geom(box: Box) -> str:
 def build_xml(params: SceneParams) -> str:
     """Return the MJCF of the scene: hole at the origin (plate top z = 0), peg above it on the drive chain."""
     asset, peg = _peg_geom(params)
+    hinge = f'stiffness="{params.grasp_stiffness}" damping="{params.grasp_damping}"' + (
+        f' armature="{params.grasp_armature}"' if params.grasp_armature else ""
+    )
     noslip = f' noslip_iterations="{params.noslip}"' if params.noslip else ""
     return f"""<mujoco model="ftlog peg-in-hole">
   <compiler angle="radian"/>
   <option timestep="{params.timestep}" integrator="implicitfast" cone="elliptic"{noslip}/>
   <default>
-    <geom condim="4" friction="{params.friction} 0.005 0.0001" solref="0.002 1" solimp="0.95 0.99 0.001"/>
+    <geom condim="4" friction="{params.friction} 0.005 0.0001" solref="{params.contact_timeconst} 1" solimp="0.95 0.99 0.001"/>
   </default>
   <asset>{asset}</asset>
   <worldbody>
@@ -170,8 +232,8 @@ def build_xml(params: SceneParams) -> str:
         <site name="ft_sensor" pos="0 0 0"/>
         <geom type="cylinder" size="0.02 {FT_THICKNESS}" mass="0.3" contype="0" conaffinity="0"/>
         <body name="peg_body" pos="0 0 {-FT_THICKNESS}">
-          <joint name="grasp_x" type="hinge" axis="1 0 0" stiffness="{params.grasp_stiffness}" damping="{params.grasp_damping}"/>
-          <joint name="grasp_y" type="hinge" axis="0 1 0" stiffness="{params.grasp_stiffness}" damping="{params.grasp_damping}"/>
+          <joint name="grasp_x" type="hinge" axis="1 0 0" {hinge}/>
+          <joint name="grasp_y" type="hinge" axis="0 1 0" {hinge}/>
           {peg}
         </body>
       </body>

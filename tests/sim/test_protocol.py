@@ -1,12 +1,16 @@
 """The simulated protocol shows the qualitative facts of the real data (short, noise-free trials)."""
 
+import mujoco
 import numpy as np
 import pytest
 
 from ftlog.converters import read
+from ftlog.dataset import Dataset
 from ftlog.errors import OptionsError
 from ftlog.export import export
 from ftlog.sim import SHAPES, Protocol, SceneParams, simulate
+from ftlog.sim.scene import bed_points, peg_outline
+from ftlog.sim.version import SIM_VERSION, UNVERSIONED, mixed
 
 SHORT = Protocol(duration=1.5, noise=False)
 
@@ -114,3 +118,72 @@ def test_the_yaw_is_the_pegs_angle_to_the_hole_for_every_shape():
         trial = simulate((0.0, 0.0, np.radians(3)), scene=SceneParams(shape_sides=shape),
                          protocol=Protocol(duration=0.3, noise=False))  # fmt: skip
         assert np.degrees(trial["Az"][0]) == pytest.approx(3.0, abs=0.05), shape
+
+
+def test_simulated_trials_carry_the_simulator_version_and_mixing_versions_is_said(tmp_path, cli):
+    """An older simulated trial (no version) trained beside a new one: the command says so in one line."""
+    trials = [
+        simulate((0.003 * (k % 2), 0.0, 0.0), scene=SceneParams(shape_sides=3 + k % 2),
+                 protocol=Protocol(duration=1.2, seed=k), trial_id=f"t{k}")
+        for k in range(6)
+    ]  # fmt: skip
+    made = {"version": SIM_VERSION, "mujoco": mujoco.__version__}
+    assert all(t.meta.user["simulator"] == made for t in trials)
+    assert mixed(t.meta for t in trials) is None
+    del trials[0].meta.user["simulator"]  # as a trial simulated before versions were stamped
+    warning = mixed(t.meta for t in trials)
+    assert warning is not None
+    assert f"(5 of version {SIM_VERSION}, 1 {UNVERSIONED} (made before versions were stamped))" in warning
+    Dataset.create(tmp_path / "ds").write(trials)
+    run = cli("train", tmp_path / "ds", "--task", "shape", "--model", "rndf", "-o", tmp_path / "m.skops",
+              "-d", "20", "-l", "0", "-u", "100")  # fmt: skip
+    assert run.code == 0, run.err
+    (line,) = [line for line in run.err.splitlines() if "simulator versions are mixed" in line]
+    assert line.startswith("WARNING: simulated trials of 2 simulator versions are mixed")
+
+
+FIRM = {"contact_timeconst": 0.02, "grasp_stiffness": 3000.0, "grasp_armature": 0.005}  # #17's study
+
+
+@pytest.mark.parametrize("shape", [3, 4, 6])
+def test_a_firm_grasp_on_a_compliant_contact_loads_a_diagonal_offset_like_an_on_axis_one(shape):
+    """The push spreads over the overlap when the contact, not the grasp, gives: the diagonal's moment
+    is then within 2x of the on-axis one at the same distance; with a soft grasp on a stiff contact
+    the peg tilts onto the overlap's inner corners and a diagonal offset barely loads the sensor."""
+
+    def size(scene, offset):
+        trial = simulate((*offset, 0.0), scene=scene, protocol=Protocol(duration=2.0, noise=False))
+        return float(np.hypot(*steady(trial, 50)[3:5]))
+
+    diagonal = (0.003 / np.sqrt(2), 0.003 / np.sqrt(2))
+    firm = SceneParams(shape_sides=shape, **FIRM)
+    ratio = size(firm, diagonal) / size(firm, (0.003, 0.0))
+    assert 0.5 <= ratio <= 2.0
+    if shape == 4:
+        soft = SceneParams(shape_sides=4)
+        assert size(soft, diagonal) < 0.15 * size(soft, (0.003, 0.0))
+
+
+@pytest.mark.parametrize("shape", [3, 4, 6, 200])
+def test_the_bed_of_spheres_covers_the_pegs_face(shape):
+    """Every point of the face is within a pitch of a sphere, and no sphere reaches past the face's edge."""
+    scene = SceneParams(shape_sides=shape, bed_pitch=0.0015)
+    centres = np.array(bed_points(scene))
+    outline = np.array(peg_outline(scene))
+    rng = np.random.default_rng(0)
+    reach = np.abs(outline).max()
+    probes = rng.uniform(-reach, reach, size=(4000, 2))
+    edges = np.roll(outline, -1, axis=0) - outline
+    inside = np.all(
+        edges[:, 0] * (probes[:, None, 1] - outline[:, 1])
+        - edges[:, 1] * (probes[:, None, 0] - outline[:, 0])
+        >= 0,
+        axis=1,
+    )
+    nearest = np.min(np.linalg.norm(probes[inside][:, None] - centres[None], axis=2), axis=1)
+    assert nearest.max() <= scene.bed_pitch + scene.bed_radius
+    radius = np.linalg.norm(centres, axis=1).max() + scene.bed_radius
+    assert radius <= np.linalg.norm(outline, axis=1).max() + 1e-9
+    trial = simulate((0.003, 0.0, 0.0), scene=scene, protocol=Protocol(duration=1.0, noise=False))
+    assert trial.meta.user["true_contact_time"] is not None  # the spheres touch: contact is seen
+    assert abs(steady(trial, 20)[2] + 30) < 1.5
