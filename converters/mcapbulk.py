@@ -19,8 +19,9 @@ from rosbags.typesys.msg import normalize_msgtype
 from ftlog.progress import report
 
 from .bagstreams import Connection
+from .gathers import gather, strided
 from .inflate import inflate, release_all
-from .msglayout import Leaf, Messages, flat_leaves, gather, leaves, spans_in_order, strided
+from .msglayout import Leaf, Messages, flat_leaves, leaves, spans_in_order
 from .ros1bulk import BulkUnavailable
 from .typebook import TypeBook
 

@@ -12,8 +12,9 @@ import numpy as np
 from rosbags.typesys import Stores
 from rosbags.typesys.msg import normalize_msgtype
 
+from .gathers import gather, strided
 from .inflate import inflate, release, release_all
-from .msglayout import Messages, gather, strided
+from .msglayout import Messages
 from .typebook import TypeBook
 
 MAGIC = b"#ROSBAG V2.0\n"

@@ -17,8 +17,9 @@ from .bagsession import Session
 from .bagstreams import (
     TIME_SOURCES,
 )
+from .db3 import Db3Recording
 from .mcapbulk import McapBulkRecording
-from .recordings import Db3Recording, Recording, Ros1BulkRecording
+from .recordings import Recording, Ros1BulkRecording
 from .ros1bulk import BulkUnavailable
 from .typebook import one_line
 

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from .msglayout import strided
+from .gathers import strided
 
 Array = np.ndarray[Any, Any]
 

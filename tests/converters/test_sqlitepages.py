@@ -8,8 +8,9 @@ import sqlite3
 import numpy as np
 import pytest
 
-from ftlog.converters import read, recordings, sqlitepages
-from ftlog.converters.recordings import Db3Recording
+from ftlog.converters import read, sqlitepages
+from ftlog.converters.db3 import Db3Recording
+from ftlog.converters.msglayout import Messages
 from ftlog.errors import FtlogError
 
 from ..bags import push, write_ros2
@@ -78,8 +79,8 @@ def check_alike(pages, queries):
     ]
     for c in queries.connections:
         same(pages.messages(c.topic, c.msgtype), queries.messages(c.topic, c.msgtype))
-        streamed = recordings.Messages.concat(list(pages.blocks(c.topic, c.msgtype)))
-        same(streamed, recordings.Messages.concat(list(queries.blocks(c.topic, c.msgtype))))
+        streamed = Messages.concat(list(pages.blocks(c.topic, c.msgtype)))
+        same(streamed, Messages.concat(list(queries.blocks(c.topic, c.msgtype))))
         assert pages.in_order(c.topic, c.msgtype) == queries.in_order(c.topic, c.msgtype)
         assert pages.first_time(c.topic, c.msgtype) == queries.first_time(c.topic, c.msgtype)
 

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ftlog.converters import bagsession, read, recordings, sqlitepages
+from ftlog.converters import bagsession, read, sqlitepages
+from ftlog.converters import db3 as db3_files
 from ftlog.schema import COLUMNS
 
 from ..bags import START, pose, ros2_schema, signal, typestore, wrench, write_mcap, write_ros1, write_ros2
@@ -87,7 +88,7 @@ def same_trials(streamed, reference):
 
 @pytest.mark.parametrize("kind", ["ros1", "mcap", "sqlite3"])
 def test_split_by_gap_as_a_stream_matches_the_whole_read(tmp_path, monkeypatch, choices, kind, db3):
-    monkeypatch.setattr(recordings, "PAGE", 97)  # sqlite3 pages that end anywhere in a push
+    monkeypatch.setattr(db3_files, "PAGE", 97)  # sqlite3 pages that end anywhere in a push
     path = write(kind, tmp_path, pushes(kind == "ros1"))
     streamed = list(read(path, split_gap=1.0))
     assert choices == [True]
@@ -101,7 +102,7 @@ def test_split_by_gap_as_a_stream_matches_the_whole_read(tmp_path, monkeypatch, 
 
 @pytest.mark.parametrize("kind", ["ros1", "sqlite3"])
 def test_split_by_markers_as_a_stream_matches_the_whole_read(tmp_path, monkeypatch, choices, kind, db3):
-    monkeypatch.setattr(recordings, "PAGE", 101)
+    monkeypatch.setattr(db3_files, "PAGE", 101)
     path = write(kind, tmp_path, pushes(kind == "ros1", markers=True))
     streamed = list(read(path, split_topic="/trial"))
     assert choices == [True]
@@ -111,7 +112,7 @@ def test_split_by_markers_as_a_stream_matches_the_whole_read(tmp_path, monkeypat
 
 def test_a_message_stamped_in_the_trial_before_joins_it_or_is_counted(tmp_path, monkeypatch, choices, db3):
     """A late copy logged just after a split joins its trial; one logged chunks later is counted."""
-    monkeypatch.setattr(recordings, "PAGE", 50)
+    monkeypatch.setattr(db3_files, "PAGE", 50)
     store = typestore(ros1=False)
     stamps, values = signal(300)
     stamps[150:] += 5 * 10**9
@@ -149,7 +150,7 @@ def test_chunks_that_overlap_in_time_are_read_whole(tmp_path, choices):
 
 
 def test_undecodable_and_unstamped_messages_are_counted_in_their_own_trial(tmp_path, monkeypatch, db3):
-    monkeypatch.setattr(recordings, "PAGE", 64)
+    monkeypatch.setattr(db3_files, "PAGE", 64)
     store = typestore(ros1=False)
     stamps, values = signal(300)
     stamps[150:] += 5 * 10**9
