@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 import tempfile
 import time
 from dataclasses import fields, replace
@@ -29,9 +30,15 @@ from pathlib import Path
 import numpy as np
 
 from ftlog.dataset import Dataset
-from ftlog.experiment import PAPER_T2, PAPER_T4, Cell, Experiment, _params, prepare
-from ftlog.sim import SHAPES, Protocol, SceneParams, simulate
+from ftlog.experiment import PAPER_T2, PAPER_T4, Cell, Experiment, prepare
+from ftlog.features import FeatureParams
+from ftlog.sim import SHAPES, Protocol, SceneParams
 from ftlog.sim.grid import grid, run_grid
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from sim_params import ON_AXIS, steady_moment
+
+ALONG_DIAGONAL = (0.003 / math.sqrt(2), 0.003 / math.sqrt(2))  # 3 mm from the centre, as ON_AXIS
 
 
 def scene_of(pairs: list[str]) -> SceneParams:
@@ -48,13 +55,8 @@ def scene_of(pairs: list[str]) -> SceneParams:
 
 def moment_ratio(scene: SceneParams, shape: int) -> tuple[float, float]:
     """Return the steady |(Mx, My)| (N·m) at 3 mm on the x axis and at 3 mm along the diagonal."""
-    sizes = []
-    for offset in ((0.003, 0.0, 0.0), (0.003 / math.sqrt(2), 0.003 / math.sqrt(2), 0.0)):
-        trial = simulate(
-            offset, scene=replace(scene, shape_sides=shape), protocol=Protocol(duration=5, noise=False)
-        )
-        last = np.asarray(trial["t"]) >= trial.duration - 2.0
-        sizes.append(float(np.hypot(*(np.mean(np.asarray(trial[c])[last]) for c in ("Mx", "My")))))
+    at = replace(scene, shape_sides=shape)
+    sizes = [float(np.hypot(*steady_moment(offset, 0.0, at)[0])) for offset in (ON_AXIS, ALONG_DIAGONAL)]
     return sizes[0], sizes[1]
 
 
@@ -97,7 +99,7 @@ def main() -> None:
         row = []
         for task, paper in zip(("t1", "t2"), PAPER_T4[n], strict=True):
             cell = exp.evaluate(
-                "4", f"n={n}", "mlp", task, exp.of_shape(n), _params(50, 200, 1000, "start"), paper
+                "4", f"n={n}", "mlp", task, exp.of_shape(n), FeatureParams(d=50, l=200, u=1000), paper
             )
             row.append(cell)
         t4[n] = row
@@ -109,7 +111,7 @@ def main() -> None:
     t2 = {}
     for (d, lo, hi), (_, paper) in PAPER_T2.items():
         cell = exp.evaluate(
-            "2", f"d={d} l={lo} u={hi}", "mlp", "t2", exp.of_shape(4), _params(d, lo, hi, "start"), paper
+            "2", f"d={d} l={lo} u={hi}", "mlp", "t2", exp.of_shape(4), FeatureParams(d=d, l=lo, u=hi), paper
         )
         t2[(d, lo, hi)] = cell
         mean = "-" if cell.kfold_mean is None else f"{cell.kfold_mean:5.1f} ± {cell.kfold_std:4.1f}"

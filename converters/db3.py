@@ -79,13 +79,10 @@ def _with_overflow(db: sqlite3.Connection, rows: Rows, picked: Array) -> Message
         rows.buffer[start : start + length].tobytes() for start, length in zip(starts, lengths, strict=True)
     ]
     spilled = np.flatnonzero(rows.overflow[picked]) if rows.overflow is not None else np.zeros(0, np.int64)
-    ids = rows.rowid[picked][spilled].tolist()
-    found: dict[int, bytes] = {}
-    query = "SELECT id, data FROM messages WHERE id = ?"
-    for rowid in ids:  # rows of a page or more each: one query apiece costs little beside them
-        found.update((int(i), _blob(data)) for i, data in db.execute(query, (rowid,)))
-    for k, rowid in zip(spilled.tolist(), ids, strict=True):
-        raws[k] = found.get(rowid, b"")
+    query = "SELECT data FROM messages WHERE id = ?"
+    for k, rowid in zip(spilled.tolist(), rows.rowid[picked][spilled].tolist(), strict=True):
+        found = db.execute(query, (rowid,)).fetchone()  # a row of a page or more: one query costs little
+        raws[k] = _blob(found[0]) if found else b""
     return Messages.from_list(raws, rows.log_ns[picked])
 
 

@@ -165,6 +165,8 @@ class MessageTable:
         """Sum the cell counts of the leaf pages (eight bytes read from each)."""
         total = 0
         for number in self.leaves:
+            if not 2 <= number <= self.pages:
+                raise PagesUnavailable(f"a page number out of the file: {number}")
             head = os.pread(fd, 8, (number - 1) * self.page_size)
             if len(head) != 8 or head[0] != LEAF:
                 raise PagesUnavailable(f"page {number} is not a leaf page where one belongs")

@@ -151,8 +151,16 @@ def _interior_root(path):
     return root, size
 
 
-def test_a_cycle_or_a_wild_pointer_in_the_tree_never_hangs_and_never_reads_wrong(tmp_path, monkeypatch):
-    """An interior page pointing at itself or past the file: the page reader steps aside, SQLite decides."""
+def _walk_and_count(table, fd):
+    """What MessageTable.open does after SQLite's count: walk the tree (a cycle is found here), then
+    count the leaves' cells (a leaf past the file is found here)."""
+    table.leaves = table._walk(fd)
+    return table._leaf_cells(fd)
+
+
+def test_a_cycle_or_a_wild_pointer_in_the_tree_never_hangs_and_never_reads_wrong(tmp_path, cli):
+    """An interior page pointing at itself or past the file: the page walk refuses it (no loop, no read
+    past the file), and the converter fails in one line (SQLite finds the file malformed too)."""
     for name, patch_child in [("cycle", lambda root: root), ("wild", lambda _: 10**6)]:
         path = write_db3(tmp_path / f"{name}.db3", [(1, 10 * k, bytes(84)) for k in range(3000)])
         root, size = _interior_root(path)
@@ -161,13 +169,18 @@ def test_a_cycle_or_a_wild_pointer_in_the_tree_never_hangs_and_never_reads_wrong
         assert data[at] == sqlitepages.INTERIOR
         data[at + 8 : at + 12] = patch_child(root).to_bytes(4, "big")  # the rightmost child
         path.write_bytes(bytes(data))
-        try:
-            recording = Db3Recording(path)
-        except sqlite3.DatabaseError:
-            continue  # SQLite itself refuses the file: the converter says so in one line
-        assert list(recording._tables.values()) == [None]
-        with pytest.raises(sqlite3.DatabaseError):
-            recording.messages("/ft", TOPICS[0][2])
+        table = sqlitepages.MessageTable(path, root, expected=3000)
+        with path.open("rb") as file:
+            table._read_header(file.fileno())
+            with pytest.raises(sqlitepages.PagesUnavailable, match=r"twice|out of the file"):
+                _walk_and_count(table, file.fileno())
+        run = cli("convert", path, "-o", tmp_path / f"{name}-out")
+        assert run.code != 0
+        (line,) = [x for x in run.err.splitlines() if "malformed" in x]
+        assert str(path.name) in line
+        assert not (tmp_path / f"{name}-out").exists() or not list(
+            (tmp_path / f"{name}-out").glob("*.parquet")
+        )
 
 
 @pytest.mark.parametrize("where", [0.1, 0.3, 0.5, 0.7, 0.9])
