@@ -233,21 +233,17 @@ class MessageTable:
         children.append(int.from_bytes(page[8:12], "big"))
         return children
 
-    def blocks(self, block_bytes: int | None = None) -> Iterator[Rows]:
-        """Yield the table's rows a block of leaf pages (BLOCK_BYTES) at a time, in row-id order."""
-        per_block = max(1, (block_bytes or BLOCK_BYTES) // self.page_size)
-        total = 0
+    def blocks(self) -> Iterator[Rows]:
+        """Yield the table's rows a block of leaf pages (BLOCK_BYTES) at a time, in row-id order.
+
+        `open` checked that the leaves hold as many rows as SQLite counts; each block's decode
+        reads those same cell counts again.
+        """
+        per_block = max(1, BLOCK_BYTES // self.page_size)
         with self.path.open("rb") as file:
             fd = file.fileno()
             for first in range(0, len(self.leaves), per_block):
-                numbers = self.leaves[first : first + per_block]
-                rows = self._decode(*self._read_pages(fd, numbers))
-                total += len(rows.topic)
-                if total > self.expected:
-                    raise PagesUnavailable("more rows than SQLite counts")
-                yield rows
-        if total != self.expected:
-            raise PagesUnavailable("fewer rows than SQLite counts")
+                yield self._decode(*self._read_pages(fd, self.leaves[first : first + per_block]))
 
     def _read_pages(self, fd: int, numbers: list[int]) -> tuple[Array, Array]:
         """Read the pages into one array; return it and where each page begins in it.

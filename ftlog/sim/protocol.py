@@ -11,7 +11,7 @@ import numpy as np
 
 from ftlog.schema import Counts, Offset, Source, Trial, TrialMeta
 from ftlog.sim.scene import SceneParams, build_xml, peg_bottom
-from ftlog.sim.version import SIM_VERSION, stamp
+from ftlog.sim.version import SIM_VERSION, SIMULATED, stamp
 from ftlog.synthetic import START_NS, ft150
 
 Array = np.ndarray[Any, Any]
@@ -173,7 +173,7 @@ def _trial(
         sensor_frame="ft_sensor",
         sample_rate=protocol.rate,
         source=Source(
-            format="mujoco",
+            format=SIMULATED,
             notes=[made],
         ),
         counts=Counts(read={"simulation": n}, written=n),
