@@ -1,46 +1,67 @@
-"""The closed loop: the learned T1 policy against random moves, per shape, on seeded starts 2 mm off.
+"""The closed loop: the learned policy against random moves, per shape, on seeded starts 2 mm off.
 
-Run: python benchmarks/bench_policy.py DATASET [--episodes N]. Trains an MLP per shape on the
-dataset's trials (features d=20, l=20, u=219: the first 2.2 s of each push), runs N episodes per
-shape with it and N with random moves (the anchor), and prints the success rates and mean actions
-(paper: 100 %, 7.5 actions). The dataset should be simulated (`ftlog simulate --grid`).
+Run: python benchmarks/bench_policy.py DATASET [--episodes N] [--t2 [--angle DEG]]. Trains an
+MLP per shape on the dataset's trials (features d=20, l=20, u=219: the first 2.2 s of each push),
+runs N episodes per shape with it and N with random moves (the anchor), and prints the success
+rates and mean actions (paper: 100 %, 7.5 actions). With --t2 a T2 model is trained too and
+both steer: each episode starts --angle degrees off (3: beyond every shape's theta_l), turned
+left and right on alternate seeds, as the paper's robot experiment did; the anchor then also
+turns at random. The dataset should be simulated with angle offsets (`ftlog simulate --grid
+--angles=-3,0,3`).
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import time
+from dataclasses import replace
 from pathlib import Path
 
 from ftlog.classify import train
 from ftlog.dataset import Dataset
 from ftlog.features import FeatureParams
 from ftlog.labels import label_trial
-from ftlog.sim.policy import run_episode, summary
+from ftlog.sim.policy import PolicyParams, run_episode, summary
+
+FEATURES = FeatureParams(d=20, l=20, u=219)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("dataset", type=Path)
     parser.add_argument("--episodes", type=int, default=20)
+    parser.add_argument("--t2", action="store_true", help="steer the angle with a T2 model too")
+    parser.add_argument("--angle", type=float, default=3.0, help="with --t2: the start angle, degrees")
+    parser.add_argument("--shapes", default="", help="N,...: only these shapes")
     args = parser.parse_args()
     trials = [label_trial(t) for t in Dataset(args.dataset)]
-    for shape in sorted({t.meta.shape_sides for t in trials if t.meta.shape_sides}):
+    shapes = sorted({t.meta.shape_sides for t in trials if t.meta.shape_sides})
+    if args.shapes:
+        shapes = [n for n in shapes if str(n) in args.shapes.split(",")]
+    for shape in shapes:
         mine = [t for t in trials if t.meta.shape_sides == shape]
-        model = train(mine, task="t1", model="mlp", params=FeatureParams(d=20, l=20, u=219))
-        start = time.perf_counter()
+        t1 = train(mine, task="t1", model="mlp", params=FEATURES)
+        t2 = None
+        if args.t2 and len({t.meta.labels.get("t2") for t in mine}) > 1:  # the round peg has one class
+            t2 = train(mine, task="t2", model="mlp", params=FEATURES)
         seeds = range(args.episodes)
-        learned = summary([run_episode(model, None, shape=shape, seed=s) for s in seeds])[0]
+
+        def params(seed: int) -> PolicyParams:
+            if not args.t2:
+                return PolicyParams()
+            return replace(PolicyParams(), angle=math.radians(args.angle) * (1 if seed % 2 else -1))
+
+        start = time.perf_counter()
+        learned = summary([run_episode(t1, t2, shape=shape, seed=s, params=params(s)) for s in seeds])[0]
         seconds = time.perf_counter() - start
-        anchor = summary([run_episode(None, None, shape=shape, seed=s) for s in seeds])[0]
-        for name, row in (("mlp policy", learned), ("random moves", anchor)):
+        anchor = summary([run_episode(None, None, shape=shape, seed=s, params=params(s)) for s in seeds])[0]
+        name = "mlp t1 + t2" if t2 is not None else "mlp t1"
+        for label, row in ((name, learned), ("random", anchor)):
             mean = "-" if row["mean_actions"] is None else f"{row['mean_actions']:.1f}"
-            print(
-                f"n = {shape:3d} {name:12s}: {row['success']:5.1f} % inserted, {mean:>4s} actions on average"
-            )
-        print(
-            f"         ({args.episodes} learned episodes in {seconds:.1f} s; trained on {len(mine)} trials)"
-        )
+            done = f"{row['success']:5.1f} % inserted, {mean:>4s} actions on average"
+            print(f"n = {shape:3d} {label:12s}: {done}")
+        print(f"         ({args.episodes} learned episodes in {seconds:.1f} s; {len(mine)} training trials)")
 
 
 if __name__ == "__main__":

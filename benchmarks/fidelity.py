@@ -1,11 +1,12 @@
 """Does the simulator carry the paper's signal? T1 and T2 per shape (Table 4) and Table 2 for n = 4.
 
 Run: python benchmarks/fidelity.py [--step 1.5] [--angles -3,0,3] [--scene KEY=VALUE ...] [-j 2]
-[--folds 5] [--dataset DIR]. Simulates the paper's protocol grid (every shape x the offsets that
-are multiples of --step mm within 8.5 mm in x and y x every angle, 10.1 s pushes with the
-FT-150's noise), labels it from the pose, and measures with stratified k-fold:
+[--position-error MM] [--folds 5] [--dataset DIR]. Simulates the paper's protocol grid (every
+shape x the offsets that are multiples of --step mm within 8.5 mm in x and y x every angle,
+10.1 s pushes with the FT-150's noise), labels it from the pose, and measures with stratified k-fold:
 
   Table 4   the MLP (d = 50, l = 200, u = 1000) on T1 and T2, per shape, beside the paper;
+  shape     shape recognition over all trials (the MLP, d = 50, l = 200, u = 1000);
   Table 2   the MLP at the paper's six (d, l, u) settings on T2, n = 4 (d = 50, l = 200 against
             l = 600: the transient window against the steady one);
   moments   the steady |(Mx, My)| at a diagonal offset over the on-axis one at the same
@@ -30,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from ftlog.dataset import Dataset
-from ftlog.experiment import PAPER_T2, PAPER_T4, Cell, Experiment, prepare
+from ftlog.experiment import PAPER_SHAPE, PAPER_T2, PAPER_T4, Cell, Experiment, prepare
 from ftlog.features import FeatureParams
 from ftlog.sim import SHAPES, Protocol, SceneParams
 from ftlog.sim.grid import grid, run_grid
@@ -65,6 +66,9 @@ def main() -> None:
     parser.add_argument("--step", type=float, default=1.5, help="offset step, mm (the paper: 1.5)")
     parser.add_argument("--angles", default="-3,0,3", help="angle offsets, degrees")
     parser.add_argument("--scene", action="append", default=[], help="KEY=VALUE: a SceneParams change")
+    parser.add_argument(
+        "--position-error", type=float, default=0.0, help="mm: the spread of the peg's true placement"
+    )
     parser.add_argument("-j", "--jobs", type=int, default=2)
     parser.add_argument("--folds", type=int, default=5)
     parser.add_argument("--dataset", type=Path, help="keep the simulated grid here")
@@ -74,12 +78,14 @@ def main() -> None:
     points = grid(SHAPES, angles, step=args.step / 1000)
     folder = args.dataset or Path(tempfile.mkdtemp(prefix="fidelity-")) / "grid"
     start = time.perf_counter()
-    run_grid(points, folder, scene=scene, protocol=Protocol(duration=10.1), jobs=args.jobs)
+    protocol = Protocol(duration=10.1, position_error=args.position_error / 1000)
+    run_grid(points, folder, scene=scene, protocol=protocol, jobs=args.jobs)
     simulated = time.perf_counter() - start
     other = [
         t.meta.id
         for t in Dataset(folder)
         if t.meta.user.get("scene") != {**scene.to_dict(), "shape_sides": t.meta.shape_sides}
+        or t.meta.user["protocol"].get("position_error", 0.0) != protocol.position_error
     ]
     if other:
         raise SystemExit(
@@ -89,7 +95,8 @@ def main() -> None:
     exp = Experiment(list(trials), folds=args.folds)
     start = time.perf_counter()
     print(
-        f"scene: {', '.join(args.scene) or 'the default'}; {len(trials)} trials, simulated in "
+        f"scene: {', '.join(args.scene) or 'the default'}; position error {args.position_error:g} mm; "
+        f"{len(trials)} trials, simulated in "
         f"{simulated:.0f} s"
     )
     print("\nTable 4 (MLP, d = 50, l = 200, u = 1000), k-fold mean ± std %, the paper beside:")
@@ -116,6 +123,11 @@ def main() -> None:
         t2[(d, lo, hi)] = cell
         mean = "-" if cell.kfold_mean is None else f"{cell.kfold_mean:5.1f} ± {cell.kfold_std:4.1f}"
         print(f"  d={d:3d} l={lo:3d} u={hi:4d}: {mean:>14s}   paper {paper:5.2f}")
+    shape = exp.evaluate(
+        "S", "all shapes", "mlp", "shape", exp.trials, FeatureParams(d=50, l=200, u=1000), PAPER_SHAPE
+    )
+    print(f"\nshape recognition (MLP, d = 50, l = 200, u = 1000): {shape.kfold_mean:.1f} ± "
+          f"{shape.kfold_std:.1f}   paper {PAPER_SHAPE:.2f}")  # fmt: skip
     print("\nmoments at 3 mm (N·m, no noise):")
     ratios = {}
     for n in SHAPES:
@@ -138,6 +150,10 @@ def main() -> None:
             "T1 easier than T2 per shape",
         ),
         (_rising([t4[n][0].kfold_mean or 0.0 for n in SHAPES]), "T1 rising with n"),
+        (
+            abs((shape.kfold_mean or 0.0) - PAPER_SHAPE) <= 10,
+            f"shape recognition within 10 points of the paper: {shape.kfold_mean or 0.0:.1f}",
+        ),
         _above(
             t2[(50, 200, 1000)],
             t2[(50, 600, 1000)],

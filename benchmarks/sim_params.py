@@ -25,31 +25,32 @@ from typing import Any
 import numpy as np
 
 from ftlog.sim import Protocol, SceneParams, simulate
+from ftlog.sim.scene import SIMULATOR_1
 
 Array = np.ndarray[Any, Any]
 
+S1 = SIMULATOR_1
 SETTINGS = {
-    "default": {},
-    "friction 0.1": {"friction": 0.1},
-    "friction 0.6": {"friction": 0.6},
-    "noslip 5": {"noslip": 5},
-    "grasp 5 N·m/rad": {"grasp_stiffness": 5.0},
-    "grasp 80 N·m/rad": {"grasp_stiffness": 80.0},
-    "grasp 200": {"grasp_stiffness": 200.0},
-    "grasp 1000, armature 2e-3": {"grasp_stiffness": 1000.0, "grasp_armature": 0.002},
-    "grasp 3000, armature 5e-3": {"grasp_stiffness": 3000.0, "grasp_armature": 0.005},
-    "contact 0.01 s": {"contact_timeconst": 0.01},
-    "contact 0.02 s, grasp 3000": {
+    "simulator 1 (soft grasp, stiff contact)": S1,
+    "  friction 0.1": {**S1, "friction": 0.1},
+    "  friction 0.6": {**S1, "friction": 0.6},
+    "  noslip 5": {**S1, "noslip": 5},
+    "  grasp 5 N·m/rad": {**S1, "grasp_stiffness": 5.0},
+    "  grasp 80 N·m/rad": {**S1, "grasp_stiffness": 80.0},
+    "  grasp 200": {**S1, "grasp_stiffness": 200.0},
+    "  grasp 1000, armature 2e-3": {**S1, "grasp_stiffness": 1000.0, "grasp_armature": 0.002},
+    "  grasp 3000, armature 5e-3": {**S1, "grasp_stiffness": 3000.0, "grasp_armature": 0.005},
+    "  contact 0.01 s": {**S1, "contact_timeconst": 0.01},
+    "  contact 0.02 s, grasp 3000": {
+        **S1,
         "contact_timeconst": 0.02,
         "grasp_stiffness": 3000.0,
         "grasp_armature": 0.005,
     },
-    "  + bed of spheres 1.5 mm": {
-        "contact_timeconst": 0.02,
-        "grasp_stiffness": 3000.0,
-        "grasp_armature": 0.005,
-        "bed_pitch": 0.0015,
-    },
+    "simulator 2 (the default)": {},
+    "  without the bed": {"bed_pitch": 0.0},
+    "  bed at 2.5 mm": {"bed_pitch": 0.0025},
+    "  step 1 ms": {"timestep": 0.001},
 }
 ON_AXIS, DIAGONAL = (0.003, 0.0), (0.003, 0.003)
 RESOLUTION = 0.02  # the FT-150's moment resolution, N·m
@@ -79,7 +80,7 @@ def main() -> None:
     print(f"shape n = {args.shape}, turns of -/+{args.angle:g} degrees; moments in N·m")
     header = ("setting", "M on-axis", "M diagonal", "diag/axis", "turn on-axis", "turn diag")
     header += ("settle s", "run s")
-    print(f"{header[0]:28s}" + "".join(f"{h:>13s}" for h in header[1:]))
+    print(f"{header[0]:42s}" + "".join(f"{h:>13s}" for h in header[1:]))
     for name, change in SETTINGS.items():
         scene = replace(base, **change)
         axis, settle, seconds = steady_moment(ON_AXIS, 0.0, scene)
@@ -92,7 +93,7 @@ def main() -> None:
         size_axis, size_diag = float(np.hypot(*axis)), float(np.hypot(*diagonal))
         ratio = size_diag / size_axis if size_axis else float("nan")
         row = (size_axis, size_diag, ratio, *turns, settle, seconds)
-        print(f"{name:28s}" + "".join(f"{v:13.3f}" for v in row))
+        print(f"{name:42s}" + "".join(f"{v:13.3f}" for v in row))
     print(f"(the FT-150 resolves {RESOLUTION} N·m: a turn's sign below it is lost in the sensor)")
 
 

@@ -72,6 +72,8 @@ def export_command(paths: tuple[Path, ...], out: Path, fmt: str, **kwargs: Any) 
     "--seed", type=int, default=0, show_default=True, help="Noise seed (the grid adds the trial's index)."
 )
 @click.option("--no-noise", is_flag=True, help="Record the sensor without the FT-150's noise and resolution.")
+@click.option("--position-error", type=click.FloatRange(min=0), default=0.0, show_default=True,
+              help="Spread (sd per axis, mm) of the peg's true place; the pose is the command.")  # fmt: skip
 @click.option(
     "--clearance", type=float, default=0.5, show_default=True, help="Hole clearance across flats, mm."
 )
@@ -79,7 +81,7 @@ def export_command(paths: tuple[Path, ...], out: Path, fmt: str, **kwargs: Any) 
     "--chamfer", type=float, default=0.0, show_default=True, help="45-degree chamfer of the hole edge, mm."
 )
 @click.option("--friction", type=float, default=0.3, show_default=True, help="Sliding friction (PLA on PLA).")
-@click.option("--grasp-stiffness", type=float, default=20.0, show_default=True,
+@click.option("--grasp-stiffness", type=float, default=3000.0, show_default=True,
               help="Grasp hinge stiffness, N·m/rad: lower tilts the peg more at contact.")  # fmt: skip
 @click.option("--noslip", type=click.IntRange(min=0), default=0, show_default=True,
               help="MuJoCo no-slip iterations: a peg on an edge stops creeping (slower).")  # fmt: skip
@@ -100,6 +102,7 @@ def simulate_command(
     duration: float,
     seed: int,
     no_noise: bool,
+    position_error: float,
     clearance: float,
     chamfer: float,
     friction: float,
@@ -138,7 +141,7 @@ def simulate_command(
         grasp_stiffness=grasp_stiffness,
         noslip=noslip,
     )
-    protocol = Protocol(duration=duration, noise=not no_noise, seed=seed)
+    protocol = Protocol(duration=duration, noise=not no_noise, seed=seed, position_error=position_error / 1e3)
     if grid:
         points = make_grid(shape_list, angle_list, step=step / 1e3, limit=limit / 1e3, seed=seed)
     else:

@@ -115,8 +115,8 @@ def run_episode(
 ) -> Episode:
     """Run one episode: push, predict from the F/T, act, until the peg enters or actions run out.
 
-    With no t1 model the moves are drawn at random (seeded): the anchor a learned policy is
-    compared against.
+    With no t1 model the moves are drawn at random (seeded), and so are the turns when the
+    episode starts turned: the anchor a learned policy is compared against.
     """
     policy = params or PolicyParams()
     if (t1 is not None and t1.task != "t1") or (t2 is not None and t2.task != "t2"):
@@ -147,7 +147,9 @@ def run_episode(
         x, y = x + dx * policy.move, y + dy * policy.move
         if t2 is not None:
             step.t2, step.t2_confidence = t2.predict([trial])[0]
-            angle += TURNS.get(step.t2, 0.0) * policy.turn
+        elif t1 is None and policy.angle:  # the anchor of a turned start turns at random too
+            step.t2, step.t2_confidence = str(rng.choice(list(TURNS))), 1 / 3
+        angle += TURNS.get(step.t2 or "", 0.0) * policy.turn
     return episode
 
 

@@ -26,6 +26,10 @@ class Protocol:
     `push` N: the z set point moves at (-push - Fz) / `damping` m/s. Samples are taken at
     `rate` Hz for `duration` s after the tare, in the FT-150's frame and sign convention
     (pushing down reads Fz = -push), with its noise and resolution unless `noise` is False.
+    `position_error` (m) is the spread of where the robot really puts the peg (the UR5's
+    repeatability, the peg's seat in the gripper): each trial's peg stands off its commanded
+    offset by a normal draw of that standard deviation per axis (seeded), and the recorded pose
+    is the commanded one, as the robot's own pose is.
     """
 
     push: float = 30.0
@@ -36,6 +40,14 @@ class Protocol:
     damping: float = 1500.0
     noise: bool = True
     seed: int = 0
+    position_error: float = 0.0
+
+    def error(self) -> tuple[float, float]:
+        """Return this trial's (x, y) placement error, m: a seeded normal draw, 0 without a spread."""
+        if self.position_error <= 0:
+            return 0.0, 0.0
+        ex, ey = np.random.default_rng([self.seed, 17]).normal(0.0, self.position_error, 2)
+        return float(ex), float(ey)
 
     def to_dict(self) -> dict[str, Any]:
         """Return the protocol as plain data, for metadata."""
@@ -67,9 +79,10 @@ def simulate(
     model = mujoco.MjModel.from_xml_string(build_xml(scene))
     data = mujoco.MjData(model)
     x, y, angle = (float(v) for v in offset)
+    ex, ey = protocol.error()
     z0 = protocol.start_height - peg_bottom(scene)
-    data.qpos[:4] = [x, y, z0, angle]
-    data.ctrl[:] = [x, y, z0, angle]
+    data.qpos[:4] = [x + ex, y + ey, z0, angle]
+    data.ctrl[:] = [x + ex, y + ey, z0, angle]
     mujoco.mj_forward(model, data)
     peg_geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "peg")
     peg_body = int(model.geom_bodyid[peg_geom])
@@ -89,11 +102,12 @@ def simulate(
             z_set += dt * (-protocol.push - fz) / protocol.damping
             data.ctrl[2] = z_set
             if follow is not None:
-                data.ctrl[0], data.ctrl[1], data.ctrl[3] = follow((step - settle_steps) * dt)
+                fx, fy, data.ctrl[3] = follow((step - settle_steps) * dt)
+                data.ctrl[0], data.ctrl[1] = fx + ex, fy + ey
             if (step - settle_steps) % every == 0:
                 record.t.append((step - settle_steps) * dt)
                 record.wrench.append(data.sensordata[:6] - tare)
-                record.pose.append(_pose(data, peg_geom, peg_body, scene))
+                record.pose.append(_pose(data, peg_geom, peg_body, scene) - (ex, ey, 0.0, 0.0))
         mujoco.mj_step(model, data)
         if contact_time is None and step >= settle_steps and _touching(model, data, peg_body):
             contact_time = (step + 1 - settle_steps) * dt
@@ -183,6 +197,7 @@ def _trial(
             "true_contact_time": contact_time,
             "true_settling_time": settling,
             "entered_hole": entered,
+            "position_error": list(protocol.error()),
             "scene": scene.to_dict(),
             "protocol": protocol.to_dict(),
         },

@@ -14,6 +14,14 @@ ROUND_WALLS = (
 )
 ROUND_FROM = 32  # a peg with this many sides or more is simulated as a cylinder
 SHAPES = (3, 4, 5, 6, ROUND)
+# What simulator 1's scene had where simulator 2's differs (for comparisons: replace(scene, **SIMULATOR_1)).
+SIMULATOR_1 = {
+    "contact_timeconst": 0.002,
+    "grasp_stiffness": 20.0,
+    "grasp_armature": 0.0,
+    "bed_pitch": 0.0,
+    "timestep": 0.001,
+}
 # Heights of the drive chain: carriage origin -> F/T body -> peg top.
 FT_HEIGHT = 0.06
 FT_THICKNESS = 0.005
@@ -26,11 +34,18 @@ class SceneParams:
     `size` is the peg's width across flats (the diameter for the round peg); `clearance` is
     the hole's extra width across flats. `friction` is the sliding friction of PLA on PLA;
     `grasp_stiffness` (N·m/rad) and `grasp_damping` of the two hinges between the F/T body and
-    the peg set how much the peg tilts at contact, and so the transient and the size of the
-    moments (`grasp_armature`, kg·m², the hinges' added inertia, keeps a stiff grasp stable at
-    the 1 ms step); `chamfer` cuts the hole's top edges at 45 degrees (m), which guides a peg that
-    lands within it into the hole; `noslip` adds MuJoCo's no-slip iterations, which stop the slow creep of a peg
-    resting on an edge (steadier steady phase, slower steps).
+    the peg set how much the peg tilts at contact (`grasp_armature`, kg·m², the hinges' added
+    inertia, keeps a stiff grasp stable at the `timestep`); `contact_timeconst` (s) is MuJoCo's
+    contact stiffness (larger: softer). A firm grasp on a compliant contact, as a gripper on a
+    UR5 pressing printed PLA, spreads the push over the face's overlap with the hole's top, so
+    that a diagonal offset loads the sensor as an on-axis one does (simulator 2; simulator 1 had
+    20 N·m/rad on 0.002 s, on which the peg tilted onto the overlap's inner corners). The face
+    touches through a bed of spheres (`bed_pitch` apart, `bed_radius`, hanging `bed_drop` below
+    it) that resolves the overlap's area, where MuJoCo's convex contact puts a force at its
+    corners only: with it a turn of the peg shows in Mx and My (the round peg has none).
+    `chamfer` cuts the hole's top edges at 45 degrees (m), which guides a peg that lands within
+    it into the hole; `noslip` adds MuJoCo's no-slip iterations, which stop the slow creep of a
+    peg resting on an edge (steadier steady phase, slower steps).
     """
 
     shape_sides: int = 4
@@ -40,16 +55,16 @@ class SceneParams:
     wall: float = 0.02
     peg_height: float = 0.04
     friction: float = 0.3
-    grasp_stiffness: float = 20.0
+    grasp_stiffness: float = 3000.0
     grasp_damping: float = 0.2
-    grasp_armature: float = 0.0
-    contact_timeconst: float = 0.002
-    bed_pitch: float = 0.0
+    grasp_armature: float = 0.01
+    contact_timeconst: float = 0.02
+    bed_pitch: float = 0.0015
     bed_radius: float = 0.0005
     bed_drop: float = 0.0002
     chamfer: float = 0.0
     noslip: int = 0
-    timestep: float = 0.001
+    timestep: float = 0.0025
 
     def __post_init__(self) -> None:
         if self.shape_sides < 3:
@@ -80,45 +95,39 @@ def _peg_geom(params: SceneParams) -> tuple[str, str]:
     half = params.peg_height / 2
     common = f'name="peg" pos="0 0 {-half:.6f}" mass="0.05" rgba=".85 .35 .2 1"'
     if params.round:
-        return "", f'<geom type="cylinder" size="{params.size / 2:.6f} {half:.6f}" {common}/>' + _bed(params)
+        return "", f'<geom type="cylinder" size="{params.size / 2:.6f} {half:.6f}" {common}/>'
     corners = peg_outline(params)
     vertex = " ".join(f"{x:.7f} {y:.7f} {z:.7f}" for z in (-half, half) for x, y in corners)
     return f'<mesh name="peg" vertex="{vertex}"/>', f'<geom type="mesh" mesh="peg" {common}/>' + _bed(params)
 
 
 def bed_points(params: SceneParams) -> list[tuple[float, float]]:
-    """Return the centres (x, y in m) of the bed's spheres: a grid inside the face, and its edges."""
-    if params.bed_pitch <= 0:
+    """Return the centres (x, y in m) of the bed's spheres: a grid inside the face, and its edges.
+
+    The round peg has none: its cylinder's contact already spreads over the face, and a turn of
+    it changes nothing.
+    """
+    if params.bed_pitch <= 0 or params.round:
         return []
     pitch, inset = params.bed_pitch, params.bed_radius
-    outline = [(x, y) for x, y in peg_outline(params)]
-    if params.round:  # the circle: a grid inside, and a ring
-        radius = params.size / 2 - inset
-        ring = max(8, math.ceil(2 * math.pi * radius / pitch))
-        edge = [(radius * math.cos(2 * math.pi * k / ring), radius * math.sin(2 * math.pi * k / ring))
-                for k in range(ring)]  # fmt: skip
+    outline = peg_outline(params)
+    n = len(outline)
+    shrink = 1 - inset / (params.size / 2)  # corners inset toward the centre
+    corners = [(x * shrink, y * shrink) for x, y in outline]
+    edge = []
+    for k in range(n):
+        (x1, y1), (x2, y2) = corners[k], corners[(k + 1) % n]
+        steps = max(1, math.ceil(math.hypot(x2 - x1, y2 - y1) / pitch))
+        edge += [(x1 + (x2 - x1) * j / steps, y1 + (y2 - y1) * j / steps) for j in range(steps)]
 
-        def inside(x: float, y: float) -> bool:
-            return math.hypot(x, y) <= radius - pitch / 2
-
-    else:
-        n = len(outline)
-        shrink = 1 - inset / (params.size / 2)  # corners inset toward the centre
-        corners = [(x * shrink, y * shrink) for x, y in outline]
-        edge = []
+    def inside(x: float, y: float) -> bool:
         for k in range(n):
             (x1, y1), (x2, y2) = corners[k], corners[(k + 1) % n]
-            steps = max(1, math.ceil(math.hypot(x2 - x1, y2 - y1) / pitch))
-            edge += [(x1 + (x2 - x1) * j / steps, y1 + (y2 - y1) * j / steps) for j in range(steps)]
+            if ((x2 - x1) * (y - y1) - (y2 - y1) * (x - x1)) / math.hypot(x2 - x1, y2 - y1) < pitch / 2:
+                return False
+        return True
 
-        def inside(x: float, y: float) -> bool:
-            for k in range(n):
-                (x1, y1), (x2, y2) = corners[k], corners[(k + 1) % n]
-                if ((x2 - x1) * (y - y1) - (y2 - y1) * (x - x1)) / math.hypot(x2 - x1, y2 - y1) < pitch / 2:
-                    return False
-            return True
-
-    reach = params.size / 2 / math.cos(math.pi / max(3, len(outline)))
+    reach = params.size / 2 / math.cos(math.pi / n)
     count = math.floor(reach / pitch)
     grid = [(i * pitch, j * pitch) for i in range(-count, count + 1) for j in range(-count, count + 1)]
     return edge + [(x, y) for x, y in grid if inside(x, y)]

@@ -10,7 +10,7 @@ from ftlog.schema import TrialMeta
 
 # Raised whenever a change to the scene, the contact model or the protocol changes what a
 # simulated trial reads; trials of different versions do not measure the same thing.
-SIM_VERSION = 1
+SIM_VERSION = 2  # 2: a firm grasp on a compliant contact, a bed of spheres (#17)
 SIMULATED = "mujoco"  # the source format of a simulated trial
 UNVERSIONED = "unstamped"  # simulated before ftlog stamped versions
 

@@ -1,5 +1,7 @@
 """The simulated protocol shows the qualitative facts of the real data (short, noise-free trials)."""
 
+from dataclasses import replace
+
 import mujoco
 import numpy as np
 import pytest
@@ -9,7 +11,7 @@ from ftlog.dataset import Dataset
 from ftlog.errors import OptionsError
 from ftlog.export import export
 from ftlog.sim import SHAPES, Protocol, SceneParams, simulate
-from ftlog.sim.scene import bed_points, peg_outline
+from ftlog.sim.scene import SIMULATOR_1, bed_points, peg_outline
 from ftlog.sim.version import SIM_VERSION, UNVERSIONED, mixed
 
 SHORT = Protocol(duration=1.5, noise=False)
@@ -142,32 +144,53 @@ def test_simulated_trials_carry_the_simulator_version_and_mixing_versions_is_sai
     assert line.startswith("WARNING: simulated trials of 2 simulator versions are mixed")
 
 
-FIRM = {"contact_timeconst": 0.02, "grasp_stiffness": 3000.0, "grasp_armature": 0.005}  # #17's study
-
-
 @pytest.mark.parametrize("shape", [3, 4, 6])
 def test_a_firm_grasp_on_a_compliant_contact_loads_a_diagonal_offset_like_an_on_axis_one(shape):
     """The push spreads over the overlap when the contact, not the grasp, gives: the diagonal's moment
     is then within 2x of the on-axis one at the same distance; with a soft grasp on a stiff contact
-    the peg tilts onto the overlap's inner corners and a diagonal offset barely loads the sensor."""
+    (simulator 1) the peg tilts onto the overlap's inner corners and a diagonal offset barely loads
+    the sensor."""
 
     def size(scene, offset):
         trial = simulate((*offset, 0.0), scene=scene, protocol=Protocol(duration=2.0, noise=False))
         return float(np.hypot(*steady(trial, 50)[3:5]))
 
     diagonal = (0.003 / np.sqrt(2), 0.003 / np.sqrt(2))
-    firm = SceneParams(shape_sides=shape, **FIRM)
+    firm = SceneParams(shape_sides=shape)
     ratio = size(firm, diagonal) / size(firm, (0.003, 0.0))
     assert 0.5 <= ratio <= 2.0
     if shape == 4:
-        soft = SceneParams(shape_sides=4)
+        soft = SceneParams(shape_sides=4, **SIMULATOR_1)
         assert size(soft, diagonal) < 0.15 * size(soft, (0.003, 0.0))
 
 
-@pytest.mark.parametrize("shape", [3, 4, 6, 200])
+@pytest.mark.parametrize("shape", [3, 4])
+def test_a_turn_of_the_peg_shows_in_the_moment_across_the_offset(shape):
+    """At +3 mm on x the overlap is a strip along the hole's +x edge; a turn makes it a trapezoid whose
+    centroid moves along y, so Mx changes with the turn by more than the FT-150's resolution
+    (0.02 N·m), the other way round at -3 mm (there the strip is on the -x edge). Without the bed
+    (the face's contact at the overlap's corners only) the change is much smaller."""
+
+    def turn(scene, x):
+        def mx(degrees):
+            trial = simulate((x, 0.0, np.radians(degrees)), scene=scene,
+                             protocol=Protocol(duration=2.0, noise=False))  # fmt: skip
+            return float(steady(trial, 50)[3])
+
+        return mx(3) - mx(-3)
+
+    scene = SceneParams(shape_sides=shape)
+    right, left = turn(scene, 0.003), turn(scene, -0.003)
+    assert min(abs(right), abs(left)) > 0.02
+    assert np.sign(right) == -np.sign(left)
+    assert abs(turn(replace(scene, bed_pitch=0.0), 0.003)) < 0.5 * abs(right)
+
+
+@pytest.mark.parametrize("shape", [3, 4, 6])
 def test_the_bed_of_spheres_covers_the_pegs_face(shape):
     """Every point of the face is within a pitch of a sphere, and no sphere reaches past the face's edge."""
     scene = SceneParams(shape_sides=shape, bed_pitch=0.0015)
+    assert not bed_points(replace(scene, shape_sides=200))  # the round peg's cylinder has none
     centres = np.array(bed_points(scene))
     outline = np.array(peg_outline(scene))
     rng = np.random.default_rng(0)
@@ -187,3 +210,22 @@ def test_the_bed_of_spheres_covers_the_pegs_face(shape):
     trial = simulate((0.003, 0.0, 0.0), scene=scene, protocol=Protocol(duration=1.0, noise=False))
     assert trial.meta.user["true_contact_time"] is not None  # the spheres touch: contact is seen
     assert abs(steady(trial, 20)[2] + 30) < 1.5
+
+
+def test_a_placement_error_moves_the_peg_but_not_its_recorded_pose():
+    """The robot records where it meant the peg to be; the F/T is of where the peg really stands."""
+    offset = (0.003, 0.0, 0.0)
+    exact = simulate(offset, scene=SceneParams(shape_sides=4), protocol=Protocol(duration=1.0, noise=False))
+    spread = Protocol(duration=1.0, noise=False, position_error=0.001, seed=3)
+    ex, ey = spread.error()
+    assert spread.error() == (ex, ey)
+    assert max(abs(ex), abs(ey)) > 1e-4
+    assert replace(spread, seed=4).error() != (ex, ey)
+    off = simulate(offset, scene=SceneParams(shape_sides=4), protocol=spread)
+    assert off.meta.user["position_error"] == [ex, ey]
+    for trial in (exact, off):  # the pose is the commanded one, before contact moves anything
+        assert abs(trial["Px"][0] - 0.003) < 2e-5
+        assert abs(trial["Py"][0]) < 2e-5
+    # The moment follows the true offset: My ~ Fz x, so it changes by the error on x.
+    my_exact, my_off = steady(exact, 20)[4], steady(off, 20)[4]
+    assert abs(my_off - my_exact) > 0.3 * abs(30 * ex)
