@@ -1,7 +1,8 @@
 """The closed loop: the learned policy against random moves, per shape, on seeded starts 2 mm off.
 
-Run: python benchmarks/bench_policy.py DATASET [--episodes N] [--t2 [--angle DEG]]. Trains an
-MLP per shape on the dataset's trials (features d=20, l=20, u=219: the first 2.2 s of each push),
+Run: python benchmarks/bench_policy.py DATASET [--episodes N] [--t2 [--angle DEG]] [--features
+D,L,U]. Trains an MLP per shape on the dataset's trials (features d=20, l=20, u=219 by default:
+the first 2.2 s of each push, which each push of an episode then lasts),
 runs N episodes per shape with it and N with random moves (the anchor), and prints the success
 rates and mean actions (paper: 100 %, 7.5 actions). With --t2 a T2 model is trained too and
 both steer: each episode starts --angle degrees off (3: beyond every shape's theta_l), turned
@@ -24,8 +25,6 @@ from ftlog.features import FeatureParams
 from ftlog.labels import label_trial
 from ftlog.sim.policy import PolicyParams, run_episode, summary
 
-FEATURES = FeatureParams(d=20, l=20, u=219)
-
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
@@ -34,17 +33,20 @@ def main() -> None:
     parser.add_argument("--t2", action="store_true", help="steer the angle with a T2 model too")
     parser.add_argument("--angle", type=float, default=3.0, help="with --t2: the start angle, degrees")
     parser.add_argument("--shapes", default="", help="N,...: only these shapes")
+    parser.add_argument("--features", default="20,20,219", help="D,L,U: the models' feature window")
     args = parser.parse_args()
+    d, lo, hi = (int(v) for v in args.features.split(","))
+    features = FeatureParams(d=d, l=lo, u=hi)
     trials = [label_trial(t) for t in Dataset(args.dataset)]
     shapes = sorted({t.meta.shape_sides for t in trials if t.meta.shape_sides})
     if args.shapes:
         shapes = [n for n in shapes if str(n) in args.shapes.split(",")]
     for shape in shapes:
         mine = [t for t in trials if t.meta.shape_sides == shape]
-        t1 = train(mine, task="t1", model="mlp", params=FEATURES)
+        t1 = train(mine, task="t1", model="mlp", params=features)
         t2 = None
         if args.t2 and len({t.meta.labels.get("t2") for t in mine}) > 1:  # the round peg has one class
-            t2 = train(mine, task="t2", model="mlp", params=FEATURES)
+            t2 = train(mine, task="t2", model="mlp", params=features)
         seeds = range(args.episodes)
 
         def params(seed: int) -> PolicyParams:
