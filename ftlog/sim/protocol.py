@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import mujoco
 import numpy as np
 
+from ftlog.errors import OptionsError
 from ftlog.schema import Counts, Offset, Source, Trial, TrialMeta
 from ftlog.sim.scene import SceneParams, build_xml, peg_bottom
 from ftlog.sim.version import SIM_VERSION, SIMULATED, stamp
@@ -42,6 +44,13 @@ class Protocol:
     seed: int = 0
     position_error: float = 0.0
 
+    def __post_init__(self) -> None:
+        if not (self.rate > 0 and self.duration > 0 and self.position_error >= 0):
+            raise OptionsError(
+                f"protocol rate and duration must be > 0 and position_error >= 0, got rate={self.rate}, "
+                f"duration={self.duration}, position_error={self.position_error}"
+            )
+
     def error(self) -> tuple[float, float]:
         """Return this trial's (x, y) placement error, m: a seeded normal draw, 0 without a spread."""
         if self.position_error <= 0:
@@ -74,8 +83,8 @@ def simulate(
     With `follow`, the x, y and yaw set points follow `follow(t)` after the tare (a replay of a
     recorded pose); z is always the admittance push.
     """
-    scene = scene or SceneParams()
     protocol = protocol or Protocol()
+    scene = _stepped(scene or SceneParams(), protocol.rate)
     model = mujoco.MjModel.from_xml_string(build_xml(scene))
     data = mujoco.MjData(model)
     x, y, angle = (float(v) for v in offset)
@@ -112,6 +121,13 @@ def simulate(
         if contact_time is None and step >= settle_steps and _touching(model, data, peg_body):
             contact_time = (step + 1 - settle_steps) * dt
     return _trial(record, contact_time, scene, protocol, (x, y, angle), trial_id)
+
+
+def _stepped(scene: SceneParams, rate: float) -> SceneParams:
+    """Return the scene with a step that divides the sampling period (1 kHz needs 1 ms, not 2.5)."""
+    per_sample = math.ceil(1.0 / (rate * scene.timestep) - 1e-9)
+    step = 1.0 / (rate * per_sample)
+    return scene if math.isclose(step, scene.timestep) else replace(scene, timestep=step)
 
 
 def trial_name(shape_sides: int, x: float, y: float, angle: float, seed: int) -> str:

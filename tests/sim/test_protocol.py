@@ -1,5 +1,6 @@
 """The simulated protocol shows the qualitative facts of the real data (short, noise-free trials)."""
 
+import math
 from dataclasses import replace
 
 import mujoco
@@ -229,3 +230,15 @@ def test_a_placement_error_moves_the_peg_but_not_its_recorded_pose():
     # The moment follows the true offset: My ~ Fz x, so it changes by the error on x.
     my_exact, my_off = steady(exact, 20)[4], steady(off, 20)[4]
     assert abs(my_off - my_exact) > 0.3 * abs(30 * ex)
+
+
+@pytest.mark.parametrize("rate", [100.0, 125.0, 1000.0])
+def test_the_samples_are_at_the_protocols_rate_whatever_the_scenes_step(rate):
+    """A rate the 2.5 ms step does not divide (1 kHz: a replayed recording's) takes a finer step."""
+    trial = simulate((0.003, 0.0, 0.0), scene=SceneParams(shape_sides=4),
+                     protocol=Protocol(duration=0.2, rate=rate, noise=False))  # fmt: skip
+    assert np.allclose(np.diff(trial["t"]), 1.0 / rate)
+    assert trial.meta.sample_rate == rate
+    step = trial.meta.user["scene"]["timestep"]
+    assert step <= 0.0025
+    assert math.isclose(round(1.0 / (rate * step)), 1.0 / (rate * step))
