@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import signal
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,6 +25,18 @@ def _realdata() -> Path | None:
     candidates = [Path(env)] if env else []
     candidates.append(ROOT.parent / "shared" / "data")
     return next((c for c in candidates if (c / "README.md").is_file()), None)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _ctrl_c_as_from_a_terminal() -> None:
+    """Let SIGINT reach the processes the tests start, as Ctrl-C in a terminal does.
+
+    A background launch (`nohup make test &`) inherits an ignored SIGINT, and an ignored signal
+    stays ignored across exec: the Ctrl-C tests would then test nothing but the launch. A handler
+    here resets to the default in every child.
+    """
+    if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture(scope="session")
