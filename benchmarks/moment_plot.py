@@ -1,8 +1,8 @@
 """Plot the steady moment against the offset's direction and against the peg's turn (the README's figure).
 
 Run: pip install matplotlib; python benchmarks/moment_plot.py [-o docs/images/moments.png].
-Simulates noise-free 3 s pushes with the scene of simulator 1 (soft grasp on a stiff contact)
-and the current default scene, and draws:
+Simulates noise-free 5 s pushes (sim_params' steady moment: the mean of the last 2 s) with the
+scene of simulator 1 (soft grasp on a stiff contact) and the current default scene, and draws:
 
   left    |(Mx, My)| at 3 mm from the hole's centre against the offset's direction (0-90 degrees,
           every 7.5), per shape: on the old scene a diagonal barely loads the sensor;
@@ -15,24 +15,20 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
-from ftlog.sim import Protocol, SceneParams, simulate
+from ftlog.sim import SceneParams
 from ftlog.sim.scene import SIMULATOR_1
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from sim_params import steady_moment
 
 SHAPES = (3, 4, 5, 6)
 DISTANCE = 0.003
-PUSH = Protocol(duration=3.0, noise=False)
-
-
-def steady(offset: tuple[float, float, float], scene: SceneParams) -> Any:
-    """Return the mean wrench of the last second of a push."""
-    trial = simulate(offset, scene=scene, protocol=PUSH)
-    return trial.wrench[np.asarray(trial["t"]) >= PUSH.duration - 1.0].mean(axis=0)
 
 
 def main() -> None:
@@ -54,9 +50,9 @@ def main() -> None:
             sizes = []
             for degrees in directions:
                 phi = math.radians(degrees)
-                wrench = steady((DISTANCE * math.cos(phi), DISTANCE * math.sin(phi), 0.0), scene)
-                sizes.append(float(np.hypot(wrench[3], wrench[4])))
-            across = [float(steady((DISTANCE, 0.0, math.radians(a)), scene)[3]) for a in turns]
+                moment = steady_moment((DISTANCE * math.cos(phi), DISTANCE * math.sin(phi)), 0.0, scene)[0]
+                sizes.append(float(np.hypot(*moment)))
+            across = [float(steady_moment((DISTANCE, 0.0), math.radians(a), scene)[0][0]) for a in turns]
             label = f"n = {n}, {name}"
             left.plot(directions, sizes, style, color=colours[n], marker=".", label=label)
             right.plot(turns, across, style, color=colours[n], marker=".", label=label)

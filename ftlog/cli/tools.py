@@ -72,7 +72,7 @@ def export_command(paths: tuple[Path, ...], out: Path, fmt: str, **kwargs: Any) 
     "--seed", type=int, default=0, show_default=True, help="Noise seed (the grid adds the trial's index)."
 )
 @click.option("--no-noise", is_flag=True, help="Record the sensor without the FT-150's noise and resolution.")
-@click.option("--position-error", type=click.FloatRange(min=0), default=0.0, show_default=True,
+@click.option("--position-error", type=click.FloatRange(min=0, max=5), default=0.0, show_default=True,
               help="Spread (sd per axis, mm) of the peg's true place; the pose is the command.")  # fmt: skip
 @click.option(
     "--clearance", type=float, default=0.5, show_default=True, help="Hole clearance across flats, mm."

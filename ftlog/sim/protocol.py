@@ -17,6 +17,7 @@ from ftlog.sim.version import SIM_VERSION, SIMULATED, stamp
 from ftlog.synthetic import START_NS, ft150
 
 Array = np.ndarray[Any, Any]
+MAX_POSITION_ERROR = 0.005  # m: a larger spread puts pegs off the hole's block, the pose meaningless
 
 
 @dataclass(frozen=True)
@@ -45,9 +46,10 @@ class Protocol:
     position_error: float = 0.0
 
     def __post_init__(self) -> None:
-        if not (self.rate > 0 and self.duration > 0 and self.position_error >= 0):
+        if not (self.rate > 0 and self.duration > 0 and 0 <= self.position_error <= MAX_POSITION_ERROR):
             raise OptionsError(
-                f"protocol rate and duration must be > 0 and position_error >= 0, got rate={self.rate}, "
+                f"protocol rate and duration must be > 0 and position_error within 0..{MAX_POSITION_ERROR} m "
+                f"(past it the peg misses the hole's block), got rate={self.rate}, "
                 f"duration={self.duration}, position_error={self.position_error}"
             )
 
@@ -68,6 +70,7 @@ class _Record:
     t: list[float] = field(default_factory=list)
     wrench: list[Array] = field(default_factory=list)
     pose: list[Array] = field(default_factory=list)
+    error: tuple[float, float] = (0.0, 0.0)  # the peg's placement error, m
 
 
 def simulate(
@@ -101,7 +104,7 @@ def simulate(
     steps = settle_steps + round(protocol.duration / dt)
     tare = np.zeros(6)
     z_set = z0
-    record = _Record()
+    record = _Record(error=(ex, ey))
     contact_time: float | None = None
     for step in range(steps):
         if step == settle_steps:
@@ -213,7 +216,7 @@ def _trial(
             "true_contact_time": contact_time,
             "true_settling_time": settling,
             "entered_hole": entered,
-            "position_error": list(protocol.error()),
+            "position_error": list(record.error),
             "scene": scene.to_dict(),
             "protocol": protocol.to_dict(),
         },

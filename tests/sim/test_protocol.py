@@ -222,6 +222,8 @@ def test_a_placement_error_moves_the_peg_but_not_its_recorded_pose():
     assert spread.error() == (ex, ey)
     assert max(abs(ex), abs(ey)) > 1e-4
     assert replace(spread, seed=4).error() != (ex, ey)
+    with pytest.raises(OptionsError, match="position_error"):  # a spread past the hole's block
+        Protocol(position_error=0.05)
     off = simulate(offset, scene=SceneParams(shape_sides=4), protocol=spread)
     assert off.meta.user["position_error"] == [ex, ey]
     for trial in (exact, off):  # the pose is the commanded one, before contact moves anything
