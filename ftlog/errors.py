@@ -36,5 +36,9 @@ class DatasetError(FtlogError):
     """A dataset folder that is missing, damaged, or not an ftlog dataset."""
 
 
+class SimulationError(FtlogError):
+    """A simulation that went unstable or read what the sensor cannot: its trial is not written."""
+
+
 class BugError(FormatError):
     """Reading a file raised what no damaged byte explains: a bug of ftlog's, not of the file."""

@@ -81,7 +81,8 @@ def export_command(paths: tuple[Path, ...], out: Path, fmt: str, **kwargs: Any) 
     "--chamfer", type=float, default=0.0, show_default=True, help="45-degree chamfer of the hole edge, mm."
 )
 @click.option("--friction", type=float, default=0.3, show_default=True, help="Sliding friction (PLA on PLA).")
-@click.option("--grasp-stiffness", type=float, default=3000.0, show_default=True,
+@click.option("--grasp-stiffness", type=click.FloatRange(min=0, min_open=True), default=3000.0,
+              show_default=True,
               help="Grasp hinge stiffness, N·m/rad: lower tilts the peg more at contact.")  # fmt: skip
 @click.option("--noslip", type=click.IntRange(min=0), default=0, show_default=True,
               help="MuJoCo no-slip iterations: a peg on an edge stops creeping (slower).")  # fmt: skip

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+import shutil
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass, replace
@@ -91,6 +92,7 @@ def run_grid(
     Each trial is written as soon as it is done, so an interrupted grid continues where it
     stopped: trials whose files exist are skipped, and the index is rebuilt at the end.
     """
+    fresh = not Path(out).exists()
     dataset = Dataset.create(out)
     done = {p.name for p in dataset.root.glob(f"*{SUFFIX}")}
     wanted = list(points)
@@ -107,28 +109,45 @@ def run_grid(
         lost.append(f"{point.trial_id}: {why}")
 
     try:
-        if executor is not None:
-            for point, _ in zip(todo, results_in_order(engine_of(executor), task, todo, gone), strict=True):
-                if on_done is not None:
-                    on_done(point)
-        elif len(todo) <= 1 or jobs == 1:
-            for point in todo:
-                task(point)
-                if on_done is not None:
-                    on_done(point)
-        else:
-            with pool_of(min(jobs or os.cpu_count() or 1, len(todo))) as pool:
-                for point, _ in zip(todo, pool.map(task, todo), strict=True):
-                    if on_done is not None:
-                        on_done(point)
-    finally:
+        _run_all(todo, task, jobs, executor, gone, on_done)
+    except BaseException:
+        if fresh and not any(dataset.root.glob(f"*{SUFFIX}")):  # this run made it and wrote nothing in it
+            shutil.rmtree(dataset.root, ignore_errors=True)
+            raise
         dataset.reindex()
+        raise
+    dataset.reindex()
     if lost:
         raise FtlogError(
             f"{len(lost)} of {len(todo)} simulations did not come back (first: {lost[0]}); "
             "run the same command again: the trials written are kept and only the others run"
         )
     return len(todo), skipped
+
+
+def _run_all(
+    todo: list[GridPoint],
+    task: Callable[[GridPoint], Any],
+    jobs: int | None,
+    executor: Executor | object | None,
+    gone: Callable[[GridPoint, str], None],
+    on_done: Callable[[GridPoint], None] | None,
+) -> None:
+    """Run `task` over the points, in this process, a pool, or the executor; call on_done as each ends."""
+    if executor is not None:
+        for point, _ in zip(todo, results_in_order(engine_of(executor), task, todo, gone), strict=True):
+            if on_done is not None:
+                on_done(point)
+    elif len(todo) <= 1 or jobs == 1:
+        for point in todo:
+            task(point)
+            if on_done is not None:
+                on_done(point)
+    else:
+        with pool_of(min(jobs or os.cpu_count() or 1, len(todo))) as pool:
+            for point, _ in zip(todo, pool.map(task, todo), strict=True):
+                if on_done is not None:
+                    on_done(point)
 
 
 def parse_offset(text: str) -> tuple[float, float]:

@@ -3,14 +3,15 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import mujoco
 import numpy as np
 
-from ftlog.errors import OptionsError
+from ftlog.errors import OptionsError, SimulationError
 from ftlog.schema import Counts, Offset, Source, Trial, TrialMeta
 from ftlog.sim.scene import SceneParams, build_xml, peg_bottom
 from ftlog.sim.version import SIM_VERSION, SIMULATED, stamp
@@ -18,6 +19,8 @@ from ftlog.synthetic import START_NS, ft150
 
 Array = np.ndarray[Any, Any]
 MAX_POSITION_ERROR = 0.005  # m: a larger spread puts pegs off the hole's block, the pose meaningless
+CHANNELS = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
+SENSOR_RANGE = np.array([150.0, 150.0, 150.0, 15.0, 15.0, 15.0])  # the FT-150's range, N and N·m
 
 
 @dataclass(frozen=True)
@@ -106,24 +109,58 @@ def simulate(
     z_set = z0
     record = _Record(error=(ex, ey))
     contact_time: float | None = None
-    for step in range(steps):
-        if step == settle_steps:
-            tare = data.sensordata[:6].copy()
-        if step >= settle_steps:
-            fz = data.sensordata[2] - tare[2]
-            z_set += dt * (-protocol.push - fz) / protocol.damping
-            data.ctrl[2] = z_set
-            if follow is not None:
-                fx, fy, data.ctrl[3] = follow((step - settle_steps) * dt)
-                data.ctrl[0], data.ctrl[1] = fx + ex, fy + ey
-            if (step - settle_steps) % every == 0:
-                record.t.append((step - settle_steps) * dt)
-                record.wrench.append(data.sensordata[:6] - tare)
-                record.pose.append(_pose(data, peg_geom, peg_body, scene) - (ex, ey, 0.0, 0.0))
-        mujoco.mj_step(model, data)
-        if contact_time is None and step >= settle_steps and _touching(model, data, peg_body):
-            contact_time = (step + 1 - settle_steps) * dt
+    with _warnings_kept() as said:
+        for step in range(steps):
+            if step == settle_steps:
+                tare = data.sensordata[:6].copy()
+            if step >= settle_steps:
+                fz = data.sensordata[2] - tare[2]
+                z_set += dt * (-protocol.push - fz) / protocol.damping
+                data.ctrl[2] = z_set
+                if follow is not None:
+                    fx, fy, data.ctrl[3] = follow((step - settle_steps) * dt)
+                    data.ctrl[0], data.ctrl[1] = fx + ex, fy + ey
+                if (step - settle_steps) % every == 0:
+                    record.t.append((step - settle_steps) * dt)
+                    record.wrench.append(_checked(data, data.sensordata[:6] - tare, record.t[-1], said))
+                    record.pose.append(_pose(data, peg_geom, peg_body, scene) - (ex, ey, 0.0, 0.0))
+            mujoco.mj_step(model, data)
+            if contact_time is None and step >= settle_steps and _touching(model, data, peg_body):
+                contact_time = (step + 1 - settle_steps) * dt
+        _checked(data, np.zeros(6), steps * dt - protocol.settle, said)
     return _trial(record, contact_time, scene, protocol, (x, y, angle), trial_id)
+
+
+@contextmanager
+def _warnings_kept() -> Iterator[list[str]]:
+    """Collect MuJoCo's warnings: unhandled, it prints them and writes MUJOCO_LOG.TXT where the user is."""
+    said: list[str] = []
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(said.append)
+    try:
+        yield said
+    finally:
+        mujoco.set_mju_user_warning(previous)
+
+
+def _checked(data: mujoco.MjData, reading: Array, t: float, said: list[str]) -> Array:
+    """Return the reading; raise when MuJoCo warned (it resets and goes on) or it is beyond the FT-150."""
+    if any(w.number for w in data.warning) or not np.isfinite(reading).all():
+        why = said[0].split(". ")[0] if said else "a reading that is not a number"  # drop its Time
+        raise SimulationError(
+            f"the simulation went unstable at t = {t:.3f} s ({why}): the scene is too stiff for its "
+            f"{data.model.opt.timestep * 1e3:g} ms step; lower --grasp-stiffness (3000 N·m/rad by default)"
+        )
+    beyond = np.abs(reading) > SENSOR_RANGE
+    if beyond.any():
+        k = int(np.argmax(beyond))
+        unit = "N" if k < 3 else "N·m"
+        raise SimulationError(
+            f"the simulated sensor read {CHANNELS[k]} = {reading[k]:.4g} {unit} at "
+            f"t = {t:.3f} s, beyond the FT-150's ±{SENSOR_RANGE[k]:g} {unit}: the scene is too stiff "
+            "for its step; lower --grasp-stiffness (3000 N·m/rad by default)"
+        )
+    return reading
 
 
 def _stepped(scene: SceneParams, rate: float) -> SceneParams:

@@ -244,3 +244,31 @@ def test_the_samples_are_at_the_protocols_rate_whatever_the_scenes_step(rate):
     step = trial.meta.user["scene"]["timestep"]
     assert step <= 0.0025
     assert math.isclose(round(1.0 / (rate * step)), 1.0 / (rate * step))
+
+
+def test_an_unstable_simulation_is_an_error_not_a_recording(tmp_path, cli, monkeypatch):
+    """A grasp too stiff for the step blows up; MuJoCo resets and goes on, so ftlog must stop it.
+
+    Before: `ftlog simulate --grasp-stiffness 10000` wrote forces of 6e7 N with exit 0.
+    """
+    from ftlog.sim.protocol import SimulationError, _checked
+
+    monkeypatch.chdir(tmp_path)  # MuJoCo's own log would land here
+    stiff = SceneParams(shape_sides=4, grasp_stiffness=1e4)
+    with pytest.raises(SimulationError, match=r"Fx = -?\d+ N at t = 0\.\d+ s, beyond the FT-150's ±150 N"):
+        simulate((0.003, 0.0, 0.0), scene=stiff, protocol=SHORT)
+    data = mujoco.MjData(mujoco.MjModel.from_xml_string("<mujoco/>"))
+    assert _checked(data, np.ones(6), 0.5, []) is not None  # in range, no warning: the reading
+    data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number = 1  # what MuJoCo counts before it resets
+    with pytest.raises(SimulationError, match=r"unstable at t = 0\.500 s \(huge QACC\).*--grasp-stiffness"):
+        _checked(data, np.ones(6), 0.5, ["huge QACC. Time = 0.8."])
+    run = cli("simulate", "-o", tmp_path / "out", "--shape", "4", "--offset", "3,0", "--duration", "1.5",
+              "--grasp-stiffness", "10000")  # fmt: skip
+    assert run.code == 1
+    (line,) = run.err.strip().splitlines()
+    assert line.startswith("ftlog: error: the simulated sensor read Fx")
+    assert not (tmp_path / "out").exists()
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+    run = cli("simulate", "-o", tmp_path / "out", "--grasp-stiffness", "0")
+    assert run.code == 2
+    assert "--grasp-stiffness" in run.err
