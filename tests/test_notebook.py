@@ -16,7 +16,7 @@ pytestmark = pytest.mark.slow  # a kernel, a small simulated grid and a classifi
 PROBE = """
 import rerun_notebook, json
 print(json.dumps({"inline": not str(rerun_notebook.ESM_MOD).startswith("http"),
-                  "size": len(str(rerun_notebook.ESM_MOD))}))
+                  "size": len(str(rerun_notebook.ESM_MOD)), "left": work.exists()}))
 """
 
 
@@ -36,6 +36,7 @@ def test_the_tour_runs_and_shows_its_viewers_offline(tmp_path: Path) -> None:
     probe = json.loads(text.strip().splitlines()[-1])
     assert probe["inline"]  # the viewer's files are in the notebook, not fetched from the internet
     assert probe["size"] > 1_000_000  # the viewer's JS and Wasm
+    assert not probe["left"]  # the tour's scratch folder is gone (each run left one in /tmp)
 
 
 def test_show_refuses_what_it_cannot_show_in_one_line() -> None:
