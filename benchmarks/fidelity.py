@@ -1,7 +1,8 @@
 """Does the simulator carry the paper's signal? T1 and T2 per shape (Table 4) and Table 2 for n = 4.
 
 Run: python benchmarks/fidelity.py [--step 1.5] [--angles -3,0,3] [--scene KEY=VALUE ...] [-j 2]
-[--position-error MM] [--folds 5] [--dataset DIR]. Simulates the paper's protocol grid (every
+[--position-error MM] [--grasp-tilt DEG [--sessions]] [--round-theta-l DEG] [--shapes N,...]
+[--folds 5] [--dataset DIR]. Simulates the paper's protocol grid (every
 shape x the offsets that are multiples of --step mm within 8.5 mm in x and y x every angle,
 10.1 s pushes with the FT-150's noise), labels it from the pose, and measures with stratified k-fold:
 
@@ -14,6 +15,9 @@ shape x the offsets that are multiples of --step mm within 8.5 mm in x and y x e
 
 and says which of #17's targets hold. --scene changes the simulator's parameters (SceneParams
 fields, e.g. --scene grasp_stiffness=20 --scene contact_timeconst=0.002: the scene before #17),
+--grasp-tilt seats each pick's peg tilted (sd, degrees), one pick per trial or, with
+--sessions, one per shape and angle; --round-theta-l labels the round peg's turn with that
+limit (the paper has T2 for n = 200, where any turn fits); --shapes measures some shapes only;
 --dataset keeps the simulated grid (an interrupted run continues). The paper's grid (--step 1.5)
 is 1815 trials: about 7 minutes to simulate on 2 cores, and the measurements a few more.
 """
@@ -33,8 +37,10 @@ import numpy as np
 from ftlog.dataset import Dataset
 from ftlog.experiment import PAPER_SHAPE, PAPER_T2, PAPER_T4, Cell, Experiment, prepare
 from ftlog.features import FeatureParams
+from ftlog.labels import label_trial
 from ftlog.sim import SHAPES, Protocol, SceneParams
 from ftlog.sim.grid import grid, run_grid
+from ftlog.sim.scene import ROUND
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from sim_params import ON_AXIS, steady_moment
@@ -69,16 +75,23 @@ def main() -> None:
     parser.add_argument(
         "--position-error", type=float, default=0.0, help="mm: the spread of the peg's true placement"
     )
+    parser.add_argument("--grasp-tilt", type=float, default=0.0, help="degrees: the spread of the peg's seat")
+    parser.add_argument("--sessions", action="store_true", help="one pick per shape and angle, not per trial")
+    parser.add_argument("--round-theta-l", type=float, help="degrees: the round peg's theta_l")
+    parser.add_argument("--shapes", default=",".join(map(str, SHAPES)), help="N,...: the shapes measured")
     parser.add_argument("-j", "--jobs", type=int, default=2)
     parser.add_argument("--folds", type=int, default=5)
     parser.add_argument("--dataset", type=Path, help="keep the simulated grid here")
     args = parser.parse_args()
     scene = scene_of(args.scene)
     angles = tuple(math.radians(float(a)) for a in args.angles.split(","))
-    points = grid(SHAPES, angles, step=args.step / 1000)
+    shapes = tuple(int(n) for n in args.shapes.split(","))
+    points = grid(shapes, angles, step=args.step / 1000, sessions=args.sessions)
     folder = args.dataset or Path(tempfile.mkdtemp(prefix="fidelity-")) / "grid"
     start = time.perf_counter()
-    protocol = Protocol(duration=10.1, position_error=args.position_error / 1000)
+    protocol = Protocol(
+        duration=10.1, position_error=args.position_error / 1000, grasp_tilt=math.radians(args.grasp_tilt)
+    )
     run_grid(points, folder, scene=scene, protocol=protocol, jobs=args.jobs)
     simulated = time.perf_counter() - start
     other = [
@@ -86,23 +99,29 @@ def main() -> None:
         for t in Dataset(folder)
         if t.meta.user.get("scene") != {**scene.to_dict(), "shape_sides": t.meta.shape_sides}
         or t.meta.user["protocol"].get("position_error", 0.0) != protocol.position_error
+        or t.meta.user["protocol"].get("grasp_tilt", 0.0) != protocol.grasp_tilt
+        or t.meta.shape_sides not in shapes
     ]
     if other:
         raise SystemExit(
             f"{folder} holds {len(other)} trials of another scene (first {other[0]}): use another --dataset"
         )
     trials = prepare(list(Dataset(folder)))
+    if args.round_theta_l is not None:  # the round peg's turn labelled as the paper's T2 for n = 200 was
+        limit = math.radians(args.round_theta_l)
+        trials = [label_trial(t, theta_l=limit) if t.meta.shape_sides == ROUND else t for t in trials]
     exp = Experiment(list(trials), folds=args.folds)
     start = time.perf_counter()
     print(
         f"scene: {', '.join(args.scene) or 'the default'}; position error {args.position_error:g} mm; "
+        f"grasp tilt {args.grasp_tilt:g} degrees {'per session' if args.sessions else 'per trial'}; "
         f"{len(trials)} trials, simulated in "
         f"{simulated:.0f} s"
     )
     print("\nTable 4 (MLP, d = 50, l = 200, u = 1000), k-fold mean ± std %, the paper beside:")
     print(f"{'n':>5s} {'T1':>14s} {'paper':>7s} {'T2':>14s} {'paper':>7s}")
     t4 = {}
-    for n in SHAPES:
+    for n in shapes:
         row = []
         for task, paper in zip(("t1", "t2"), PAPER_T4[n], strict=True):
             cell = exp.evaluate(
@@ -114,9 +133,10 @@ def main() -> None:
             f"{c.kfold_mean:5.1f} ± {c.kfold_std:4.1f}" if c.kfold_mean is not None else c.note for c in row
         ]
         print(f"{n:5d} {text[0]:>14s} {row[0].paper:7.2f} {text[1]:>14s} {row[1].paper:7.2f}")
-    print("\nTable 2 (MLP, T2, n = 4) at the paper's (d, l, u):")
     t2 = {}
-    for (d, lo, hi), (_, paper) in PAPER_T2.items():
+    for (d, lo, hi), (_, paper) in PAPER_T2.items() if 4 in shapes else ():
+        if not t2:
+            print("\nTable 2 (MLP, T2, n = 4) at the paper's (d, l, u):")
         cell = exp.evaluate(
             "2", f"d={d} l={lo} u={hi}", "mlp", "t2", exp.of_shape(4), FeatureParams(d=d, l=lo, u=hi), paper
         )
@@ -126,18 +146,19 @@ def main() -> None:
     shape = exp.evaluate(
         "S", "all shapes", "mlp", "shape", exp.trials, FeatureParams(d=50, l=200, u=1000), PAPER_SHAPE
     )
-    print(f"\nshape recognition (MLP, d = 50, l = 200, u = 1000): {shape.kfold_mean:.1f} ± "
-          f"{shape.kfold_std:.1f}   paper {PAPER_SHAPE:.2f}")  # fmt: skip
+    if shape.kfold_mean is not None:
+        print(f"\nshape recognition (MLP, d = 50, l = 200, u = 1000): {shape.kfold_mean:.1f} ± "
+              f"{shape.kfold_std:.1f}   paper {PAPER_SHAPE:.2f}")  # fmt: skip
     print("\nmoments at 3 mm (N·m, no noise):")
     ratios = {}
-    for n in SHAPES:
+    for n in shapes:
         axis, diagonal = moment_ratio(scene, n)
         ratios[n] = diagonal / axis if axis else float("nan")
         print(f"  n = {n:3d}: on-axis {axis:.3f}, diagonal {diagonal:.3f}, ratio {ratios[n]:.2f}")
     measured = time.perf_counter() - start
     print(f"\nmeasured in {measured:.0f} s. #17's targets:")
-    t2_means = {n: t4[n][1].kfold_mean for n in SHAPES if t4[n][1].kfold_mean is not None}  # n with T2
-    t1_off = {n: abs((t4[n][0].kfold_mean or 0.0) - t4[n][0].paper) for n in SHAPES}  # type: ignore[operator]
+    t2_means = {n: t4[n][1].kfold_mean for n in shapes if t4[n][1].kfold_mean is not None}  # n with T2
+    t1_off = {n: abs((t4[n][0].kfold_mean or 0.0) - t4[n][0].paper) for n in shapes}  # type: ignore[operator]
     said: list[tuple[bool | None, str]] = [
         (all(v >= 45 for v in t2_means.values()), f"T2 >= 45 % for every shape with T2: {_join(t2_means)}"),
         (all(v <= 10 for v in t1_off.values()), f"T1 within 10 points of the paper: off by {_join(t1_off)}"),
@@ -146,17 +167,17 @@ def main() -> None:
             f"diagonal moments within 2x of on-axis: {_join(ratios, 2)}",
         ),
         (
-            all((t4[n][0].kfold_mean or 0) > (t4[n][1].kfold_mean or 0) for n in SHAPES),
+            all((t4[n][0].kfold_mean or 0) > (t4[n][1].kfold_mean or 0) for n in shapes),
             "T1 easier than T2 per shape",
         ),
-        (_rising([t4[n][0].kfold_mean or 0.0 for n in SHAPES]), "T1 rising with n"),
+        (_rising([t4[n][0].kfold_mean or 0.0 for n in shapes]), "T1 rising with n"),
         (
             abs((shape.kfold_mean or 0.0) - PAPER_SHAPE) <= 10,
             f"shape recognition within 10 points of the paper: {shape.kfold_mean or 0.0:.1f}",
         ),
         _above(
-            t2[(50, 200, 1000)],
-            t2[(50, 600, 1000)],
+            t2.get((50, 200, 1000)),
+            t2.get((50, 600, 1000)),
             "the transient window (l = 200) more informative for T2 than the steady one (l = 600)",
         ),
     ]
@@ -166,9 +187,9 @@ def main() -> None:
     print("  ([x] holds, [ ] does not, [?] within the folds' spread: not shown either way)")
 
 
-def _above(a: Cell, b: Cell, text: str) -> tuple[bool | None, str]:
+def _above(a: Cell | None, b: Cell | None, text: str) -> tuple[bool | None, str]:
     """Return whether cell a's k-fold mean is above b's by more than their spread (None: within it)."""
-    if a.kfold_mean is None or b.kfold_mean is None:
+    if a is None or b is None or a.kfold_mean is None or b.kfold_mean is None:
         return False, f"{text}: not measured"
     gap, spread = a.kfold_mean - b.kfold_mean, math.hypot(a.kfold_std or 0.0, b.kfold_std or 0.0)
     said = f"{text}: {a.kfold_mean:.1f} against {b.kfold_mean:.1f} ± {spread:.1f}"
@@ -181,6 +202,8 @@ def _join(values: dict[int, float], digits: int = 1) -> str:
 
 def _rising(values: list[float]) -> bool:
     """Return True when the values rise overall (Spearman's rank correlation with n above 0.5)."""
+    if len(values) < 3:
+        return False
     ranks = np.argsort(np.argsort(values))
     return float(np.corrcoef(ranks, np.arange(len(values)))[0, 1]) > 0.5
 

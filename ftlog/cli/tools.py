@@ -74,6 +74,10 @@ def export_command(paths: tuple[Path, ...], out: Path, fmt: str, **kwargs: Any) 
 @click.option("--no-noise", is_flag=True, help="Record the sensor without the FT-150's noise and resolution.")
 @click.option("--position-error", type=click.FloatRange(min=0, max=5), default=0.0, show_default=True,
               help="Spread (sd per axis, mm) of the peg's true place; the pose is the command.")  # fmt: skip
+@click.option("--grasp-tilt", type=click.FloatRange(min=0, max=1), default=0.0, show_default=True,
+              help="Spread (sd per axis, degrees) of the peg's tilt in the gripper, per pick.")  # fmt: skip
+@click.option("--sessions", is_flag=True,
+              help="Grid: one pick per shape and angle (a session per angle), not per trial.")  # fmt: skip
 @click.option(
     "--clearance", type=float, default=0.5, show_default=True, help="Hole clearance across flats, mm."
 )
@@ -104,6 +108,8 @@ def simulate_command(
     seed: int,
     no_noise: bool,
     position_error: float,
+    grasp_tilt: float,
+    sessions: bool,
     clearance: float,
     chamfer: float,
     friction: float,
@@ -142,9 +148,19 @@ def simulate_command(
         grasp_stiffness=grasp_stiffness,
         noslip=noslip,
     )
-    protocol = Protocol(duration=duration, noise=not no_noise, seed=seed, position_error=position_error / 1e3)
+    protocol = Protocol(
+        duration=duration,
+        noise=not no_noise,
+        seed=seed,
+        position_error=position_error / 1e3,
+        grasp_tilt=math.radians(grasp_tilt),
+    )
+    if sessions and not grid:
+        raise click.UsageError("--sessions groups the trials of a --grid; one trial is one pick")
     if grid:
-        points = make_grid(shape_list, angle_list, step=step / 1e3, limit=limit / 1e3, seed=seed)
+        points = make_grid(
+            shape_list, angle_list, step=step / 1e3, limit=limit / 1e3, seed=seed, sessions=sessions
+        )
     else:
         points = [GridPoint(shape, x, y, math.radians(angle), seed)]
     if out.suffix == ".rrd":  # simulated into a dataset of its own that becomes the .rrd

@@ -27,13 +27,14 @@ LIMIT = 0.0085  # the paper's offsets stay within this distance of the hole cent
 
 @dataclass(frozen=True)
 class GridPoint:
-    """One trial of the grid."""
+    """One trial of the grid; `pick` seeds the peg's seat in the gripper (None: the trial's seed)."""
 
     shape_sides: int
     x: float
     y: float
     angle: float
     seed: int
+    pick: int | None = None
 
     @property
     def trial_id(self) -> str:
@@ -54,15 +55,21 @@ def grid(
     step: float = STEP,
     limit: float = LIMIT,
     seed: int = 0,
+    sessions: bool = False,
 ) -> list[GridPoint]:
-    """Return the grid points: shapes x offsets(step, limit)^2 x angles; each trial gets its own seed."""
+    """Return the grid points: shapes x offsets(step, limit)^2 x angles; each trial gets its own seed.
+
+    Each trial picks the peg anew; with `sessions` the trials of one shape and angle share one
+    pick (a session that collects one angle over the offsets, the peg seated once).
+    """
     values = offsets(step, limit)
     points: list[GridPoint] = []
-    for shape in shapes:
+    for s, shape in enumerate(shapes):
         for x in values:
             for y in values:
-                for angle in angles:
-                    points.append(GridPoint(shape, x, y, angle, seed + len(points)))
+                for a, angle in enumerate(angles):
+                    pick = seed + 1_000_003 * (1 + s * len(angles) + a) if sessions else None
+                    points.append(GridPoint(shape, x, y, angle, seed + len(points), pick))
     return points
 
 
@@ -70,7 +77,9 @@ def _run_one(point: GridPoint, scene: SceneParams, protocol: Protocol, root: str
     trial = simulate(
         (point.x, point.y, point.angle),
         scene=replace(scene, shape_sides=point.shape_sides),
-        protocol=replace(protocol, seed=point.seed),
+        protocol=replace(
+            protocol, seed=point.seed, grasp_seed=protocol.grasp_seed if point.pick is None else point.pick
+        ),
         trial_id=point.trial_id,
     )
     return Dataset(root).write_file(trial)

@@ -130,7 +130,7 @@ def run_episode(
     angle = policy.angle
     episode = Episode(shape=shape, seed=seed)
     for k in range(policy.max_actions + 1):
-        protocol = Protocol(duration=duration, seed=seed * 1000 + k)
+        protocol = Protocol(duration=duration, seed=seed * 1000 + k, grasp_seed=seed)  # one pick per episode
         trial = simulate(
             (x, y, angle), scene=world, protocol=protocol, trial_id=f"policy-n{shape}-s{seed}-{k}"
         )

@@ -19,6 +19,7 @@ from ftlog.synthetic import START_NS, ft150
 
 Array = np.ndarray[Any, Any]
 MAX_POSITION_ERROR = 0.005  # m: a larger spread puts pegs off the hole's block, the pose meaningless
+MAX_GRASP_TILT = math.radians(1.0)  # rad: a larger spread lands every face on an edge
 CHANNELS = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
 SENSOR_RANGE = np.array([150.0, 150.0, 150.0, 15.0, 15.0, 15.0])  # the FT-150's range, N and N·m
 
@@ -35,7 +36,10 @@ class Protocol:
     `position_error` (m) is the spread of where the robot really puts the peg (the UR5's
     repeatability, the peg's seat in the gripper): each trial's peg stands off its commanded
     offset by a normal draw of that standard deviation per axis (seeded), and the recorded pose
-    is the commanded one, as the robot's own pose is.
+    is the commanded one, as the robot's own pose is. `grasp_tilt` (rad) is the spread of how
+    the peg sits in the gripper after a pick: its face rests tilted about x and y by a normal
+    draw of that standard deviation, seeded by `grasp_seed` (one pick) or by `seed` when it is
+    None (a pick per trial, as the paper's protocol picks the peg for each trial).
     """
 
     push: float = 30.0
@@ -47,6 +51,8 @@ class Protocol:
     noise: bool = True
     seed: int = 0
     position_error: float = 0.0
+    grasp_tilt: float = 0.0
+    grasp_seed: int | None = None
 
     def __post_init__(self) -> None:
         if not (self.rate > 0 and self.duration > 0 and 0 <= self.position_error <= MAX_POSITION_ERROR):
@@ -55,6 +61,19 @@ class Protocol:
                 f"(past it the peg misses the hole's block), got rate={self.rate}, "
                 f"duration={self.duration}, position_error={self.position_error}"
             )
+        if not 0 <= self.grasp_tilt <= MAX_GRASP_TILT:
+            raise OptionsError(
+                f"protocol grasp_tilt must be within 0..{MAX_GRASP_TILT:.4f} rad (1 degree; past it every "
+                f"face lands on an edge), got {self.grasp_tilt}"
+            )
+
+    def seat(self) -> tuple[float, float]:
+        """Return this pick's tilt of the peg in the gripper about x and y, rad: a seeded normal draw."""
+        if self.grasp_tilt <= 0:
+            return 0.0, 0.0
+        pick = self.seed if self.grasp_seed is None else self.grasp_seed
+        tx, ty = np.random.default_rng([pick, 23]).normal(0.0, self.grasp_tilt, 2)
+        return float(tx), float(ty)
 
     def error(self) -> tuple[float, float]:
         """Return this trial's (x, y) placement error, m: a seeded normal draw, 0 without a spread."""
@@ -74,6 +93,7 @@ class _Record:
     wrench: list[Array] = field(default_factory=list)
     pose: list[Array] = field(default_factory=list)
     error: tuple[float, float] = (0.0, 0.0)  # the peg's placement error, m
+    seat: tuple[float, float] = (0.0, 0.0)  # the peg's tilt in the gripper, rad
 
 
 def simulate(
@@ -91,12 +111,13 @@ def simulate(
     """
     protocol = protocol or Protocol()
     scene = _stepped(scene or SceneParams(), protocol.rate)
-    model = mujoco.MjModel.from_xml_string(build_xml(scene))
+    seat = protocol.seat()
+    model = mujoco.MjModel.from_xml_string(build_xml(scene, seat))
     data = mujoco.MjData(model)
     x, y, angle = (float(v) for v in offset)
     ex, ey = protocol.error()
     z0 = protocol.start_height - peg_bottom(scene)
-    data.qpos[:4] = [x + ex, y + ey, z0, angle]
+    data.qpos[:6] = [x + ex, y + ey, z0, angle, *seat]  # the carriage, then the peg's seat in the grasp
     data.ctrl[:] = [x + ex, y + ey, z0, angle]
     mujoco.mj_forward(model, data)
     peg_geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "peg")
@@ -107,7 +128,7 @@ def simulate(
     steps = settle_steps + round(protocol.duration / dt)
     tare = np.zeros(6)
     z_set = z0
-    record = _Record(error=(ex, ey))
+    record = _Record(error=(ex, ey), seat=seat)
     contact_time: float | None = None
     with _warnings_kept() as said:
         for step in range(steps):
@@ -254,6 +275,7 @@ def _trial(
             "true_settling_time": settling,
             "entered_hole": entered,
             "position_error": list(record.error),
+            "grasp_tilt": list(record.seat),
             "scene": scene.to_dict(),
             "protocol": protocol.to_dict(),
         },

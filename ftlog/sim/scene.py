@@ -213,8 +213,11 @@ def _geom(box: Box) -> str:
     )
 
 
-def build_xml(params: SceneParams) -> str:
-    """Return the MJCF of the scene: hole at the origin (plate top z = 0), peg above it on the drive chain."""
+def build_xml(params: SceneParams, seat: tuple[float, float] = (0.0, 0.0)) -> str:
+    """Return the MJCF of the scene: hole at the origin (plate top z = 0), peg above it on the drive chain.
+
+    `seat` is how this pick's peg sits in the gripper: its rest tilt about x and y (rad).
+    """
     asset, peg = _peg_geom(params)
     hinge = f'stiffness="{params.grasp_stiffness}" damping="{params.grasp_damping}"' + (
         f' armature="{params.grasp_armature}"' if params.grasp_armature else ""
@@ -241,8 +244,8 @@ def build_xml(params: SceneParams) -> str:
         <site name="ft_sensor" pos="0 0 0"/>
         <geom type="cylinder" size="0.02 {FT_THICKNESS}" mass="0.3" contype="0" conaffinity="0"/>
         <body name="peg_body" pos="0 0 {-FT_THICKNESS}">
-          <joint name="grasp_x" type="hinge" axis="1 0 0" {hinge}/>
-          <joint name="grasp_y" type="hinge" axis="0 1 0" {hinge}/>
+          <joint name="grasp_x" type="hinge" axis="1 0 0" springref="{seat[0]:.9f}" {hinge}/>
+          <joint name="grasp_y" type="hinge" axis="0 1 0" springref="{seat[1]:.9f}" {hinge}/>
           {peg}
         </body>
       </body>

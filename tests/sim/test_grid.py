@@ -61,3 +61,23 @@ def test_simulate_to_an_rrd_writes_one_file_not_a_folder(cli, tmp_path):
     refused = cli("simulate", "-o", tmp_path / "two.rrd", "--to", "csv")
     assert refused.code == 2
     assert "makes none" in refused.err
+
+
+def test_a_grid_of_sessions_seats_the_peg_once_per_shape_and_angle(cli, tmp_path):
+    """--sessions: the trials of one shape and angle share the peg's seat; other sessions do not."""
+    run = cli("simulate", "--grid", "--shapes", "4", "--angles=-3,3", "--step", "3", "--limit", "3",
+              "--duration", "0.3", "--grasp-tilt", "0.05", "--sessions", "-o", tmp_path / "ds")  # fmt: skip
+    assert run.code == 0, run.err
+    seats: dict[float, set[tuple[float, ...]]] = {}
+    for trial in Dataset(tmp_path / "ds"):
+        seats.setdefault(round(trial.meta.offset.angle, 4), set()).add(tuple(trial.meta.user["grasp_tilt"]))
+    assert len(seats) == 2
+    assert all(len(s) == 1 for s in seats.values())  # 9 trials, one seat per session
+    (left,), (right,) = seats.values()
+    assert left != right
+    assert 0 < max(map(abs, left + right)) < np.radians(0.05) * 5
+    apart = grid(shapes=(4,), angles=(0.0,), step=0.003, limit=0.003)  # without sessions: a pick per trial
+    assert {p.pick for p in apart} == {None}
+    run = cli("simulate", "--sessions", "-o", tmp_path / "one")
+    assert run.code == 2
+    assert "--sessions groups the trials of a --grid" in run.err

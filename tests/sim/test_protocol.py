@@ -272,3 +272,18 @@ def test_an_unstable_simulation_is_an_error_not_a_recording(tmp_path, cli, monke
     run = cli("simulate", "-o", tmp_path / "out", "--grasp-stiffness", "0")
     assert run.code == 2
     assert "--grasp-stiffness" in run.err
+
+
+def test_the_pegs_seat_in_the_gripper_tilts_it_per_pick():
+    """--grasp-tilt: a seeded tilt per pick, recorded, that moves the moment as a tilted face does."""
+    tilted = Protocol(duration=1.5, noise=False, grasp_tilt=np.radians(0.05), seed=4)
+    assert tilted.seat() != replace(tilted, seed=5).seat()  # a pick per trial by default
+    assert replace(tilted, grasp_seed=9).seat() == replace(tilted, seed=5, grasp_seed=9).seat()  # one pick
+    assert Protocol().seat() == (0.0, 0.0)
+    flat = simulate((0.003, 0.0, 0.0), protocol=replace(tilted, grasp_tilt=0.0))
+    trial = simulate((0.003, 0.0, 0.0), protocol=tilted)
+    assert trial.meta.user["grasp_tilt"] == list(tilted.seat())
+    assert flat.meta.user["grasp_tilt"] == [0.0, 0.0]
+    assert np.abs(steady(trial)[3:5] - steady(flat)[3:5]).max() > 0.01  # hundredths of a degree show
+    with pytest.raises(OptionsError, match="grasp_tilt must be within"):
+        Protocol(grasp_tilt=np.radians(2))
