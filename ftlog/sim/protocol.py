@@ -148,7 +148,7 @@ def simulate(
             mujoco.mj_step(model, data)
             if contact_time is None and step >= settle_steps and _touching(model, data, peg_body):
                 contact_time = (step + 1 - settle_steps) * dt
-        _checked(data, np.zeros(6), steps * dt - protocol.settle, said)
+        _checked(data, np.zeros(6), steps * dt - protocol.settle, said, last=True)
     return _trial(record, contact_time, scene, protocol, (x, y, angle), trial_id)
 
 
@@ -164,10 +164,16 @@ def _warnings_kept() -> Iterator[list[str]]:
         mujoco.set_mju_user_warning(previous)
 
 
-def _checked(data: mujoco.MjData, reading: Array, t: float, said: list[str]) -> Array:
-    """Return the reading; raise when MuJoCo warned (it resets and goes on) or it is beyond the FT-150."""
-    if any(w.number for w in data.warning) or not np.isfinite(reading).all():
-        why = said[0].split(". ")[0] if said else "a reading that is not a number"  # drop its Time
+def _checked(data: mujoco.MjData, reading: Array, t: float, said: list[str], *, last: bool = False) -> Array:
+    """Return the reading; raise when MuJoCo warned (it resets and goes on) or it is beyond the FT-150.
+
+    MuJoCo calls the warning handler `said` collects from at a warning's first occurrence, so
+    each sample looks at that list only; the `last` check reads every warning's counter too.
+    """
+    counted = last and any(w.number for w in data.warning)
+    if said or counted or not np.isfinite(reading).all():
+        why = "MuJoCo counted a warning" if counted else "a reading of NaN"
+        why = said[0].split(". ")[0] if said else why  # its own words, without its Time
         raise SimulationError(
             f"the simulation went unstable at t = {t:.3f} s ({why}): the scene is too stiff for its "
             f"{data.model.opt.timestep * 1e3:g} ms step; lower --grasp-stiffness (3000 N·m/rad by default)"

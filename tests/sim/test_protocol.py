@@ -260,8 +260,13 @@ def test_an_unstable_simulation_is_an_error_not_a_recording(tmp_path, cli, monke
     data = mujoco.MjData(mujoco.MjModel.from_xml_string("<mujoco/>"))
     assert _checked(data, np.ones(6), 0.5, []) is not None  # in range, no warning: the reading
     data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number = 1  # what MuJoCo counts before it resets
+    assert _checked(data, np.ones(6), 0.5, []) is not None  # a sample looks at what the handler said
     with pytest.raises(SimulationError, match=r"unstable at t = 0\.500 s \(huge QACC\).*--grasp-stiffness"):
         _checked(data, np.ones(6), 0.5, ["huge QACC. Time = 0.8."])
+    with pytest.raises(SimulationError, match=r"unstable at t = 1\.000 s \(MuJoCo counted a warning\)"):
+        _checked(data, np.ones(6), 1.0, [], last=True)  # the last check reads the counters
+    with pytest.raises(SimulationError, match=r"\(a reading of NaN\)"):
+        _checked(mujoco.MjData(data.model), np.full(6, np.nan), 1.0, [])
     run = cli("simulate", "-o", tmp_path / "out", "--shape", "4", "--offset", "3,0", "--duration", "1.5",
               "--grasp-stiffness", "10000")  # fmt: skip
     assert run.code == 1
