@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import rerun.blueprint as rrb
 
@@ -9,6 +11,10 @@ from ftlog.entities import CONFIDENCE, FORCE, LABELS, META, PHASE_LANE, PREDICTI
 from ftlog.schema import PHASE, Trial
 
 from .axes import time_axis
+
+# Room kept above a plot's curves for its legend, as a share of the data's span: the legend's three
+# rows take about a sixth of a plot's height, and a push from 0 to -30 N leaves no corner free.
+LEGEND_ROOM = 0.4
 
 
 def _lane_count(trial: Trial | None) -> int:
@@ -31,6 +37,24 @@ def _eye_on_path(trial: Trial) -> rrb.EyeControls3D | None:
     return rrb.EyeControls3D(position=eye.tolist(), look_target=center.tolist(), eye_up=[0.0, 0.0, 1.0])
 
 
+def _plot(
+    origin: str, name: str, channels: tuple[str, ...], trial: Trial | None, axis: rrb.TimeAxis
+) -> rrb.View:
+    """Return an F/T plot that opens with room above the trial's curves, its legend top-left in it."""
+    known: list[np.ndarray[Any, Any]] = []
+    if trial is not None:
+        known = [np.asarray(trial[c], dtype=float) for c in channels if c in trial]
+    values = np.concatenate(known) if known else np.zeros(0)
+    values = values[np.isfinite(values)]
+    if not len(values):
+        return rrb.TimeSeriesView(origin=origin, name=name, axis_x=axis)
+    low, high = float(values.min()), float(values.max())
+    span = max(high - low, 1e-6)
+    room = rrb.ScalarAxis(range=(low - 0.03 * span, high + LEGEND_ROOM * span))
+    legend = rrb.PlotLegend(corner=rrb.Corner2D.LeftTop, visible=True)
+    return rrb.TimeSeriesView(origin=origin, name=name, axis_x=axis, axis_y=room, plot_legend=legend)
+
+
 def trial_blueprint(trial: Trial | None = None) -> rrb.Blueprint:
     """Return the layout of one trial; views for what the trial lacks (pose, phases) are left out.
 
@@ -38,8 +62,8 @@ def trial_blueprint(trial: Trial | None = None) -> rrb.Blueprint:
     """
     axis = time_axis(trial.duration if trial is not None else None)
     left: list[rrb.View] = [
-        rrb.TimeSeriesView(origin=FORCE, name="Force (N)", axis_x=axis),
-        rrb.TimeSeriesView(origin=TORQUE, name="Torque (N·m)", axis_x=axis),
+        _plot(FORCE, "Force (N)", ("Fx", "Fy", "Fz"), trial, axis),
+        _plot(TORQUE, "Torque (N·m)", ("Mx", "My", "Mz"), trial, axis),
     ]
     left_shares = [3.0, 3.0]
     lanes = _lane_count(trial)

@@ -234,3 +234,32 @@ def test_a_tracked_pose_is_named_as_such_and_framed_on_its_path(realdata):
     simulated = make_trial(seed=1, duration=1.0)
     (sim_view,) = [v for v in _views(trial_blueprint(simulated).root_container) if "3D" in type(v).__name__]
     assert sim_view.name == "Peg and hole"
+
+
+def test_the_plots_legends_sit_in_room_kept_free_of_the_curves():
+    """The legend in a corner covered the curves (a trial pushes from 0 to -30 N: every corner has data).
+
+    Each F/T plot opens with room above its data, and its legend sits top-left in it.
+    """
+    import rerun.blueprint as rrb
+
+    from ftlog.blueprints import trial_blueprint
+
+    trial = make_trial(seed=2, duration=2.0)
+    plots = {
+        v.name: v for v in _views(trial_blueprint(trial).root_container) if "TimeSeries" in type(v).__name__
+    }
+    for name, channels in (("Force (N)", ("Fx", "Fy", "Fz")), ("Torque (N·m)", ("Mx", "My", "Mz"))):
+        values = np.concatenate([np.asarray(trial[c]) for c in channels])
+        low, high = float(values.min()), float(values.max())
+        ((bottom, top),) = plots[name].properties["ScalarAxis"].range.as_arrow_array().to_pylist()
+        assert bottom <= low
+        assert top - high >= 0.25 * (top - bottom)  # the legend's three rows fit above the curves
+        corner = plots[name].properties["PlotLegend"].corner.as_arrow_array().to_pylist()
+        assert corner == [rrb.Corner2D.LeftTop.value]
+    assert (
+        "ScalarAxis"
+        not in next(  # the layout for no trial in particular keeps Rerun's own range
+            v for v in _views(trial_blueprint(None).root_container) if v.name == "Force (N)"
+        ).properties
+    )
