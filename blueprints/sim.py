@@ -12,12 +12,19 @@ from .axes import time_axis
 def sim_blueprint(duration: float | None = None) -> rrb.Blueprint:
     """Return the layout of a replay recording, its plots on one time axis over the whole trial."""
     axis = time_axis(duration)
+    # Six series a plot: a legend would be half a plot tall over the push; the titles say the colours.
     plots = {
-        "Force (N): recorded and simulated": [FORCE, SIM_FORCE],
-        "Torque (N·m): recorded and simulated": [TORQUE, SIM_TORQUE],
-        "Simulated minus recorded": [SIM_DIFF_FORCE, SIM_DIFF_TORQUE],
+        "Force (N): recorded bright, simulated dark; x red, y green, z blue": [FORCE, SIM_FORCE],
+        "Torque (N·m): recorded bright, simulated dark; x orange, y green, z blue": [TORQUE, SIM_TORQUE],
+        "Simulated minus recorded: force dark red, green, blue; torque dark orange, green, blue": [
+            SIM_DIFF_FORCE,
+            SIM_DIFF_TORQUE,
+        ],
     }
-    left = rrb.Vertical(*[rrb.TimeSeriesView(contents=c, name=n, axis_x=axis) for n, c in plots.items()])
+    hidden = rrb.PlotLegend(visible=False)
+    left = rrb.Vertical(
+        *[rrb.TimeSeriesView(contents=c, name=n, axis_x=axis, plot_legend=hidden) for n, c in plots.items()]
+    )
     right = rrb.Vertical(
         rrb.Spatial3DView(origin=WORLD, name="Peg and hole"), rrb.TextDocumentView(origin=META)
     )

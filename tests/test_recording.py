@@ -263,3 +263,15 @@ def test_the_plots_legends_sit_in_room_kept_free_of_the_curves():
             v for v in _views(trial_blueprint(None).root_container) if v.name == "Force (N)"
         ).properties
     )
+
+
+def test_the_replay_plots_say_their_colours_instead_of_a_legend_over_the_curves():
+    """Six names a plot made a legend as tall as half the plot, over the push; the titles say them."""
+    from ftlog.blueprints import sim_blueprint
+
+    plots = [v for v in _views(sim_blueprint(4.0).root_container) if "TimeSeries" in type(v).__name__]
+    assert len(plots) == 3
+    for view in plots:
+        assert view.properties["PlotLegend"].visible.as_arrow_array().to_pylist() == [False]
+        assert "green" in view.name  # the colour of y
+        assert "dark" in view.name  # the simulated series
