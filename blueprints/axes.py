@@ -1,7 +1,10 @@
-"""The time axis every plot and lane of a layout shares: the same range, the whole recording."""
+"""The axes of a layout's plots: one time axis shared by all, and room kept for a legend."""
 
 from __future__ import annotations
 
+from typing import Any
+
+import numpy as np
 import rerun.blueprint as rrb
 import rerun.blueprint.components as rrbc
 from rerun.encodings import TimeRange
@@ -21,3 +24,23 @@ def time_axis(duration: float | None = None, start: float = 0.0) -> rrb.TimeAxis
         end=rrb.TimeRangeBoundary.absolute(seconds=float(start + duration)),
     )
     return rrb.TimeAxis(view_range=shown)
+
+
+# Room kept above a plot's curves for its legend, as a share of the data's span: the legend's three
+# rows take about a sixth of a plot's height, and a push from 0 to -30 N leaves no corner free.
+LEGEND_ROOM = 0.4
+
+
+def legend_room(values: np.ndarray[Any, Any]) -> dict[str, Any]:
+    """Return a TimeSeriesView's y axis and legend that keep room above `values`, its legend top-left in it.
+
+    Nothing (Rerun's own range and legend) when no value is finite.
+    """
+    values = np.asarray(values, dtype=float)
+    values = values[np.isfinite(values)]
+    if not len(values):
+        return {}
+    low, high = float(values.min()), float(values.max())
+    span = max(high - low, 1e-6)
+    room = rrb.ScalarAxis(range=(low - 0.03 * span, high + LEGEND_ROOM * span))
+    return {"axis_y": room, "plot_legend": rrb.PlotLegend(corner=rrb.Corner2D.LeftTop, visible=True)}

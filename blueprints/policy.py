@@ -2,23 +2,32 @@
 
 from __future__ import annotations
 
+from typing import Any
+
+import numpy as np
 import rerun.blueprint as rrb
 
 from ftlog.entities import CONFIDENCE, FORCE, WORLD
 
-from .axes import time_axis
+from .axes import legend_room, time_axis
 
 ACTIONS = "policy"
 
 
-def policy_blueprint(duration: float | None = None) -> rrb.Blueprint:
-    """Return the layout of a closed-loop episode recording (on the `time` timeline), opening on all of it."""
+def policy_blueprint(
+    duration: float | None = None, force: np.ndarray[Any, Any] | None = None
+) -> rrb.Blueprint:
+    """Return the layout of a closed-loop episode recording (on the `time` timeline), opening on all of it.
+
+    With the episode's `force` samples the force plot keeps room above them for its legend.
+    """
     axis = time_axis(duration)
+    room = legend_room(force) if force is not None else {}
     unit = rrb.ScalarAxis(range=(0.0, 1.05), zoom_lock=True)
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
-                rrb.TimeSeriesView(origin=FORCE, name="Force of each push (N)", axis_x=axis),
+                rrb.TimeSeriesView(origin=FORCE, name="Force of each push (N)", axis_x=axis, **room),
                 rrb.StateTimelineView(origin=ACTIONS, name="Actions, one per push", time_view=axis),
                 rrb.TimeSeriesView(origin=CONFIDENCE, name="Confidence", axis_x=axis, axis_y=unit),
                 row_shares=[3, 1.5, 1.5],

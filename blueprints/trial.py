@@ -10,11 +10,7 @@ import rerun.blueprint as rrb
 from ftlog.entities import CONFIDENCE, FORCE, LABELS, META, PHASE_LANE, PREDICTIONS, TORQUE, WORLD
 from ftlog.schema import PHASE, Trial
 
-from .axes import time_axis
-
-# Room kept above a plot's curves for its legend, as a share of the data's span: the legend's three
-# rows take about a sixth of a plot's height, and a push from 0 to -30 N leaves no corner free.
-LEGEND_ROOM = 0.4
+from .axes import legend_room, time_axis
 
 
 def _lane_count(trial: Trial | None) -> int:
@@ -45,14 +41,7 @@ def _plot(
     if trial is not None:
         known = [np.asarray(trial[c], dtype=float) for c in channels if c in trial]
     values = np.concatenate(known) if known else np.zeros(0)
-    values = values[np.isfinite(values)]
-    if not len(values):
-        return rrb.TimeSeriesView(origin=origin, name=name, axis_x=axis)
-    low, high = float(values.min()), float(values.max())
-    span = max(high - low, 1e-6)
-    room = rrb.ScalarAxis(range=(low - 0.03 * span, high + LEGEND_ROOM * span))
-    legend = rrb.PlotLegend(corner=rrb.Corner2D.LeftTop, visible=True)
-    return rrb.TimeSeriesView(origin=origin, name=name, axis_x=axis, axis_y=room, plot_legend=legend)
+    return rrb.TimeSeriesView(origin=origin, name=name, axis_x=axis, **legend_room(values))
 
 
 def trial_blueprint(trial: Trial | None = None) -> rrb.Blueprint:
