@@ -94,19 +94,23 @@ def main() -> None:
     )
     run_grid(points, folder, scene=scene, protocol=protocol, jobs=args.jobs)
     simulated = time.perf_counter() - start
+    kept = list(Dataset(folder))  # read once: checked, then measured
+    wanted = {p.trial_id for p in points}
     other = [
         t.meta.id
-        for t in Dataset(folder)
+        for t in kept
         if t.meta.user.get("scene") != {**scene.to_dict(), "shape_sides": t.meta.shape_sides}
         or t.meta.user["protocol"].get("position_error", 0.0) != protocol.position_error
         or t.meta.user["protocol"].get("grasp_tilt", 0.0) != protocol.grasp_tilt
-        or t.meta.shape_sides not in shapes
+        or (t.meta.user["protocol"].get("grasp_seed") is not None) != args.sessions  # a pick per session
+        or t.meta.id not in wanted  # another grid's step, shapes or angles
     ]
     if other:
         raise SystemExit(
-            f"{folder} holds {len(other)} trials of another scene (first {other[0]}): use another --dataset"
+            f"{folder} holds {len(other)} trials of another scene or grid (first {other[0]}): "
+            "use another --dataset"
         )
-    trials = prepare(list(Dataset(folder)))
+    trials = prepare(kept)
     if args.round_theta_l is not None:  # the round peg's turn labelled as the paper's T2 for n = 200 was
         limit = math.radians(args.round_theta_l)
         trials = [label_trial(t, theta_l=limit) if t.meta.shape_sides == ROUND else t for t in trials]

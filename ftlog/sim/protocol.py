@@ -69,22 +69,23 @@ class Protocol:
 
     def seat(self) -> tuple[float, float]:
         """Return this pick's tilt of the peg in the gripper about x and y, rad: a seeded normal draw."""
-        if self.grasp_tilt <= 0:
-            return 0.0, 0.0
-        pick = self.seed if self.grasp_seed is None else self.grasp_seed
-        tx, ty = np.random.default_rng([pick, 23]).normal(0.0, self.grasp_tilt, 2)
-        return float(tx), float(ty)
+        return _pair(self.grasp_tilt, self.seed if self.grasp_seed is None else self.grasp_seed, 23)
 
     def error(self) -> tuple[float, float]:
         """Return this trial's (x, y) placement error, m: a seeded normal draw, 0 without a spread."""
-        if self.position_error <= 0:
-            return 0.0, 0.0
-        ex, ey = np.random.default_rng([self.seed, 17]).normal(0.0, self.position_error, 2)
-        return float(ex), float(ey)
+        return _pair(self.position_error, self.seed, 17)
 
     def to_dict(self) -> dict[str, Any]:
         """Return the protocol as plain data, for metadata."""
         return asdict(self)
+
+
+def _pair(spread: float, seed: int, stream: int) -> tuple[float, float]:
+    """Return two normal draws of sd `spread` from the seed's own stream (0, 0 without a spread)."""
+    if spread <= 0:
+        return 0.0, 0.0
+    a, b = np.random.default_rng([seed, stream]).normal(0.0, spread, 2)
+    return float(a), float(b)
 
 
 @dataclass
@@ -174,20 +175,24 @@ def _checked(data: mujoco.MjData, reading: Array, t: float, said: list[str], *, 
     if said or counted or not np.isfinite(reading).all():
         why = "MuJoCo counted a warning" if counted else "a reading of NaN"
         why = said[0].split(". ")[0] if said else why  # its own words, without its Time
-        raise SimulationError(
-            f"the simulation went unstable at t = {t:.3f} s ({why}): the scene is too stiff for its "
-            f"{data.model.opt.timestep * 1e3:g} ms step; lower --grasp-stiffness (3000 N·m/rad by default)"
-        )
+        raise SimulationError(f"the simulation went unstable at t = {t:.3f} s ({why}): {_too_stiff(data)}")
     beyond = np.abs(reading) > SENSOR_RANGE
     if beyond.any():
         k = int(np.argmax(beyond))
         unit = "N" if k < 3 else "N·m"
         raise SimulationError(
-            f"the simulated sensor read {CHANNELS[k]} = {reading[k]:.4g} {unit} at "
-            f"t = {t:.3f} s, beyond the FT-150's ±{SENSOR_RANGE[k]:g} {unit}: the scene is too stiff "
-            "for its step; lower --grasp-stiffness (3000 N·m/rad by default)"
+            f"the simulated sensor read {CHANNELS[k]} = {reading[k]:.4g} {unit} at t = {t:.3f} s, beyond "
+            f"the FT-150's ±{SENSOR_RANGE[k]:g} {unit}: {_too_stiff(data)}"
         )
     return reading
+
+
+def _too_stiff(data: mujoco.MjData) -> str:
+    """Return what to do about a simulation that blew up (built only when one has)."""
+    return (
+        f"the scene is too stiff for its {data.model.opt.timestep * 1e3:g} ms step; lower the grasp "
+        f"stiffness (ftlog simulate --grasp-stiffness, {SceneParams.grasp_stiffness:g} N·m/rad by default)"
+    )
 
 
 def _stepped(scene: SceneParams, rate: float) -> SceneParams:
