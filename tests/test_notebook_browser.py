@@ -22,8 +22,10 @@ CELLS = [
     f"import ftlog\n(trial,) = ftlog.load({str(TRIAL)!r})\nviewers = ftlog.show(trial, height=560)",
     # The canvas is up before the viewer's Wasm has loaded and said "ready" (slow in software WebGL on a
     # busy machine): wait for that message, as rerun-notebook's own block_until_ready does, then ask.
-    "for v in viewers:\n    v._viewer.block_until_ready(timeout=120)\n"
-    'print("viewer ready:", [v._viewer._ready for v in viewers])',  # the widget told the kernel it is up
+    (
+        "for v in viewers:\n    v._viewer.block_until_ready(timeout=120)\n"
+        'print("viewer ready:", [v._viewer._ready for v in viewers])'  # the widget told the kernel it is up
+    ),
 ]
 
 

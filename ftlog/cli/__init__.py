@@ -14,7 +14,7 @@ from collections.abc import Sequence
 import click
 
 from ftlog import __version__
-from ftlog.cli import convert, learn, segment, tools, view
+from ftlog.cli import convert, learn, policy, segment, tools, view
 from ftlog.cli.common import err, say, state
 from ftlog.errors import FtlogError
 
@@ -37,7 +37,7 @@ COMMANDS: tuple[click.Command, ...] = (
     learn.train_command,
     learn.predict_command,
     learn.experiment_group,
-    learn.policy_command,
+    policy.policy_command,
     tools.simulate_command,
     tools.replay_command,
     tools.export_command,

@@ -29,6 +29,10 @@ class PolicyParams:
     rad. An action holds `force` N sideways (T1) or `torque` N·m about z (T2) for `action_time` s
     under admittance (`damping` N·s/m, `turn_damping` N·m·s/rad): the peg moves force / damping x
     action_time (0.5 mm by default) or turns torque / turn_damping x action_time (0.5 degrees).
+    With `yielding` (the default, as the paper's robot pushes under admittance control), each
+    push keeps the yaw under the T2 actions' admittance with no moment commanded, so a turned
+    peg yields to the torque the hole's edges put on it, and the next action starts from where it
+    turned to; without it the yaw is held still during a push.
     An episode ends when a push enters the hole, or after `max_actions`.
     """
 
@@ -40,6 +44,7 @@ class PolicyParams:
     turn_damping: float = 4.3
     action_time: float = 0.0375
     max_actions: int = 30
+    yielding: bool = True
 
     @property
     def move(self) -> float:
@@ -130,11 +135,18 @@ def run_episode(
     angle = policy.angle
     episode = Episode(shape=shape, seed=seed)
     for k in range(policy.max_actions + 1):
-        protocol = Protocol(duration=duration, seed=seed * 1000 + k, grasp_seed=seed)  # one pick per episode
+        protocol = Protocol(  # one pick per episode
+            duration=duration,
+            seed=seed * 1000 + k,
+            grasp_seed=seed,
+            turn_damping=policy.turn_damping if policy.yielding else 0.0,
+        )
         trial = simulate(
             (x, y, angle), scene=world, protocol=protocol, trial_id=f"policy-n{shape}-s{seed}-{k}"
         )
         step = Step(x, y, angle, entered=bool(trial.meta.user["entered_hole"]))
+        if policy.yielding:  # the wrist's yaw set point ends where the peg turned to
+            angle = float(trial["Az"][-1])
         episode.steps.append(step)
         episode.pushes.append(trial)
         if step.entered or k == policy.max_actions:

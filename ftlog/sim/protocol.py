@@ -40,6 +40,9 @@ class Protocol:
     the peg sits in the gripper after a pick: its face rests tilted about x and y by a normal
     draw of that standard deviation, seeded by `grasp_seed` (one pick) or by `seed` when it is
     None (a pick per trial, as the paper's protocol picks the peg for each trial).
+    `turn_damping` (N·m·s/rad) > 0 puts the wrist's yaw under admittance too, as a T2 action's
+    moment command is: the yaw set point turns at -Mz / turn_damping rad/s, so the peg yields to
+    the torque the hole's edges put on a turned peg; 0 (the grid's trials) holds the yaw still.
     """
 
     push: float = 30.0
@@ -53,6 +56,7 @@ class Protocol:
     position_error: float = 0.0
     grasp_tilt: float = 0.0
     grasp_seed: int | None = None
+    turn_damping: float = 0.0
 
     def __post_init__(self) -> None:
         if not (self.rate > 0 and self.duration > 0 and 0 <= self.position_error <= MAX_POSITION_ERROR):
@@ -61,6 +65,8 @@ class Protocol:
                 f"(past it the peg misses the hole's block), got rate={self.rate}, "
                 f"duration={self.duration}, position_error={self.position_error}"
             )
+        if not (math.isfinite(self.turn_damping) and self.turn_damping >= 0):
+            raise OptionsError(f"protocol turn_damping must be >= 0 (0: yaw held), got {self.turn_damping}")
         if not 0 <= self.grasp_tilt <= MAX_GRASP_TILT:
             raise OptionsError(
                 f"protocol grasp_tilt must be within 0..{MAX_GRASP_TILT:.4f} rad (1 degree; past it every "
@@ -128,7 +134,7 @@ def simulate(
     settle_steps = round(protocol.settle / dt)
     steps = settle_steps + round(protocol.duration / dt)
     tare = np.zeros(6)
-    z_set = z0
+    z_set, yaw_set = z0, angle
     record = _Record(error=(ex, ey), seat=seat)
     contact_time: float | None = None
     with _warnings_kept() as said:
@@ -142,6 +148,9 @@ def simulate(
                 if follow is not None:
                     fx, fy, data.ctrl[3] = follow((step - settle_steps) * dt)
                     data.ctrl[0], data.ctrl[1] = fx + ex, fy + ey
+                elif protocol.turn_damping:
+                    yaw_set -= dt * (data.sensordata[5] - tare[5]) / protocol.turn_damping
+                    data.ctrl[3] = yaw_set
                 if (step - settle_steps) % every == 0:
                     record.t.append((step - settle_steps) * dt)
                     record.wrench.append(_checked(data, data.sensordata[:6] - tare, record.t[-1], said))
