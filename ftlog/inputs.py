@@ -262,11 +262,19 @@ def stream_input(source: Input, spec: ReadSpec | None = None) -> Iterator[Trial]
         yield from _stream_remote(source, spec)
         return
     if source.in_dataset:
-        yield read_trial(source.path)
+        yield _given(read_trial(source.path), source.path, spec)
         return
     spec = spec or ReadSpec()
     yield from stream_trials(source.path, format=spec.format, options=source.options, meta=spec.meta,
                              id_base=source.id_base)  # fmt: skip
+
+
+def _given(trial: Trial, path: Path, spec: ReadSpec | None) -> Trial:
+    """Return a dataset's trial with the user's metadata applied (`--meta`; a replaced value is a WARNING)."""
+    fields = spec.meta.fields_for(path) if spec is not None and spec.meta is not None else {}
+    fields.pop("id", None)  # a dataset's trials keep their ids (one id for all would clash)
+    fields.pop("units", None)  # a reader's option: the stored trial is in SI units already
+    return trial.with_meta(metadata.apply(trial.meta, fields)) if fields else trial
 
 
 def _stream_remote(source: Input, spec: ReadSpec | None) -> Iterator[Trial]:
@@ -274,7 +282,7 @@ def _stream_remote(source: Input, spec: ReadSpec | None) -> Iterator[Trial]:
     assert source.url is not None
     if source.in_dataset:
         fs, key = filesystem(source.url)
-        yield read_trial_bytes(fs.cat_file(key), source.url)
+        yield _given(read_trial_bytes(fs.cat_file(key), source.url), source.path, spec)
         return
     yielded = False
     with tempfile.TemporaryDirectory(prefix="ftlog-input-") as scratch:

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import copy
 import json
+import math
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -21,6 +23,8 @@ LENGTHS = {"offset_x", "offset_y", "clearance"}
 ANGLES = {"offset_angle"}
 KNOWN = {"id", "shape_sides", "sensor_frame", "sample_rate", *LENGTHS, *ANGLES}
 _FIELD = re.compile(r"\{(\w+)(?::([^}]*))?\}")
+# The note on a trial whose own metadata the user's replaced (a known field that had another value).
+REPLACED = "WARNING: the metadata given (--meta, a sidecar, --name-pattern) replaced the trial's own"
 
 
 @dataclass(frozen=True)
@@ -149,8 +153,32 @@ def fields_from_name(path: Path, pattern: str) -> dict[str, Any]:
     return parse_values(raw)
 
 
+def _replaced(meta: TrialMeta, changes: Mapping[str, Any]) -> str:
+    """Return what `changes` replaces of the trial's own known values ('shape_sides 4 -> 5'), or ''."""
+    said = []
+    for key in ("shape_sides", "sensor_frame", "sample_rate", "clearance"):
+        old = getattr(meta, key)
+        if key in changes and old is not None and not _same(old, changes[key]):
+            said.append(f"{key} {old} -> {changes[key]}")
+    if meta.offset is not None and "offset" in changes:
+        for key in ("x", "y", "angle"):
+            old, new = getattr(meta.offset, key), getattr(changes["offset"], key)
+            if not _same(old, new):
+                said.append(f"offset_{key} {old:.6g} -> {new:.6g}")
+    return ", ".join(said)
+
+
+def _same(a: Any, b: Any) -> bool:  # noqa: ANN401 - metadata values are free-form
+    if isinstance(a, int | float) and isinstance(b, int | float):
+        return math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-12)
+    return bool(a == b)
+
+
 def apply(meta: TrialMeta, fields: Mapping[str, Any]) -> TrialMeta:
-    """Return `meta` with user fields applied: known keys to their place, labels, the rest to user."""
+    """Return `meta` with user fields applied: known keys to their place, labels, the rest to user.
+
+    A known field that had another value of the trial's own is replaced, with a WARNING note.
+    """
     if not fields:
         return meta
     changes: dict[str, Any] = {}
@@ -178,6 +206,11 @@ def apply(meta: TrialMeta, fields: Mapping[str, Any]) -> TrialMeta:
         else:
             user[key] = value
     changes["labels"], changes["user"] = labels, user
+    replaced = _replaced(meta, changes)
+    if replaced:
+        source = copy.deepcopy(meta.source)
+        source.notes.append(f"{REPLACED}: {replaced}")
+        changes["source"] = source
     try:
         return meta.replaced(**changes)
     except SchemaError as exc:

@@ -193,12 +193,21 @@ def train_command(
 
 
 def _warn_mixed(metas: Iterable[TrialMeta]) -> None:
-    """Say so when simulated trials of several simulator versions are trained or measured together."""
+    """Say so when trials of several simulator versions, or with their own metadata replaced, are used.
+
+    `--meta shape_sides=5` on a dataset is no filter: it relabels every trial of another shape.
+    """
+    from ftlog.meta import REPLACED  # noqa: PLC0415
     from ftlog.sim.version import mixed  # noqa: PLC0415
 
+    metas = list(metas)
     warning = mixed(metas)
     if warning:
         say(warning)
+    notes = [n for m in metas for n in m.source.notes if n.startswith(REPLACED)]
+    if notes:
+        first = notes[0][len(REPLACED) + 2 :]
+        say(f"{REPLACED} values of {len(notes)} of {len(metas)} trials (the first: {first})")
 
 
 @click.command("predict")
@@ -232,6 +241,7 @@ def predict_command(
 
     model = load_model(model_file)
     trials = predict(model, read_all(paths, read_spec(kwargs)))
+    _warn_mixed(t.meta for t in trials)
     hits = 0
     for trial in trials:
         made = trial.meta.predictions[model.task][-1]

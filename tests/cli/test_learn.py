@@ -125,3 +125,15 @@ def test_the_papers_experiment_on_a_cluster(protocol_dataset, tmp_path):
     assert tables["note"].str.contains("only").all()  # too few to train on, every cell
     shapes = tables[tables["task"] == "shape"]
     assert list(shapes["note"]) == ["only 5 trials"]  # all five came back from the workers
+
+
+def test_meta_that_replaces_a_trials_own_value_is_a_warning(cli, protocol_dataset, tmp_path):
+    """`--meta shape_sides=5` on a dataset is no filter: it relabels every other shape, and says so."""
+    train = ("train", protocol_dataset, "--task", "t1", "-d", "20", "-l", "20", "-u", "219", "-o")
+    run = cli(*train, tmp_path / "m.skops", "--meta", "shape_sides=5")
+    assert run.code == 0, run.err
+    assert "WARNING: the metadata given (--meta, a sidecar, --name-pattern) replaced" in run.err
+    assert "values of 108 of 135 trials (the first: shape_sides" in run.err
+    quiet = cli(*train, tmp_path / "n.skops", "--meta", "operator=kim")
+    assert quiet.code == 0, quiet.err
+    assert "WARNING" not in quiet.err  # a new field replaces nothing
