@@ -270,8 +270,14 @@ def stream_input(source: Input, spec: ReadSpec | None = None) -> Iterator[Trial]
 
 
 def _given(trial: Trial, path: Path, spec: ReadSpec | None) -> Trial:
-    """Return a dataset's trial with the user's metadata applied (`--meta`; a replaced value is a WARNING)."""
-    fields = spec.meta.fields_for(path) if spec is not None and spec.meta is not None else {}
+    """Return a dataset's trial with the metadata the user gave applied (a replaced value is a WARNING).
+
+    Only what was given: a stored trial carries its metadata, so no sidecar is looked for beside it
+    (nor, on object storage, beside its key on this machine).
+    """
+    if spec is None or spec.meta is None or not spec.meta.given:
+        return trial
+    fields = spec.meta.fields_for(path, discover=False)
     fields.pop("id", None)  # a dataset's trials keep their ids (one id for all would clash)
     fields.pop("units", None)  # a reader's option: the stored trial is in SI units already
     return trial.with_meta(metadata.apply(trial.meta, fields)) if fields else trial

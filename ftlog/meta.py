@@ -35,12 +35,20 @@ class MetaSpec:
     sidecar: Path | None = None
     name_pattern: str | None = None
 
-    def fields_for(self, path: Path) -> dict[str, Any]:
-        """Return the metadata fields for the input at `path`, later sources winning."""
+    @property
+    def given(self) -> bool:
+        """Return True when the user gave metadata (values, a sidecar file or a name pattern)."""
+        return bool(self.values or self.sidecar or self.name_pattern)
+
+    def fields_for(self, path: Path, *, discover: bool = True) -> dict[str, Any]:
+        """Return the metadata fields for the input at `path`, later sources winning.
+
+        With `discover` a sidecar beside the input (NAME.json/.yaml) is used when none was given.
+        """
         merged: dict[str, Any] = {}
         if self.name_pattern:
             merged.update(fields_from_name(path, self.name_pattern))
-        sidecar = self.sidecar or find_sidecar(path)
+        sidecar = self.sidecar or (find_sidecar(path) if discover else None)
         if sidecar is not None:
             merged.update(read_sidecar(sidecar))
         merged.update(parse_values(self.values))

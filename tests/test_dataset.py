@@ -184,3 +184,21 @@ def test_a_trial_reads_from_its_bytes_and_a_damaged_one_is_named_by_its_url(tmp_
     assert read_trial_bytes((tmp_path / "t.parquet").read_bytes(), "s3://lab/ds/t.parquet") == trial
     with pytest.raises(DatasetError, match=r"^s3://lab/ds/bad\.parquet: not a readable Parquet file"):
         read_trial_bytes(b"not parquet", "s3://lab/ds/bad.parquet")
+
+
+def test_metadata_given_applies_to_a_datasets_trials_and_no_sidecar_is_looked_for(tmp_path):
+    from ftlog.inputs import read_all
+    from ftlog.meta import REPLACED, MetaSpec
+    from ftlog.options import ReadSpec
+
+    (tmp_path / "ds").mkdir()
+    ds = Dataset(tmp_path / "ds")
+    ds.write([make_trial(shape_sides=4, trial_id="a")])
+    (stored,) = ds.root.glob("a*.parquet")
+    stored.with_suffix(".json").write_text(json.dumps({"shape_sides": 6}))  # beside it: not a sidecar
+    (kept,) = read_all([ds.root])
+    assert kept.meta.shape_sides == 4
+    assert not [n for n in kept.meta.source.notes if n.startswith(REPLACED)]
+    (given,) = read_all([ds.root], ReadSpec(meta=MetaSpec(values={"shape_sides": "5"})))
+    assert given.meta.shape_sides == 5
+    assert f"{REPLACED}: shape_sides 4 -> 5" in given.meta.source.notes

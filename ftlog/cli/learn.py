@@ -181,7 +181,7 @@ def train_command(
 
     params = _features(frame, lower, upper, channels, relative_to)
     trials = read_all(paths, read_spec(kwargs))
-    _warn_mixed(t.meta for t in trials)
+    _warn_about(t.meta for t in trials)
     fitted = train(trials, task=task, model=model, params=params)
     save_model(fitted, out)
     console.print(
@@ -192,7 +192,7 @@ def train_command(
     return 0
 
 
-def _warn_mixed(metas: Iterable[TrialMeta]) -> None:
+def _warn_about(metas: Iterable[TrialMeta]) -> None:
     """Say so when trials of several simulator versions, or with their own metadata replaced, are used.
 
     `--meta shape_sides=5` on a dataset is no filter: it relabels every trial of another shape.
@@ -241,7 +241,7 @@ def predict_command(
 
     model = load_model(model_file)
     trials = predict(model, read_all(paths, read_spec(kwargs)))
-    _warn_mixed(t.meta for t in trials)
+    _warn_about(t.meta for t in trials)
     hits = 0
     for trial in trials:
         made = trial.meta.predictions[model.task][-1]
@@ -324,7 +324,7 @@ def experiment_paper(
                 raise OptionsError(f"{len(failed)} of {len(found)} inputs not read, first: {failed[0]}")
             if not trials:
                 raise OptionsError("no trials to run the experiment on")
-    _warn_mixed(t.meta for t in trials)
+    _warn_about(t.meta for t in trials)
     exp = Experiment(trials, relative_to=relative_to, folds=folds)
     steps = plan(exp)
     progress = progress_bar()

@@ -117,6 +117,8 @@ def simulate(
     recorded pose); z is always the admittance push.
     """
     protocol = protocol or Protocol()
+    if follow is not None and protocol.turn_damping:
+        raise OptionsError("a replay's yaw follows the recorded pose: turn_damping is for a push without one")
     scene = _stepped(scene or SceneParams(), protocol.rate)
     seat = protocol.seat()
     model = mujoco.MjModel.from_xml_string(build_xml(scene, seat))

@@ -52,3 +52,8 @@ def test_a_yielding_policy_starts_each_action_where_the_peg_turned_to():
 def test_the_protocol_refuses_a_negative_turn_damping():
     with pytest.raises(OptionsError, match="turn_damping"):
         Protocol(turn_damping=-1.0)
+
+
+def test_a_replay_refuses_a_turn_damping_it_would_ignore():
+    with pytest.raises(OptionsError, match="turn_damping"):
+        simulate(protocol=Protocol(duration=0.2, turn_damping=4.3), follow=lambda _t: (0.0, 0.0, 0.0))
