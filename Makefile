@@ -6,10 +6,11 @@ STAMP := $(VENV)/.installed
 
 .PHONY: setup browser demo test test-fast lint typecheck pytest bench clean
 
-$(STAMP): pyproject.toml
+# constraints.txt pins every version (dev tools too): a fresh machine checks with what passed here.
+$(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -e ".[dev]"
+	$(BIN)/pip install --quiet -c constraints.txt -e ".[dev]"
 	touch $(STAMP)
 
 setup: $(STAMP)

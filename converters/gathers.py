@@ -37,4 +37,5 @@ def gather(buffer: Array, starts: Array, lengths: Array) -> Array:
             return np.zeros(0, np.uint8)
         return strided(buffer, np.dtype((np.void, size)))[starts].view(np.uint8).ravel()
     begins = np.concatenate([[0], np.cumsum(lengths)[:-1]])
-    return buffer[np.repeat(starts - begins, lengths) + np.arange(int(lengths.sum()))]
+    picked: Array = buffer[np.repeat(starts - begins, lengths) + np.arange(int(lengths.sum()))]
+    return picked

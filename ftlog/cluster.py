@@ -238,7 +238,8 @@ def _gathered(client: Any, futures: list[Any]) -> Iterator[Any]:  # noqa: ANN401
     if not futures:
         return iter(())
     try:
-        return iter(client.gather(futures))
+        gathered: list[Any] = client.gather(futures)
+        return iter(gathered)
     except Exception:  # noqa: BLE001 - a result lost with its worker: each future on its own, waited for
         out: list[Any] = []
         for future in futures:

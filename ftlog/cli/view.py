@@ -102,9 +102,10 @@ def view_command(
             sent = send_to_viewer(pairs, connect)
             console.print(f"{sent} recordings sent to the viewer at {connect}", markup=False)
             return 0
-            if blueprint is not None and len(recordings) > len(trials):  # .rrd files take the chosen layout
-                get(layout, trials).save(APPLICATION, folder / "layout.rbl")
-                recordings.append(folder / "layout.rbl")
+        if blueprint is not None and given:  # the .rrd files given take the chosen layout
+            application = OVERVIEW_APPLICATION if layout == "overview" else APPLICATION
+            get(layout, trials).save(application, folder / "layout.rbl")
+            recordings.append(folder / "layout.rbl")
         if not web and has_display():
             return run_viewer(native_command(recordings))
         if not is_loopback(bind):

@@ -13,9 +13,11 @@ import numpy as np
 from rerun.chunk import RrdReader
 
 import ftlog
+from ftlog.blueprints import get
 from ftlog.viewer import rerun_binary
 
 from ..conftest import SAMPLES
+from ..test_views import blueprint_of
 
 
 def _free_port() -> int:
@@ -83,3 +85,47 @@ def test_view_web_on_a_busy_port_fails_in_one_line_before_serving(cli) -> None:
     (line,) = [line for line in run.err.splitlines() if line.strip()]
     assert f"127.0.0.1:{port} is in use" in line
     assert "pass another --port" in line
+
+
+def test_view_rrd_with_blueprint_hands_the_chosen_layout_to_the_viewer(cli, tmp_path, monkeypatch) -> None:
+    """`ftlog view X.rrd --blueprint sim` without --connect: the viewer is given the sim layout too.
+
+    The layout was built only on the --connect path (after its return), so the viewer opened the
+    file with its own layout and the option did nothing.
+    """
+    import ftlog.viewer
+
+    saved = tmp_path / "one.rrd"
+    assert cli("view", min((SAMPLES / "paper").glob("*.csv")), "--save", saved).code == 0
+    seen: dict[str, list[str]] = {}
+
+    def fake_run(command: list[str]) -> int:  # the viewer sees the files while they exist
+        seen["command"] = command
+        layouts = [Path(c) for c in command if c.endswith(".rbl")]
+        seen["layouts"] = [str(p) for p in layouts]
+        seen["apps"] = [s.application_id for p in layouts for s in RrdReader(p).blueprints()]
+        seen["names"] = sorted(
+            str(v.get("ViewBlueprint:display_name")) for p in layouts for v in blueprint_of(p).values()
+        )
+        return 0
+
+    monkeypatch.setattr(ftlog.viewer, "has_display", lambda: True)
+    monkeypatch.setattr(ftlog.viewer, "run_viewer", fake_run)
+    run = cli("view", saved, "--blueprint", "sim")
+    assert run.code == 0, run.err
+    assert str(saved) in seen["command"]
+    assert len(seen["layouts"]) == 1, seen["command"]
+    assert seen["apps"] == ["ftlog"]  # the blueprint applies to ftlog's trial recordings
+    get("sim").save("ftlog", tmp_path / "sim.rbl")
+    get("trial").save("ftlog", tmp_path / "trial.rbl")
+    names = {
+        k: sorted(
+            str(v.get("ViewBlueprint:display_name")) for v in blueprint_of(tmp_path / f"{k}.rbl").values()
+        )
+        for k in ("sim", "trial")
+    }
+    assert names["sim"] != names["trial"]
+    assert seen["names"] == names["sim"]
+    run = cli("view", saved)  # no --blueprint: the file keeps its own layout, nothing added
+    assert run.code == 0, run.err
+    assert not [c for c in seen["command"] if c.endswith(".rbl")]
