@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import tempfile
 import time
 import traceback
@@ -20,12 +19,12 @@ from typing import Any
 from ftlog import meta as metadata
 from ftlog.cluster import engine_of, results_in_order
 from ftlog.converters import registry
-from ftlog.dataset import SUFFIX, Dataset, file_name, index_row
+from ftlog.dataset import RRD, SUFFIX, Dataset, file_name, index_row
 from ftlog.errors import BugError, FormatError, FtlogError
 from ftlog.inputs import Input, find_inputs, folder_topics, passed_over, stream_input
 from ftlog.options import ReadSpec
 from ftlog.pool import pool_of
-from ftlog.recovery import remove_own
+from ftlog.recovery import remove_if_empty, remove_own
 from ftlog.remote import STAGE, RemoteDataset, filesystem, is_url
 from ftlog.schema import Trial
 
@@ -126,8 +125,8 @@ def convert(
     dataset: Dataset | RemoteDataset = RemoteDataset(str(out)) if remote else Dataset.create(out)
     report = ConvertReport(out=dataset.root, skipped=skipped)
     if not found:
-        if created:
-            shutil.rmtree(dataset.root, ignore_errors=True)
+        if created and isinstance(dataset, Dataset):
+            remove_if_empty(dataset.root)
         return report
     existing = {str(r["id"]): str(r["source_file"]) for r in dataset.index().to_pylist()}
     run = f"{os.getpid()}-{uuid.uuid4().hex[:8]}-"
@@ -144,13 +143,10 @@ def convert(
     made: dict[str, str] = {}
     pending: list[tuple[Job, InputResult]] = []
 
-    def commit() -> None:  # the inputs' trial files, then their index rows: what is listed is whole
-        rows = []
-        for job, result in pending:
-            _commit(job, result, dataset, existing, made)
-            rows.extend(result.rows)
-        if rows:
-            dataset.update_index(rows)
+    def commit() -> (
+        None
+    ):  # the inputs' trial files and their index rows, under the lock: what is listed is whole
+        _commit(pending, dataset, existing, made)
         report.results.extend(result for _, result in pending)
         pending.clear()
 
@@ -173,8 +169,8 @@ def convert(
             _discard(job)
         if isinstance(dataset, Dataset):
             remove_own(dataset.root)  # an index write cut short by Ctrl-C leaves no temporary file
-        if created and not report.rows():  # nothing converted: no empty dataset left behind
-            shutil.rmtree(dataset.root, ignore_errors=True)
+            if created and not report.rows():  # nothing converted: no empty folder of ours left behind
+                remove_if_empty(dataset.root)  # (never what another run committed there meanwhile)
     return report
 
 
@@ -207,9 +203,8 @@ def _same_topic_per_folder(
             continue  # the topic is not in this file (or not readable): the file keeps its own choice
         for row in result.rows:
             made.pop(row["id"], None)
-        _commit(redo, again, dataset, existing, made)
+        _commit([(redo, again)], dataset, existing, made)
         _discard(redo)
-        dataset.update_index(again.rows)
         report.results[result_index] = again
         report.notes.append(
             f"{Path(result.path).name}: F/T topic {topic} taken, as for most files of its folder "
@@ -218,38 +213,46 @@ def _same_topic_per_folder(
 
 
 def _commit(
-    job: Job,
-    result: InputResult,
+    pending: list[tuple[Job, InputResult]],
     dataset: Dataset | RemoteDataset,
     existing: dict[str, str],
     made: dict[str, str],
 ) -> None:
-    """Move a worker's staged files into the dataset, unless their ids clash with others'."""
+    """Commit the workers' staged files into the dataset, unless their ids clash with others'.
+
+    Each result's rows come back with the file names they were committed under (a name another
+    trial of the dataset holds is never taken: see ftlog.journal).
+    """
     root = dataset.root
-    if result.ok:
+    staged: list[tuple[Any, dict[str, Any]]] = []
+    for job, result in pending:
+        if result.ok:
+            for row in result.rows:
+                source = str(row["source_file"])
+                if row["id"] in made:
+                    result.error = (
+                        f"{job.path}: trial id {row['id']!r} was also made from "
+                        f"{made[row['id']]}; pass --meta id=NEW or rename one file"
+                    )
+                elif existing.get(row["id"], source) != source:
+                    result.error = (
+                        f"{job.path}: trial id {row['id']!r} is already in {root} "
+                        f"from {existing[row['id']]}; pass --meta id=NEW or convert "
+                        "into another folder"
+                    )
+        if not result.ok:
+            result.rows = []
+            continue
         for row in result.rows:
-            source = str(row["source_file"])
-            if row["id"] in made:
-                result.error = (
-                    f"{job.path}: trial id {row['id']!r} was also made from "
-                    f"{made[row['id']]}; pass --meta id=NEW or rename one file"
-                )
-            elif existing.get(row["id"], source) != source:
-                result.error = (
-                    f"{job.path}: trial id {row['id']!r} is already in {root} "
-                    f"from {existing[row['id']]}; pass --meta id=NEW or convert "
-                    "into another folder"
-                )
-    if not result.ok:
-        result.rows = []
+            staged.append(
+                (job.stage / row["file"] if job.store is None else f"{job.stage}/{row['file']}", row)
+            )
+            made[row["id"]] = str(job.path)
+    if not staged:
         return
-    for row in result.rows:
-        if isinstance(dataset, RemoteDataset):  # a copy inside the store, then the staged one removed
-            dataset.fs.copy(f"{job.stage}/{row['file']}", f"{dataset.path}/{row['file']}")
-            dataset.fs.rm_file(f"{job.stage}/{row['file']}")
-        else:
-            (job.stage / row["file"]).replace(dataset.root / row["file"])
-        made[row["id"]] = str(job.path)
+    committed = {str(row["id"]): row for row in dataset.commit(staged)}
+    for _, result in pending:
+        result.rows = [committed.get(str(row["id"]), row) for row in result.rows]
 
 
 def _discard(job: Job) -> None:
@@ -296,7 +299,7 @@ def _write_rrd(stage: Path, trial: Trial) -> dict[str, Any]:
     """Write one trial as a Rerun recording in the stage folder; return its index row."""
     from ftlog.recording import save_rrd  # noqa: PLC0415 - rerun loads only for this sink
 
-    name = file_name(trial.meta.id).removesuffix(SUFFIX) + ".rrd"
+    name = file_name(trial.meta.id).removesuffix(SUFFIX) + RRD
     save_rrd(trial, stage / name)
     return index_row(trial, name)
 

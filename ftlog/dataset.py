@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import tempfile
 from collections import Counter
 from collections.abc import Iterable, Iterator, Sequence
@@ -12,19 +13,26 @@ from typing import Any
 
 import numpy as np
 import pyarrow as pa
-import pyarrow.parquet as pq
 
-from ftlog.arrow import table_from_columns, table_from_rows, to_numpy
-from ftlog.errors import DatasetError, SchemaError
+from ftlog.arrow import table_from_rows
+from ftlog.errors import DatasetError
+from ftlog.journal import commit, dead_journals, journaled
 from ftlog.names import safe_name
-from ftlog.recovery import locked, remove_stale, temp_prefix
-from ftlog.schema import POSE, WRENCH, Trial, TrialMeta
+from ftlog.recovery import locked, remove_stale
+from ftlog.schema import POSE, WRENCH, Trial
+from ftlog.trialfile import (
+    is_trial,
+    open_checked,
+    open_parquet,
+    read_meta,
+    read_trial,
+    write_atomic,
+    write_trial,
+)
 
-META_KEY = b"ftlog"
 INDEX = "index.parquet"
 SUFFIX = ".parquet"
-_UMASK = os.umask(0o22)
-os.umask(_UMASK)
+RRD = ".rrd"  # the trial files of the rrd sink (a convert into X.rrd goes through a dataset of them)
 
 INDEX_SCHEMA = pa.schema(
     [
@@ -54,81 +62,30 @@ def file_name(trial_id: str) -> str:
     return safe_name(trial_id) + SUFFIX
 
 
-def encodings(schema: pa.Schema) -> dict[str, str]:
-    """Return the Parquet encoding of each numeric column: floats byte-split, integers delta-coded.
-
-    Sensor doubles split into byte planes compress well (the sign and exponent bytes barely
-    change) and counters and nanosecond stamps are near-constant steps: with LZ4, a trial of
-    1 M samples is written in 0.15 s to 46 MB, where plain ZSTD took 0.26 s to 54 MB.
-    """
-    chosen = {}
-    for field in schema:
-        if pa.types.is_floating(field.type):
-            chosen[field.name] = "BYTE_STREAM_SPLIT"
-        elif pa.types.is_int32(field.type) or pa.types.is_int64(field.type):
-            chosen[field.name] = "DELTA_BINARY_PACKED"
-    return chosen
+def _inside(file: str) -> bool:
+    """Return True for the name of a trial file directly inside a dataset folder (no path, not the index)."""
+    return Path(file).name == file and file not in {"", ".", "..", INDEX} and file.endswith((SUFFIX, RRD))
 
 
-def write_atomic(table: pa.Table, path: Path) -> None:
-    """Write a Parquet file under a temporary name in the same folder, then rename it."""
-    tmp: str | None = None
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=temp_prefix(path.name), suffix=".tmp", dir=path.parent)
-        os.close(fd)
-        pq.write_table(
-            table, tmp, compression="lz4", use_dictionary=False, column_encoding=encodings(table.schema)
-        )
-        Path(tmp).chmod(0o666 & ~_UMASK)
-        Path(tmp).replace(path)
-    except BaseException:  # Ctrl-C included: no temporary file is left behind
-        if tmp is not None:
-            Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def _is_trial(path: Path) -> bool:
-    """Return True for a Parquet file that carries ftlog's trial metadata."""
-    try:
-        return META_KEY in (pq.read_schema(path).metadata or {})
-    except (pa.ArrowException, OSError, UnicodeDecodeError):
+def _holds(root: Path, row: dict[str, Any], size: int) -> bool:
+    """Return True when the file a journal row names is in `root` as written: its size, a trial's metadata."""
+    name = str(row.get("file"))
+    if not _inside(name):
         return False
-
-
-def trial_table(trial: Trial) -> pa.Table:
-    """Return the trial as an Arrow table with its metadata in the key-value metadata."""
-    arrays = trial.to_dict()
-    table = table_from_columns(arrays)
-    meta = json.dumps(trial.meta.to_dict(), allow_nan=False, sort_keys=True)
-    return table.replace_schema_metadata({META_KEY: meta.encode()})
-
-
-def write_trial(trial: Trial, path: Path | str) -> None:
-    """Write one trial to a Parquet file, atomically."""
-    write_atomic(trial_table(trial), Path(path))
-
-
-def read_meta(path: Path | str) -> TrialMeta:
-    """Read a trial's metadata from its Parquet footer, without its samples."""
-    path = Path(path)
-    schema = _open(path, pq.read_schema)
-    return _meta_of(schema, path)
-
-
-def read_trial(path: Path | str, data: bytes | None = None) -> Trial:
-    """Read one trial back from its Parquet file (or from its bytes, `path` naming them in messages)."""
-    path = Path(path)
-    table = _open(path, lambda p: pq.ParquetFile(p if data is None else pa.BufferReader(data)).read())
-    meta = _meta_of(table.schema, path)
-    columns = {name: to_numpy(table.column(name)) for name in table.column_names}
+    path = root / name
     try:
-        return Trial(columns, meta)
-    except SchemaError as exc:
-        raise DatasetError(f"{path}: {exc}") from exc
+        if not path.is_file() or path.stat().st_size != size:
+            return False
+        if path.suffix != SUFFIX:
+            return True  # a Rerun recording of the rrd sink: its size says it
+        meta = json.dumps(read_meta(path).to_dict(), allow_nan=False, sort_keys=True)
+    except (OSError, DatasetError):
+        return False
+    return meta == row.get("meta")
 
 
 def _read_index(path: Path, columns: Sequence[str] | None, rows: int | None) -> pa.Table:
-    index = pq.ParquetFile(path)
+    index = open_parquet(path, path)
     present = index.schema_arrow.names
     wanted = None if columns is None else [c for c in present if c in {"id", "file", *columns}]
     if rows is None:
@@ -136,25 +93,6 @@ def _read_index(path: Path, columns: Sequence[str] | None, rows: int | None) -> 
     batches = index.iter_batches(batch_size=max(1, rows), columns=wanted)
     first = next(batches, None)
     return pa.Table.from_batches([first]) if first is not None else index.schema_arrow.empty_table()
-
-
-def _open(path: Path, reader: Any) -> Any:  # noqa: ANN401 - pyarrow is untyped
-    try:
-        return reader(path)
-    except FileNotFoundError:
-        raise DatasetError(f"{path}: no such file") from None
-    except (pa.ArrowException, OSError, UnicodeDecodeError) as exc:
-        raise DatasetError(f"{path}: not a readable Parquet file ({exc})") from exc
-
-
-def _meta_of(schema: pa.Schema, path: Path) -> TrialMeta:
-    raw = (schema.metadata or {}).get(META_KEY)
-    if raw is None:
-        raise DatasetError(f"{path}: a Parquet file without ftlog metadata (not an ftlog trial)")
-    try:
-        return TrialMeta.from_dict(json.loads(raw))
-    except (ValueError, SchemaError) as exc:
-        raise DatasetError(f"{path}: damaged ftlog metadata ({exc})") from exc
 
 
 def index_row(trial: Trial, file: str) -> dict[str, Any]:
@@ -193,6 +131,29 @@ def _ranges(trial: Trial) -> dict[str, float | None]:
     return out
 
 
+def check_index(table: pa.Table, where: str, fix: str) -> None:
+    """Refuse, in one line, an index naming a file outside the dataset, an id twice, or one file twice.
+
+    The one check of every index, a local index.parquet or the fragments of one at a URL.
+    """
+    missing = [name for name in ("id", "file") if name not in table.column_names]
+    if missing:
+        raise DatasetError(f"{where}: not an ftlog index (no {', '.join(missing)} column)")
+    ids = table.column("id").to_pylist()
+    if len(set(ids)) != len(ids):
+        twice = sorted(str(i) for i, n in Counter(ids).items() if n > 1)
+        raise DatasetError(f"{where}: the index lists trial {twice[0]!r} more than once; {fix}")
+    files = [str(f) for f in table.column("file").to_pylist()]
+    for trial_id, file in zip(ids, files, strict=True):
+        if trial_id is None or not _inside(file):
+            raise DatasetError(
+                f"{where}: the index names {file!r}, not a trial file inside the dataset; {fix}"
+            )
+    shared = sorted(f for f, n in Counter(f.lower() for f in files).items() if n > 1)
+    if shared:
+        raise DatasetError(f"{where}: two trials of the index share the file {shared[0]!r}; {fix}")
+
+
 class Dataset:
     """A folder of trials: `index.parquet` lists them, one Parquet file holds each."""
 
@@ -210,7 +171,7 @@ class Dataset:
             raise DatasetError(f"{path} exists and is a file; the output must be a folder")
         if path.is_dir() and not (path / INDEX).exists():
             strangers = [p.name for p in path.iterdir() if not p.name.startswith(".")]
-            foreign = [name for name in strangers if not (name.endswith(SUFFIX) and _is_trial(path / name))]
+            foreign = [name for name in strangers if not (name.endswith(SUFFIX) and is_trial(path / name))]
             if foreign:
                 raise DatasetError(
                     f"{path} exists and is not an ftlog dataset (it holds {foreign[0]!r}); "
@@ -227,25 +188,34 @@ class Dataset:
         return dataset
 
     def recover(self) -> list[str]:
-        """Clean what crashed writers left and index the trial files they left out; return what changed."""
+        """Finish or clean what crashed writers left (a writer's step, never a reader's); return what changed.
+
+        Scratch of dead processes is removed; the rows of a dead process's commit journal whose
+        files are in place are listed. No other file is ever adopted (see ftlog.journal).
+        """
         if not self.root.is_dir() or not os.access(self.root, os.W_OK):
             return []
         with locked(self.root):
-            changed = [f"removed {name}" for name in remove_stale(self.root)]
-            listed = set(self.index(columns=("file",)).column("file").to_pylist())
-            with os.scandir(self.root) as entries:
-                names = [e.name for e in entries if e.name.endswith(SUFFIX) and e.name != INDEX]
-            orphans = [self.root / name for name in sorted(names) if name not in listed]
-            rows = []
-            for path in orphans:
-                try:
-                    rows.append(index_row(read_trial(path), path.name))
-                except DatasetError:
-                    continue  # not a trial of ours: left as it is
-            if rows:
-                self._merge(rows)
-                changed += [f"indexed {row['file']}" for row in rows]
+            changed = [f"listed {row['file']}" for row in self._adopt_journals()]
+            changed += [f"removed {name}" for name in remove_stale(self.root)]
         return changed
+
+    def _adopt_journals(self, *, dry_run: bool = False) -> list[dict[str, Any]]:
+        """List the rows of dead journals whose files still hold what the journal says (the lock is held)."""
+        adopted: list[dict[str, Any]] = []
+        for journal in dead_journals(self.root):
+            listed = {str(r["id"]): r for r in self.index().to_pylist()}
+            rows = [
+                row
+                for row, size in journaled(journal)
+                if listed.get(str(row.get("id"))) != row and _holds(self.root, row, size)
+            ]
+            if not dry_run:
+                if rows:
+                    self._merge(rows)
+                journal.unlink(missing_ok=True)
+            adopted += rows
+        return adopted
 
     @classmethod
     def is_interrupted(cls, root: Path | str) -> bool:
@@ -261,7 +231,7 @@ class Dataset:
         except OSError:
             return False
         visible = [p for p in entries if not p.name.startswith(".")]
-        if any(not (p.name.endswith(SUFFIX) and _is_trial(p)) for p in visible):
+        if any(not (p.name.endswith(SUFFIX) and is_trial(p)) for p in visible):
             return False
         return bool(visible) or any(p.name.startswith((".stage-", ".ftlog-")) for p in entries)
 
@@ -281,20 +251,19 @@ class Dataset:
             if not self.root.is_dir():
                 raise DatasetError(f"{self.root}: no such dataset folder")
             return table_from_rows([], INDEX_SCHEMA)
-        table = _open(path, lambda p: _read_index(p, columns, rows))
+        try:
+            table = open_checked(path, lambda p: _read_index(p, columns, rows))
+        except DatasetError as exc:
+            raise DatasetError(
+                f"{exc}; `ftlog repair {self.root}` rebuilds it from the trial files"
+            ) from None
         try:
             table.validate(full=True)  # invalid UTF-8 and the like, found here rather than later
         except (pa.ArrowException, UnicodeDecodeError) as exc:
             raise DatasetError(
-                f"{path}: a damaged index ({exc}); rebuild it with Dataset.reindex()"
+                f"{path}: a damaged index ({exc}); rebuild it with `ftlog repair {self.root}`"
             ) from None
-        missing = [name for name in ("id", "file") if name not in table.column_names]
-        if missing:
-            raise DatasetError(f"{path}: not an ftlog index (no {', '.join(missing)} column)")
-        ids = table.column("id").to_pylist()
-        if len(set(ids)) != len(ids):
-            twice = sorted(i for i, n in Counter(ids).items() if n > 1)
-            raise DatasetError(f"{path}: the index lists trial {twice[0]!r} more than once; it is damaged")
+        check_index(table, str(path), f"`ftlog repair {self.root}` rebuilds it from the trial files")
         return table
 
     def ids(self) -> list[str]:
@@ -328,7 +297,7 @@ class Dataset:
         if trial.meta.id != trial_id:
             raise DatasetError(
                 f"{self.root}: the index says {file!r} holds trial {trial_id!r}, but it holds "
-                f"{trial.meta.id!r}; run ftlog info on the folder to rebuild its index"
+                f"{trial.meta.id!r}; `ftlog repair {self.root}` says what it would mend"
             )
         return trial
 
@@ -340,16 +309,39 @@ class Dataset:
         return self._read(trial_id, str(index.column("file")[ids.index(trial_id)]))
 
     def write(self, trials: Iterable[Trial]) -> list[dict[str, Any]]:
-        """Write trials (replacing those with the same id) and update the index."""
-        rows = [self.write_file(trial) for trial in trials]
-        self.update_index(rows)
-        return rows
+        """Write trials (replacing those with the same id) and update the index; return their rows.
+
+        The files are written into a stage folder first, then committed under the lock with names
+        that no other trial holds (see ftlog.journal).
+        """
+        self.root.mkdir(parents=True, exist_ok=True)
+        stage = Path(tempfile.mkdtemp(prefix=f".stage-{os.getpid()}-", dir=self.root))
+        try:
+            staging = Dataset(stage)
+            staged = [(stage / row["file"], row) for row in (staging.write_file(t) for t in trials)]
+            return self.commit(staged)
+        finally:
+            shutil.rmtree(stage, ignore_errors=True)
+
+    def commit(self, staged: Sequence[tuple[Path, dict[str, Any]]]) -> list[dict[str, Any]]:
+        """Move staged (file, index row) pairs into the dataset and list them; return the rows committed."""
+        with locked(self.root):
+            listed = {str(r["id"]): str(r["file"]) for r in self.index(columns=("file",)).to_pylist()}
+            return commit(self.root, staged, listed, self._merge)
 
     def write_file(self, trial: Trial) -> dict[str, Any]:
-        """Write one trial's file without touching the index; return its index row."""
+        """Write one trial's file under its own name, not touching the index; return its index row.
+
+        For a stage folder: files enter a dataset through `commit`.
+        """
         name = file_name(trial.meta.id)
         write_trial(trial, self.root / name)
         return index_row(trial, name)
+
+    def rewrite(self, trial: Trial, file: str) -> dict[str, Any]:
+        """Write a listed trial again into the file the index names for it (a label); return its new row."""
+        write_trial(trial, self.file_path(file))
+        return index_row(trial, file)
 
     def update_index(self, rows: Sequence[dict[str, Any]]) -> None:
         """Merge rows into index.parquet (same id replaces), atomically, under the commit lock."""
@@ -370,13 +362,18 @@ class Dataset:
             if Path(name).name == name and name.endswith(SUFFIX):
                 (self.root / name).unlink(missing_ok=True)
 
-    def reindex(self) -> int:
-        """Rebuild index.parquet from the trial files' footers; return the number of trials."""
-        with locked(self.root):
-            rows = []
-            for path in sorted(self.root.glob(f"*{SUFFIX}")):
-                if path.name == INDEX:
-                    continue
-                rows.append(index_row(read_trial(path), path.name))
-            write_atomic(table_from_rows(rows, INDEX_SCHEMA), self.root / INDEX)
-        return len(rows)
+
+__all__ = [
+    "INDEX",
+    "INDEX_SCHEMA",
+    "RRD",
+    "SUFFIX",
+    "Dataset",
+    "check_index",
+    "file_name",
+    "index_row",
+    "read_meta",  # the trial file's own functions, from ftlog.trialfile
+    "read_trial",
+    "write_atomic",
+    "write_trial",
+]

@@ -19,6 +19,7 @@ from ftlog.errors import DatasetError
 from ftlog.inputs import read_all
 from ftlog.options import ReadSpec
 from ftlog.remote import RemoteDataset, is_url
+from ftlog.repair import unlisted_names
 from ftlog.schema import POSE, STAMP, WRENCH, Trial
 
 
@@ -117,7 +118,10 @@ def _listed(dataset: Dataset | RemoteDataset, row: dict[str, Any]) -> dict[str, 
     try:
         meta = json.loads(row["meta"])
     except (TypeError, ValueError):
-        raise DatasetError(f"{dataset.root}: the index row of {row['id']!r} holds damaged metadata") from None
+        raise DatasetError(
+            f"{dataset.root}: the index row of {row['id']!r} holds damaged metadata; "
+            f"`ftlog repair {dataset.root}` rebuilds the index from the trial files"
+        ) from None
     return {
         "id": row["id"],
         "file": row["file"],
@@ -163,19 +167,16 @@ def describe(path: Path | str, spec: ReadSpec | None = None, listed: int | None 
     """Describe a dataset folder (from its index; `listed` trials in its list), or any input ftlog reads."""
     if is_url(path) and RemoteDataset.is_dataset(str(path)):
         remote = describe_dataset(RemoteDataset(str(path)), listed)
-        remote["repaired"] = []
+        remote["unlisted"] = []
         return remote
     if is_url(path):
         trials = read_all([path], spec)
         return _described(str(path), "inputs", trials, spec)
     path = Path(path)
-    if Dataset.is_interrupted(path):  # a convert killed before its first commit: repaired, then shown
-        Dataset.create(path).update_index([])
-    if Dataset.is_dataset(path):
+    if Dataset.is_dataset(path) or Dataset.is_interrupted(path):  # read as it is: a read writes nothing
         dataset = Dataset(path)
-        repaired = dataset.recover()  # what an interrupted or crashed writer left, cleaned first
         described = describe_dataset(dataset, listed)
-        described["repaired"] = repaired
+        described["unlisted"] = unlisted_names(dataset)  # for `ftlog repair` to look at, never adopted here
         return described
     trials = read_all([path], spec)
     return _described(str(path), "file" if path.is_file() else "inputs", trials, spec)

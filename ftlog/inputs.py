@@ -17,13 +17,14 @@ from typing import Any
 
 from ftlog import meta as metadata
 from ftlog.converters import registry
-from ftlog.dataset import INDEX, Dataset, read_trial
+from ftlog.dataset import INDEX, Dataset
 from ftlog.errors import BugError, FormatError, FtlogError, OptionsError
 from ftlog.options import ReadSpec
 from ftlog.plausible import checked
 from ftlog.pose import relative_to_hole
 from ftlog.remote import RemoteDataset, download, filesystem, is_url, list_inputs, read_trial_bytes
 from ftlog.schema import Trial
+from ftlog.trialfile import read_trial
 
 # Files beside recordings that are no recordings: sidecars, docs, scripts; passed over quietly.
 QUIET = {".json", ".yaml", ".yml", ".md", ".rst", ".py"}

@@ -114,10 +114,10 @@ def label_file(root: str, row: dict[str, Any], theta_l: float | None = None) -> 
         if is_url(root):  # the labelled file put over the old one (one put: whole or not at all)
             remote = RemoteDataset(root)
             (trial,) = remote.read_rows([row])
-            return remote.write_file(label_trial(trial, theta_l=theta_l))
+            return remote.rewrite(label_trial(trial, theta_l=theta_l), str(row["file"]))
         dataset = Dataset(root)
         (trial,) = dataset.read_rows([row])
-        return dataset.write_file(label_trial(trial, theta_l=theta_l))
+        return dataset.rewrite(label_trial(trial, theta_l=theta_l), str(row["file"]))
     except FtlogError as exc:
         return str(exc)
 

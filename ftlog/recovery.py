@@ -18,9 +18,13 @@ from contextlib import contextmanager
 from pathlib import Path
 
 # Hidden scratch entries and the pid in their name: '.stage-PID-…', '.ftlog-KIND-PID-…', '.NAME.PID.….tmp'.
+# A commit journal ('.ftlog-commit-PID-….json', see ftlog.journal) is no scratch: recovery reads it.
 _SCRATCH = re.compile(
     r"^\.(?:stage-|ftlog-[a-z]+-)(?P<pid>\d+)-|^\..+\.(?P<tmp>\d+)\.[^.]*\.tmp$|^\..+\.(?P<dir>\d+)\.[^.]+$"
 )
+
+
+JOURNAL = ".ftlog-commit-"
 
 
 def scratch_prefix(kind: str) -> str:
@@ -33,7 +37,8 @@ def temp_prefix(name: str) -> str:
     return f".{name}.{os.getpid()}."
 
 
-def _alive(pid: int) -> bool:
+def alive(pid: int) -> bool:
+    """Return True while process `pid` runs (another user's included)."""
     if pid == os.getpid():
         return True
     try:
@@ -51,16 +56,39 @@ def locked(root: Path) -> Iterator[None]:
 
     The folder, not a file in it: the index is replaced by renames, and no lock file is left behind.
     """
-    root.mkdir(parents=True, exist_ok=True)
-    fd = os.open(root, os.O_RDONLY)
-    try:
+    while True:
+        root.mkdir(parents=True, exist_ok=True)
+        fd = os.open(root, os.O_RDONLY)
         fcntl.flock(fd, fcntl.LOCK_EX)
         try:
-            yield
-        finally:
-            fcntl.flock(fd, fcntl.LOCK_UN)
+            same = root.stat().st_ino == os.fstat(fd).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)  # the folder was removed (and made again) while we waited: lock the one there now
+    try:
+        yield
     finally:
+        fcntl.flock(fd, fcntl.LOCK_UN)
         os.close(fd)
+
+
+def remove_if_empty(root: Path) -> bool:
+    """Remove the folder `root` if, under the lock and without this process's scratch, it holds nothing.
+
+    What a run that made the folder and committed nothing leaves: never a trial, an index or a
+    stage of another run (a folder that holds anything is kept). Return True when removed.
+    """
+    if not root.is_dir():
+        return False
+    with locked(root):
+        remove_own(root)
+        try:
+            root.rmdir()  # only an empty folder: the OS decides, with no window for another writer
+        except OSError:
+            return False
+    return True
 
 
 def stale_entries(root: Path) -> list[Path]:
@@ -70,10 +98,10 @@ def stale_entries(root: Path) -> list[Path]:
         hidden = [e.name for e in entries if e.name.startswith(".")]
     for name in hidden:
         match = _SCRATCH.match(name)
-        if match is None:
+        if match is None or name.startswith(JOURNAL):
             continue
         pid = int(next(g for g in match.groups() if g is not None))
-        if not _alive(pid):
+        if not alive(pid):
             found.append(root / name)
     return found
 
@@ -86,7 +114,11 @@ def remove_own(root: Path) -> None:
         hidden = [root / e.name for e in entries if e.name.startswith(".")]
     for entry in hidden:
         match = _SCRATCH.match(entry.name)
-        if match is None or int(next(g for g in match.groups() if g is not None)) != os.getpid():
+        if (
+            match is None
+            or entry.name.startswith(JOURNAL)
+            or int(next(g for g in match.groups() if g is not None)) != os.getpid()
+        ):
             continue
         if entry.is_dir() and not entry.is_symlink():
             shutil.rmtree(entry, ignore_errors=True)
@@ -106,4 +138,13 @@ def remove_stale(root: Path) -> list[str]:
     return removed
 
 
-__all__ = ["locked", "remove_own", "remove_stale", "scratch_prefix", "stale_entries", "temp_prefix"]
+__all__ = [
+    "alive",
+    "locked",
+    "remove_if_empty",
+    "remove_own",
+    "remove_stale",
+    "scratch_prefix",
+    "stale_entries",
+    "temp_prefix",
+]

@@ -20,13 +20,14 @@ from pathlib import Path
 from typing import Any
 
 import pyarrow as pa
-import pyarrow.parquet as pq
 
 from ftlog.arrow import table_from_rows
-from ftlog.dataset import INDEX, INDEX_SCHEMA, SUFFIX, file_name, index_row, read_trial, write_trial
+from ftlog.dataset import INDEX, INDEX_SCHEMA, SUFFIX, check_index, index_row
 from ftlog.errors import DatasetError, OptionsError
+from ftlog.journal import final_rows
 from ftlog.ranged import Sparse, sparse_mcap, sparse_ros1
 from ftlog.schema import Trial
+from ftlog.trialfile import open_parquet, read_trial, write_parquet, write_trial
 
 URL = re.compile(r"^[a-zA-Z][a-zA-Z0-9+.-]*://")
 FRAGMENTS = "_index"  # the index's fragments, under the dataset's root
@@ -117,8 +118,7 @@ class RemoteDataset:
         if key in self._tables:
             return self._tables[key]
         try:
-            with self.fs.open(key, "rb") as stream:
-                table = pq.read_table(stream)
+            table = open_parquet(pa.BufferReader(self.fs.cat_file(key)), f"{self.url}: {key}").read()
         except FileNotFoundError:
             raise DatasetError(f"{self.url}: {key} is gone (compacted while read?); read again") from None
         except (pa.ArrowException, OSError) as exc:
@@ -142,6 +142,7 @@ class RemoteDataset:
             last = {trial_id: i for i, trial_id in enumerate(ids)}  # a later fragment's row wins
             order = sorted(last, key=str)
             merged = merged.take(pa.array([last[i] for i in order], pa.int64()))
+        check_index(merged, self.url, f"`ftlog repair` cannot mend an index at a URL: check {FRAGMENTS}/")
         if rows is not None:
             merged = merged.slice(0, rows)
         return merged.select(wanted) if wanted is not None else merged
@@ -190,7 +191,7 @@ class RemoteDataset:
 
     def _put_fragment(self, table: pa.Table, name: str) -> None:
         sink = io.BytesIO()
-        pq.write_table(table, sink, compression="zstd")
+        write_parquet(table, sink, compression="zstd")
         try:
             self.fs.pipe_file(f"{self.path}/{FRAGMENTS}/{name}{SUFFIX}", sink.getvalue())
         except (OSError, PermissionError) as exc:
@@ -211,13 +212,32 @@ class RemoteDataset:
         self.fs.rm(keys)
         return len(keys)
 
-    def write_file(self, trial: Trial) -> dict[str, Any]:
-        """Write one trial's file (over one of the same name), not touching the index; return its row."""
-        name = file_name(trial.meta.id)
+    def commit(self, staged: Sequence[tuple[str, dict[str, Any]]]) -> list[dict[str, Any]]:
+        """Copy staged (key, row) pairs to their final keys, then put their rows; return the rows committed.
+
+        A trial the index lists keeps its file; another gets a name no row and no object holds.
+        """
+        listed = {str(r["id"]): str(r["file"]) for r in self.index(columns=("file",)).to_pylist()}
+        keys = {str(row["id"]): key for key, row in staged}
+        rows = final_rows(
+            [row for _, row in staged], listed, lambda name: bool(self.fs.exists(self.file_path(name)))
+        )
+        try:
+            for row in rows:  # a copy inside the store, then the staged one removed
+                key = keys[str(row["id"])]
+                self.fs.copy(key, self.file_path(str(row["file"])))
+                self.fs.rm_file(key)
+        except (OSError, PermissionError) as exc:
+            raise _storage_error(self.url, exc) from None
+        self.update_index(rows)
+        return rows
+
+    def rewrite(self, trial: Trial, file: str) -> dict[str, Any]:
+        """Put a listed trial again over the file the index names for it (one put); return its new row."""
         with tempfile.TemporaryDirectory(prefix="ftlog-remote-") as scratch:
-            write_trial(trial, Path(scratch) / name)
-            self.put_file(Path(scratch) / name, self.file_path(name))
-        return index_row(trial, name)
+            write_trial(trial, Path(scratch) / file)
+            self.put_file(Path(scratch) / file, self.file_path(file))
+        return index_row(trial, file)
 
     def put_file(self, local: Path, key: str) -> None:
         """Upload a local file to a key of this dataset's store (one put: whole or not at all)."""

@@ -8,9 +8,10 @@ import pyarrow.parquet as pq
 import pytest
 
 import ftlog
-from ftlog import dataset as dataset_module
+from ftlog import trialfile
 from ftlog.dataset import INDEX, Dataset, file_name, read_meta, read_trial, write_trial
 from ftlog.errors import DatasetError
+from ftlog.repair import repair
 from ftlog.schema import Offset, Trial, TrialMeta
 from ftlog.synthetic import make_trial
 
@@ -105,7 +106,7 @@ def test_write_is_atomic(tmp_path, monkeypatch):
         Path(where).write_bytes(b"PAR1 half a file")
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(dataset_module.pq, "write_table", crash)
+    monkeypatch.setattr(trialfile.pq, "write_table", crash)
     with pytest.raises(KeyboardInterrupt):
         ds.write([make_trial(seed=0, offset=(0.005, 0, 0))])
     names = sorted(p.name for p in (tmp_path / "ds").iterdir())
@@ -121,11 +122,17 @@ def test_unsafe_ids_get_safe_unique_file_names():
     assert "/" not in file_name("../../etc/passwd")
 
 
-def test_reindex_rebuilds_from_footers(tmp_path):
-    ds = ftlog.save([make_trial(seed=s) for s in range(3)], tmp_path / "ds")
+def test_repair_lists_again_the_trials_of_a_lost_index(tmp_path):
+    ds = ftlog.save([make_trial(seed=s, trial_id=f"t{s}") for s in range(3)], tmp_path / "ds")
     (tmp_path / "ds" / INDEX).unlink()
-    assert ds.reindex() == 3
-    assert len(ds) == 3
+    assert len(ds) == 0  # a read does not adopt them
+    findings = repair(ds)
+    assert sorted(f.name for f in findings if f.action == "index") == [
+        "t0.parquet",
+        "t1.parquet",
+        "t2.parquet",
+    ]
+    assert ds.ids() == ["t0", "t1", "t2"]
 
 
 def test_errors_name_the_file(tmp_path):

@@ -102,25 +102,35 @@ def test_kill_9_at_random_points_then_every_rerun_succeeds(tmp_path: Path) -> No
     assert not [p.name for p in out.iterdir() if p.name.startswith(".")]
 
 
-def test_an_interrupted_dataset_is_repaired_not_refused(tmp_path: Path) -> None:
+def test_a_dataset_that_lost_its_index_is_written_to_not_refused_and_repair_lists_the_rest(
+    tmp_path: Path,
+) -> None:
     out = tmp_path / "ds"
     ftlog.convert(_inputs(tmp_path / "lab", 3), out)
-    (out / INDEX).unlink()  # a crash after the trial files were moved in, before any index
+    (out / INDEX).unlink()  # the index lost (deleted by hand, a disk error)
     (out / ".stage-999999-0").mkdir()  # and a stage folder of a process long gone
     (out / ".index.parquet.999999.abc.tmp").write_bytes(b"half")
     again = ftlog.convert(_inputs(tmp_path / "more", 1), out)
     assert again.ok
+    assert _check(out) == {"more-000"}  # no file adopted that no journal names
+    assert not [p.name for p in out.iterdir() if p.name.startswith(".")]  # a writer cleans dead scratch
+    fixed = subprocess.run(_ftlog("repair", out), capture_output=True, text=True, check=False, timeout=120)
+    assert fixed.returncode == 0, fixed.stderr
     assert len(_check(out)) == 4
-    assert not [p.name for p in out.iterdir() if p.name.startswith(".")]
 
 
-def test_info_on_a_dataset_killed_before_its_first_commit(tmp_path: Path) -> None:
+def test_info_on_a_dataset_killed_before_its_first_commit_writes_nothing(tmp_path: Path) -> None:
     out = tmp_path / "ds"
     (out / ".stage-999999-0").mkdir(parents=True)  # all a convert killed at once leaves
     info = subprocess.run(_ftlog("info", out), capture_output=True, text=True, check=False, timeout=120)
     assert info.returncode == 0, info.stderr
     assert "0 trials" in info.stdout
-    assert not [p.name for p in out.iterdir() if p.name.startswith(".")]
+    assert ".stage-999999-0" in info.stderr  # said, and left for a writer or `ftlog repair`
+    assert (out / ".stage-999999-0").is_dir()
+    fixed = subprocess.run(_ftlog("repair", out), capture_output=True, text=True, check=False, timeout=120)
+    assert fixed.returncode == 0, fixed.stderr
+    assert "removed .stage-999999-0" in fixed.stdout
+    assert not list(out.iterdir())
 
 
 def test_ctrl_c_stops_a_conversion_within_a_second_and_leaves_no_partial_file(tmp_path: Path) -> None:

@@ -57,7 +57,7 @@ def test_an_index_written_before_it_held_ranges_reads_them_from_the_footers(tmp_
     old = index.drop_columns(
         [c for c in index.column_names if c.endswith(("_min", "_max")) or c == "warnings"]
     )
-    pq.write_table(old, ds.root / INDEX)
+    pq.write_table(old.replace_schema_metadata(None), ds.root / INDEX)  # as an older ftlog wrote it
     before = describe(ds.root)
     assert before["ranges"] == new["ranges"]
     assert before["warned"] == new["warned"] == 1

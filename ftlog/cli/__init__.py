@@ -14,7 +14,7 @@ from collections.abc import Sequence
 import click
 
 from ftlog import __version__
-from ftlog.cli import convert, learn, policy, segment, tools, view
+from ftlog.cli import convert, learn, policy, segment, store, tools, view
 from ftlog.cli.common import err, say, state
 from ftlog.errors import FtlogError
 
@@ -41,6 +41,7 @@ COMMANDS: tuple[click.Command, ...] = (
     tools.simulate_command,
     tools.replay_command,
     tools.export_command,
+    store.repair_command,
 )
 for _command in COMMANDS:
     app.add_command(_command)

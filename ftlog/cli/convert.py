@@ -238,8 +238,13 @@ def info_command(path: Path, as_json: bool, verbose: bool, **kwargs: Any) -> int
     from ftlog.info import describe  # noqa: PLC0415
 
     info = describe(path, read_spec(kwargs), listed=None if as_json or verbose else LISTED)
-    for change in info.get("repaired", []):
-        say(f"note: repaired: {change}")
+    unlisted = info.get("unlisted", [])
+    if unlisted:
+        shown = ", ".join(unlisted[:3]) + (f" and {len(unlisted) - 3} more" if len(unlisted) > 3 else "")
+        say(
+            f"note: {len(unlisted)} entries of {path} are not in its index ({shown}): left as they are; "
+            f"`ftlog repair {path} --dry-run` says what repair would do with them"
+        )
     if as_json:
         console.print_json(json.dumps(info, default=str))
         return 0

@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 import os
 import shutil
+import tempfile
+import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass, replace
@@ -15,14 +17,16 @@ from typing import Any
 import numpy as np
 
 from ftlog.cluster import engine_of, results_in_order
-from ftlog.dataset import SUFFIX, Dataset, file_name
+from ftlog.dataset import Dataset
 from ftlog.errors import FtlogError
 from ftlog.pool import pool_of
+from ftlog.recovery import remove_if_empty
 from ftlog.sim.protocol import Protocol, simulate, trial_name
 from ftlog.sim.scene import SHAPES, SceneParams
 
 STEP = 0.0015  # the paper's offset increment, m
 LIMIT = 0.0085  # the paper's offsets stay within this distance of the hole centre, m
+COMMIT_EVERY = 1.0  # s: the trials done are listed together (an index rewrite each), this often
 
 
 @dataclass(frozen=True)
@@ -98,34 +102,51 @@ def run_grid(
 ) -> tuple[int, int]:
     """Simulate the points not yet in the dataset `out`; return (simulated, skipped).
 
-    Each trial is written as soon as it is done, so an interrupted grid continues where it
-    stopped: trials whose files exist are skipped, and the index is rebuilt at the end.
+    Each trial is committed soon after it is done (its file staged, then listed, at most a second
+    later), so an interrupted grid continues where it stopped: the trials listed are skipped.
     """
     fresh = not Path(out).exists()
     dataset = Dataset.create(out)
-    done = {p.name for p in dataset.root.glob(f"*{SUFFIX}")}
+    listed = set(dataset.ids())
     wanted = list(points)
-    todo = [p for p in wanted if file_name(p.trial_id) not in done]
+    todo = [p for p in wanted if p.trial_id not in listed]
     skipped = len(wanted) - len(todo)
     if on_start is not None:
         on_start(len(todo), skipped)
     scene = scene or SceneParams()
     protocol = protocol or Protocol()
-    task = partial(_run_one, scene=scene, protocol=protocol, root=str(dataset.root))
+    stage = Path(tempfile.mkdtemp(prefix=f".stage-{os.getpid()}-grid-", dir=dataset.root))
+    task = partial(_run_one, scene=scene, protocol=protocol, root=str(stage))
     lost: list[str] = []
+    done: list[dict[str, Any]] = []
+    last = [time.monotonic()]
 
     def gone(point: GridPoint, why: str) -> None:
         lost.append(f"{point.trial_id}: {why}")
 
+    def commit() -> None:
+        if done:
+            dataset.commit([(stage / str(row["file"]), row) for row in done])
+            done.clear()
+        last[0] = time.monotonic()
+
+    def finished(point: GridPoint, row: dict[str, Any] | None) -> None:
+        if row is not None:
+            done.append(row)
+        if time.monotonic() - last[0] > COMMIT_EVERY:
+            commit()
+        if on_done is not None:
+            on_done(point)
+
     try:
-        _run_all(todo, task, jobs, executor, gone, on_done)
-    except BaseException:
-        if fresh and not any(dataset.root.glob(f"*{SUFFIX}")):  # this run made it and wrote nothing in it
-            shutil.rmtree(dataset.root, ignore_errors=True)
-            raise
-        dataset.reindex()
-        raise
-    dataset.reindex()
+        _run_all(todo, task, jobs, executor, gone, finished)
+    finally:
+        try:
+            commit()
+        finally:
+            shutil.rmtree(stage, ignore_errors=True)
+            if fresh and not len(dataset):  # this run made the folder and committed nothing in it
+                remove_if_empty(dataset.root)
     if lost:
         raise FtlogError(
             f"{len(lost)} of {len(todo)} simulations did not come back (first: {lost[0]}); "
@@ -140,23 +161,19 @@ def _run_all(
     jobs: int | None,
     executor: Executor | object | None,
     gone: Callable[[GridPoint, str], None],
-    on_done: Callable[[GridPoint], None] | None,
+    finished: Callable[[GridPoint, Any], None],
 ) -> None:
-    """Run `task` over the points, in this process, a pool, or the executor; call on_done as each ends."""
+    """Run `task` over the points, in this process, a pool, or the executor; call `finished` as each ends."""
     if executor is not None:
-        for point, _ in zip(todo, results_in_order(engine_of(executor), task, todo, gone), strict=True):
-            if on_done is not None:
-                on_done(point)
+        for point, row in zip(todo, results_in_order(engine_of(executor), task, todo, gone), strict=True):
+            finished(point, row if isinstance(row, dict) else None)
     elif len(todo) <= 1 or jobs == 1:
         for point in todo:
-            task(point)
-            if on_done is not None:
-                on_done(point)
+            finished(point, task(point))
     else:
         with pool_of(min(jobs or os.cpu_count() or 1, len(todo))) as pool:
-            for point, _ in zip(todo, pool.map(task, todo), strict=True):
-                if on_done is not None:
-                    on_done(point)
+            for point, row in zip(todo, pool.map(task, todo), strict=True):
+                finished(point, row)
 
 
 def parse_offset(text: str) -> tuple[float, float]:

@@ -12,6 +12,7 @@ import pyarrow.parquet as pq
 import pytest
 
 import ftlog
+from ftlog.dataset import INDEX
 from ftlog.synthetic import make_trial
 
 from ..conftest import SAMPLES
@@ -81,12 +82,11 @@ def test_a_damaged_index(tmp_path: Path, damage: str) -> None:
     if damage != "bad json":  # the samples do not need the index's metadata column
         for command in (("segment", ds), ("export", ds, "-o", tmp_path / "out", "--to", "csv")):
             _one_line(_run(*command))
-    info = _run("info", ds)
-    if damage == "outside" and info.returncode == 0:  # info repairs the index from the trial files
-        assert "repaired" in info.stderr.decode()
-        assert ftlog.Dataset(ds).ids() == ["synthetic-n4-s1"]
-    else:
-        _one_line(info)
+    assert "ftlog repair" in _one_line(_run("info", ds))  # a read command says it, and writes nothing
+    fixed = _run("repair", ds)
+    assert fixed.returncode == 0, fixed.stdout
+    assert f"rebuilt {INDEX}" in fixed.stdout.decode()
+    assert ftlog.Dataset(ds).ids() == ["synthetic-n4-s1"]
 
 
 @pytest.mark.parametrize(
