@@ -23,6 +23,7 @@ from ftlog.atomic import write_atomically
 from ftlog.errors import OptionsError
 from ftlog.features import Featured, FeatureParams, feature_matrix
 from ftlog.labels import TASKS, label_trial
+from ftlog.modelcheck import ModelError, check_pipeline
 from ftlog.scaling import ChannelMaxAbs
 from ftlog.schema import Trial
 from ftlog.vocab import MODELS
@@ -209,6 +210,7 @@ def load_model(path: Path | str) -> Model:
         raise OptionsError(f"{path}: not an ftlog model file (no scikit-learn pipeline in it)")
     try:
         params = FeatureParams(**{**state["params"], "channels": tuple(state["params"]["channels"])})
+        check_pipeline(state["pipeline"], len(params.channels) * params.frames)
         return Model(
             task=state["task"],
             model=state["model"],
@@ -221,6 +223,12 @@ def load_model(path: Path | str) -> Model:
         )
     except (KeyError, TypeError) as exc:
         raise OptionsError(f"{path}: not an ftlog model file (missing {exc})") from None
+    except (
+        ModelError,
+        AttributeError,
+        ValueError,
+    ) as exc:  # an array or a field off its estimator's invariants
+        raise OptionsError(f"{path}: a damaged or foreign model file: {exc}") from None
 
 
 __all__ = [

@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 import importlib
+import io
 import json
+import re
 import zipfile
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from ftlog.errors import OptionsError
 
@@ -41,24 +45,57 @@ ALLOWED_TYPES: frozenset[tuple[str, str, str]] = frozenset(
 # Where ftlog's own classes stood in earlier versions: such files are read as naming the new place.
 MOVED = {("ftlog.features", "ChannelMaxAbs"): ("ftlog.scaling", "ChannelMaxAbs")}
 SCHEMA = "schema.json"
-MAX_UNPACKED = 1 << 30  # bytes a model file may unpack to at the most, whatever it declares
-MAX_RATIO = 20  # and at most this many times its own size (ftlog writes them stored, ratio ~1)
+MAX_FILE = 1 << 31  # bytes of a model file (a forest of 10^4 deep trees is far less)
+MAX_UNPACKED = 1 << 31  # bytes a model file may unpack to at the most, whatever it declares
+MAX_RATIO = 20  # and at most this many times its own size, plus SLACK (ftlog writes them stored, ratio ~1)
+SLACK = 1 << 20
+MAX_DEPTH = 100  # nesting of its schema's brackets (ftlog's own files: under 30)
 MAX_NODES = 2_000_000
+_STRING = re.compile(rb'"(?:[^"\\]|\\.)*"')
 
 
-def schema_types(path: Path) -> set[tuple[str, str, str]]:
-    """Return every (module, class, loader) a skops file names, after checking its sizes."""
+def read_bytes(path: Path) -> bytes:
+    """Return a model file's bytes, read once: what is checked is what is loaded."""
     try:
-        with zipfile.ZipFile(path) as archive:
+        with path.open("rb") as stream:
+            data = stream.read(MAX_FILE + 1)
+    except OSError as exc:
+        raise OptionsError(f"{path}: cannot read the model file ({exc.strerror or exc})") from None
+    if len(data) > MAX_FILE:
+        raise OptionsError(
+            f"{path}: the model file is larger than {MAX_FILE:,} bytes; it is not a model ftlog wrote"
+        )
+    return data
+
+
+def _depth(text: bytes) -> int:
+    """Return how deep a JSON text's brackets nest (strings left out), without parsing it."""
+    codes = np.frombuffer(_STRING.sub(b'""', text), dtype=np.uint8)
+    steps = np.isin(codes, (ord("["), ord("{"))).astype(np.int64) - np.isin(codes, (ord("]"), ord("}")))
+    return int(np.cumsum(steps).max(initial=0))
+
+
+def schema_types(path: Path, data: bytes | None = None) -> set[tuple[str, str, str]]:
+    """Return every (module, class, loader) a skops file names (its bytes, if read), after checking sizes."""
+    data = read_bytes(path) if data is None else data
+    try:
+        with zipfile.ZipFile(io.BytesIO(data)) as archive:
             unpacked = sum(item.file_size for item in archive.infolist())
-            limit = min(MAX_UNPACKED, max(64 << 20, MAX_RATIO * path.stat().st_size))
+            limit = min(MAX_UNPACKED, MAX_RATIO * len(data) + SLACK)
             if unpacked > limit:
                 raise OptionsError(
                     f"{path}: the model file unpacks to {unpacked:,} bytes, past the {limit:,} ftlog allows "
                     "for a file of its size; it is not a model ftlog wrote"
                 )
-            schema = json.loads(archive.read(SCHEMA))
-    except (zipfile.BadZipFile, KeyError, ValueError, OSError) as exc:
+            text = archive.read(SCHEMA)
+        if len(text) > limit:  # what the directory declared was not what the entry held
+            raise OptionsError(f"{path}: its schema unpacks past the size it declares")
+        if _depth(text) > MAX_DEPTH:
+            raise OptionsError(
+                f"{path}: the model file's schema nests deeper than {MAX_DEPTH}; it is not a model"
+            )
+        schema = json.loads(text)
+    except (zipfile.BadZipFile, KeyError, ValueError, OSError, RecursionError, EOFError) as exc:
         raise OptionsError(f"{path}: not an ftlog model file ({type(exc).__name__}: {exc})") from None
     found: set[tuple[str, str, str]] = set()
     stack: list[Any] = [schema]
@@ -105,14 +142,15 @@ def load_state(path: Path) -> dict[str, Any]:
     """Read a skops file whose every node is on the allow-list; refuse any other, naming its types."""
     import skops.io as sio  # noqa: PLC0415 - only to load models
 
-    nodes = schema_types(path)  # the zip read once: its sizes checked, every node listed
+    data = read_bytes(path)  # read once: what is checked is what is loaded
+    nodes = schema_types(path, data)  # its sizes checked, every node listed
     refused = refused_types(nodes)
     if refused:
         named = ", ".join(refused[:3]) + (f" and {len(refused) - 3} more" if len(refused) > 3 else "")
         raise OptionsError(f"{path}: the model file holds types ftlog does not trust: {named}")
     trusted = sorted({f"{m}.{c}" for m, c, _ in nodes if m != "builtins"})
     try:
-        state = sio.load(path, trusted=trusted)
+        state = sio.loads(data, trusted=trusted)
     except Exception as exc:  # noqa: BLE001 - whatever skops raises, the file is not one of ours
         raise OptionsError(f"{path}: not an ftlog model file ({type(exc).__name__}: {exc})") from None
     if not isinstance(state, dict):

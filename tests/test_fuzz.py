@@ -25,3 +25,14 @@ def test_a_seeded_slice_of_mutations(reader: str) -> None:
     if reader in ("mcap", "mcap-zstd"):  # chunks with CRCs, indexes cross-checked: nothing changes unseen
         assert counts["changed values"] == 0, counts
     assert counts["clean error"] > 0  # the mutations did damage something
+
+
+@pytest.mark.slow  # eight models trained, 200 mutations each loaded and used in a child: ~20 s
+def test_model_file_mutations_never_crash_hang_or_raise_a_traceback(tmp_path) -> None:
+    import fuzz_models
+
+    counts, outcomes = fuzz_models.fuzz_models(200, seed=1, folder=tmp_path)
+    assert sum(counts.values()) == 200
+    bad = {path: said for path, said in outcomes.items() if not said.startswith(("ok", "refused"))}
+    assert bad == {}
+    assert counts["refused"] > 50  # the mutations did damage something
