@@ -5,6 +5,7 @@ from __future__ import annotations
 import logging
 import re
 import sys
+import threading
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import Executor, Future
 from contextlib import contextmanager
@@ -17,6 +18,58 @@ T = TypeVar("T")
 INSTALL = "pip install 'ftlog[cluster]'"
 LOCAL = re.compile(r"local:(\d+)")
 CONNECT_TIMEOUT = "10s"  # a scheduler that does not answer within this is an error, not a hang
+ANSWER_WITHIN = 15.0  # s: connected and shaken hands with, or something else listens there
+_tls: dict[str, str] = {}  # --tls-ca, --tls-cert, --tls-key: the Security given to --scheduler
+
+
+def set_tls(ca: str | None = None, cert: str | None = None, key: str | None = None) -> None:
+    """Use these TLS files (a CA, this client's certificate and key) for the cluster of --scheduler."""
+    _tls.clear()
+    _tls.update({k: v for k, v in (("ca", ca), ("cert", cert), ("key", key)) if v})
+
+
+def _security(distributed: Any) -> Any:  # noqa: ANN401 - a distributed.Security
+    """Return the Security for --scheduler: the TLS files given, else Dask's config (distributed.comm.tls)."""
+    if not _tls:
+        return distributed.Security()
+    if "ca" not in _tls or ("cert" in _tls) != ("key" in _tls):
+        raise OptionsError("--tls-ca is needed with TLS, and --tls-cert and --tls-key go together")
+    return distributed.Security(
+        tls_ca_file=_tls["ca"], tls_client_cert=_tls.get("cert"), tls_client_key=_tls.get("key"),
+        require_encryption=True,
+    )  # fmt: skip
+
+
+def _connect(distributed: Any, scheduler: str) -> Any:  # noqa: ANN401 - the module, a Client
+    """Return a Client of the scheduler at `scheduler`, or one line within ANSWER_WITHIN s.
+
+    Dask's connect timeout ends at the TCP connection: a server that accepts and never speaks
+    Dask's protocol (a web server, another program on the port) hangs the handshake for minutes.
+    """
+    security = _security(distributed)
+    box: dict[str, Any] = {}
+
+    def attempt() -> None:
+        try:
+            box["client"] = distributed.Client(scheduler, timeout=CONNECT_TIMEOUT, security=security)
+        except Exception as exc:  # noqa: BLE001 - said below, in one line
+            box["error"] = exc
+
+    thread = threading.Thread(target=attempt, name="ftlog-connect", daemon=True)
+    thread.start()
+    thread.join(ANSWER_WITHIN)
+    if thread.is_alive():
+        raise OptionsError(
+            f"--scheduler {scheduler}: something listens there but did not answer as a Dask scheduler "
+            f"within {ANSWER_WITHIN:.0f} s (another program on the port, or TLS needed: --tls-ca …)"
+        )
+    if "error" in box:
+        exc = box["error"]
+        raise OptionsError(
+            f"--scheduler {scheduler}: no Dask scheduler answered ({type(exc).__name__}); start one "
+            "with `dask scheduler` or check the address (tcp://HOST:PORT, tls://HOST:PORT with --tls-ca)"
+        ) from None
+    return box["client"]
 
 
 def _distributed() -> Any:  # noqa: ANN401 - the module
@@ -59,23 +112,25 @@ def engine(scheduler: str | None = None, cluster: str | None = None) -> Iterator
         return
     distributed = _distributed()
     if cluster:
-        with _local_cluster(distributed, workers_of(cluster)) as local, distributed.Client(local) as client:
+        security = distributed.Security.temporary()  # TLS both ways: no other user can join or submit
+        with (
+            _local_cluster(distributed, workers_of(cluster), security) as local,
+            distributed.Client(local, security=security) as client,
+        ):
             yield client
         return
-    try:
-        client = distributed.Client(scheduler, timeout=CONNECT_TIMEOUT)
-    except (OSError, TimeoutError, ValueError) as exc:
-        raise OptionsError(
-            f"--scheduler {scheduler}: no Dask scheduler answered ({type(exc).__name__}); start one "
-            "with `dask scheduler` or check the address (tcp://HOST:PORT)"
-        ) from None
-    with client:
+    with _connect(distributed, str(scheduler)) as client:
         yield client
 
 
 @contextmanager
-def _local_cluster(distributed: Any, workers: int) -> Iterator[Any]:  # noqa: ANN401 - the module, a LocalCluster
-    """Start a LocalCluster of `workers` single-threaded processes on loopback; stop it after.
+def _local_cluster(distributed: Any, workers: int, security: Any) -> Iterator[Any]:  # noqa: ANN401
+    """Start a LocalCluster of `workers` single-threaded processes on loopback, over TLS; stop it after.
+
+    Its scheduler and workers listen on 127.0.0.1 only, speak TLS with certificates made for
+    this run (`Security.temporary()`), and serve no dashboard: another user of the machine can
+    neither connect a Client nor run code in ftlog's workers. (Dask opens an HTTP port in every
+    process whatever it is told; here each has no route at all, every page a 404.)
 
     On Linux its first workers are forked from this process, which has ftlog imported: a worker
     is ready in 0.1 s where a spawned one takes a second (1000 small inputs: 1.2-1.3x the pool's
@@ -88,11 +143,14 @@ def _local_cluster(distributed: Any, workers: int) -> Iterator[Any]:  # noqa: AN
     settings = {
         "distributed.worker.multiprocessing-method": method,
         "distributed.worker.profile.enabled": False,  # a thread sampling the stack 100 times a second
+        "distributed.scheduler.http.routes": [],  # no dashboard, no metrics, no info pages
+        "distributed.worker.http.routes": [],
     }
     with dask.config.set(settings):
         local = distributed.LocalCluster(
             n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-            dashboard_address=None, silence_logs=logging.CRITICAL,
+            dashboard_address="127.0.0.1:0", scheduler_kwargs={"dashboard": False},
+            silence_logs=logging.CRITICAL, security=security, protocol="tls",
         )  # fmt: skip
     with local:
         yield local
@@ -257,4 +315,4 @@ def _exception_of(future: Any) -> BaseException:  # noqa: ANN401 - a distributed
         return exc
 
 
-__all__ = ["engine", "engine_of", "lost", "packs", "results_in_order", "workers_of"]
+__all__ = ["engine", "engine_of", "lost", "packs", "results_in_order", "set_tls", "workers_of"]

@@ -17,6 +17,7 @@ from ftlog.arrow import to_numpy
 from ftlog.dataset import INDEX_SCHEMA, Dataset
 from ftlog.errors import DatasetError
 from ftlog.inputs import read_all
+from ftlog.names import without_userinfo
 from ftlog.options import ReadSpec
 from ftlog.remote import RemoteDataset, is_url
 from ftlog.repair import unlisted_names
@@ -171,7 +172,7 @@ def describe(path: Path | str, spec: ReadSpec | None = None, listed: int | None 
         return remote
     if is_url(path):
         trials = read_all([path], spec)
-        return _described(str(path), "inputs", trials, spec)
+        return _described(without_userinfo(str(path)), "inputs", trials, spec)
     path = Path(path)
     if Dataset.is_dataset(path) or Dataset.is_interrupted(path):  # read as it is: a read writes nothing
         dataset = Dataset(path)

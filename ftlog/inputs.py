@@ -19,6 +19,7 @@ from ftlog import meta as metadata
 from ftlog.converters import registry
 from ftlog.dataset import INDEX, Dataset
 from ftlog.errors import BugError, FormatError, FtlogError, OptionsError
+from ftlog.names import without_userinfo
 from ftlog.options import ReadSpec
 from ftlog.plausible import checked
 from ftlog.pose import relative_to_hole
@@ -244,8 +245,8 @@ def _remote_inputs(url: str, options: dict[str, Any]) -> list[Input]:
         return [Input(Path(str(f)), in_dataset=True, url=f"{dataset.url}/{f}") for f in files]
     urls = list_inputs(url)
     if not urls:
-        raise OptionsError(f"{url}: no recordings ftlog reads there")
-    paths = [Path(u.split("://", 1)[1]) for u in urls]
+        raise OptionsError(f"{without_userinfo(url)}: no recordings ftlog reads there")
+    paths = [Path(without_userinfo(u).split("://", 1)[1]) for u in urls]  # ids and names: no password
     bases = trial_ids(paths, is_file=registry.claims)  # a key a converter claims is a file; else a bag folder
     return [
         Input(p, id_base=base, options=options, url=u) for p, base, u in zip(paths, bases, urls, strict=True)
@@ -311,7 +312,7 @@ def _read_copy(source: Input, local: Path, spec: ReadSpec | None, notes: list[st
     assert source.url is not None
     for trial in stream_input(replace(source, path=local, url=None), spec):
         meta = trial.meta
-        said = replace(meta.source, file=source.url, notes=[*meta.source.notes, *notes])
+        said = replace(meta.source, file=without_userinfo(source.url), notes=[*meta.source.notes, *notes])
         yield trial.with_meta(meta.replaced(source=said))
 
 

@@ -30,6 +30,17 @@ def safe_name(trial_id: str) -> str:
     return f"{slug}-{digest}"
 
 
+_USERINFO = re.compile(r"(?i)\b([a-z][a-z0-9+.-]*://)[^/\s@]*@")
+
+
+def without_userinfo(text: str) -> str:
+    """Return `text` with the user and password of every URL in it left out (http://u:pw@host -> http://host).
+
+    A URL's password is for fetching it: what ftlog stores or prints names the URL without it.
+    """
+    return _USERINFO.sub(r"\1", text)
+
+
 class NameBook:
     """The names given out in one run: each id gets its safe stem, made unique against the others."""
 
@@ -51,4 +62,4 @@ class NameBook:
         return stem
 
 
-__all__ = ["MAX_STEM", "NameBook", "safe_name"]
+__all__ = ["MAX_STEM", "NameBook", "safe_name", "without_userinfo"]

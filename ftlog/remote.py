@@ -12,6 +12,7 @@ from __future__ import annotations
 import io
 import os
 import re
+import sys
 import tempfile
 import time
 import uuid
@@ -25,6 +26,7 @@ from ftlog.arrow import table_from_rows
 from ftlog.dataset import INDEX, INDEX_SCHEMA, SUFFIX, check_index, index_row
 from ftlog.errors import DatasetError, OptionsError
 from ftlog.journal import final_rows
+from ftlog.names import without_userinfo
 from ftlog.ranged import Sparse, sparse_mcap, sparse_ros1
 from ftlog.schema import Trial
 from ftlog.trialfile import open_parquet, read_trial, write_parquet, write_trial
@@ -33,7 +35,26 @@ URL = re.compile(r"^[a-zA-Z][a-zA-Z0-9+.-]*://")
 FRAGMENTS = "_index"  # the index's fragments, under the dataset's root
 STAGE = "_stage"  # where tasks put their trial files before the command moves them into place
 INSTALL = "pip install 'ftlog[cluster]' (s3fs)"
-_options: dict[str, str] = {}  # --storage-option KEY=VALUE, for every filesystem opened
+_options: dict[str, object] = {}  # --storage-option KEY=VALUE, for every filesystem opened
+
+
+TIMEOUTS = {"connect_timeout": 5, "read_timeout": 30, "retries": {"max_attempts": 3, "mode": "standard"}}
+
+
+def storage_errors() -> tuple[type[Exception], ...]:
+    """Return the exceptions an object store's client raises (those of the clients loaded so far).
+
+    s3fs turns most into OSError, but not all: a refused connection comes as botocore's own
+    EndpointConnectionError. A client not imported yet cannot have raised anything.
+    """
+    found: list[type[Exception]] = [OSError]
+    botocore = sys.modules.get("botocore.exceptions")
+    if botocore is not None:
+        found += [botocore.BotoCoreError, botocore.ClientError]
+    aiohttp = sys.modules.get("aiohttp")
+    if aiohttp is not None:
+        found.append(aiohttp.ClientError)
+    return tuple(found)
 
 
 def is_url(path: object) -> bool:
@@ -41,7 +62,7 @@ def is_url(path: object) -> bool:
     return isinstance(path, str) and bool(URL.match(path)) and not path.startswith("file://")
 
 
-def set_storage_options(options: Mapping[str, str]) -> None:
+def set_storage_options(options: Mapping[str, object]) -> None:
     """Pass these options (endpoint_url=…, key=…) to every filesystem opened from now on."""
     _options.clear()
     _options.update(options)
@@ -58,6 +79,8 @@ def filesystem(url: str) -> tuple[Any, str]:
         client = {k: options.pop(k) for k in ("endpoint_url", "region_name") if k in options}
         if client:
             options["client_kwargs"] = {**options.get("client_kwargs", {}), **client}
+        # an endpoint that is down or dies mid-run: a one-line error in seconds, not minutes of retries
+        options["config_kwargs"] = {**TIMEOUTS, **options.get("config_kwargs", {})}
     scheme = url.split("://", 1)[0]
     key = (os.getpid(), scheme, repr(sorted(options.items())))
     try:
@@ -75,7 +98,7 @@ _filesystems: dict[tuple[int, str, str], Any] = {}
 
 def _storage_error(url: str, exc: Exception) -> DatasetError:
     return DatasetError(
-        f"{url}: the object store refused ({type(exc).__name__}: {exc}); check the URL and credentials"
+        f"{without_userinfo(url)}: the object store refused ({type(exc).__name__}: {exc}); check the URL and credentials"
     )
 
 
@@ -85,7 +108,7 @@ class RemoteDataset:
     def __init__(self, url: str) -> None:
         self.url = url.rstrip("/")
         self.fs, self.path = filesystem(self.url)
-        self.root = self.url  # what messages and descriptions name
+        self.root = without_userinfo(self.url)  # what messages and descriptions name
         self._tables: dict[str, pa.Table] = {}  # fragments read, by key
 
     def __repr__(self) -> str:
@@ -97,7 +120,7 @@ class RemoteDataset:
         fs, path = filesystem(url)
         try:
             return bool(fs.exists(f"{path}/{FRAGMENTS}") or fs.exists(f"{path}/{INDEX}"))
-        except (OSError, PermissionError) as exc:
+        except storage_errors() as exc:
             raise _storage_error(url, exc) from None
 
     def _fragments(self) -> list[str]:
@@ -109,7 +132,7 @@ class RemoteDataset:
                 names = []
             legacy = f"{self.path}/{INDEX}"  # a local dataset copied up as it is
             first = [legacy] if self.fs.exists(legacy) else []
-        except (OSError, PermissionError) as exc:
+        except storage_errors() as exc:
             raise _storage_error(self.url, exc) from None
         return first + sorted(str(n) for n in names if str(n).endswith(SUFFIX))
 
@@ -194,7 +217,7 @@ class RemoteDataset:
         write_parquet(table, sink, compression="zstd")
         try:
             self.fs.pipe_file(f"{self.path}/{FRAGMENTS}/{name}{SUFFIX}", sink.getvalue())
-        except (OSError, PermissionError) as exc:
+        except storage_errors() as exc:
             raise _storage_error(self.url, exc) from None
 
     def compact(self) -> int:
@@ -227,7 +250,7 @@ class RemoteDataset:
                 key = keys[str(row["id"])]
                 self.fs.copy(key, self.file_path(str(row["file"])))
                 self.fs.rm_file(key)
-        except (OSError, PermissionError) as exc:
+        except storage_errors() as exc:
             raise _storage_error(self.url, exc) from None
         self.update_index(rows)
         return rows
@@ -243,7 +266,7 @@ class RemoteDataset:
         """Upload a local file to a key of this dataset's store (one put: whole or not at all)."""
         try:
             self.fs.put_file(str(local), key)
-        except (OSError, PermissionError) as exc:
+        except storage_errors() as exc:
             raise _storage_error(self.url, exc) from None
 
 
@@ -265,7 +288,7 @@ def list_inputs(url: str) -> list[str]:
         if fs.isfile(path):
             return [url]
         keys = sorted(str(k) for k in fs.find(path))
-    except (OSError, PermissionError) as exc:
+    except storage_errors() as exc:
         raise _storage_error(url, exc) from None
     bags = sorted({k.rsplit("/", 1)[0] for k in keys if k.endswith("/metadata.yaml")})
     inside = tuple(f"{b}/" for b in bags)
@@ -287,7 +310,7 @@ def download(url: str, folder: Path, *, ranged: bool = True) -> tuple[Path, list
     sparse: list[Sparse] = []
     try:
         keys = [path] if fs.isfile(path) else sorted(str(k) for k in fs.find(path))
-    except (OSError, PermissionError) as exc:
+    except storage_errors() as exc:
         raise _storage_error(url, exc) from None
     if not keys:
         raise DatasetError(f"{url}: no such object")
@@ -305,10 +328,10 @@ def download(url: str, folder: Path, *, ranged: bool = True) -> tuple[Path, list
                 fs.get_file(key, str(target))
     except FileNotFoundError:
         raise DatasetError(f"{url}: no such object") from None
-    except (OSError, PermissionError) as exc:
+    except storage_errors() as exc:
         raise _storage_error(url, exc) from None
     return local, sparse
 
 
 __all__ = ["RemoteDataset", "download", "filesystem", "is_url", "list_inputs", "read_trial_bytes"]
-__all__ += ["set_storage_options"]
+__all__ += ["set_storage_options", "storage_errors"]

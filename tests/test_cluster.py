@@ -9,6 +9,8 @@ import socket
 import subprocess
 import sys
 import time
+import urllib.error
+import urllib.request
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -243,3 +245,117 @@ def test_engine_options_fail_in_one_line(tmp_path: Path) -> None:
     assert len(nobody.stderr.strip().splitlines()) == 1
     assert "no Dask scheduler answered" in nobody.stderr
     assert not (tmp_path / "ds").exists()
+
+
+def test_a_local_cluster_speaks_only_tls_and_serves_no_dashboard() -> None:
+    """`--cluster local:N` on a shared machine: nobody without this run's certificates can join it."""
+    from ftlog.cluster import engine
+
+    with engine(cluster="local:1") as client:
+        address = client.scheduler.address  # type: ignore[attr-defined]
+        assert address.startswith("tls://127.0.0.1:")
+        http = client.scheduler_info()["services"]["dashboard"]  # type: ignore[attr-defined] - Dask's own port
+        for page in ("/", "/status", "/info/main/workers.html", "/metrics", "/json/counts.json"):
+            with pytest.raises(urllib.error.HTTPError, match="404"):
+                urllib.request.urlopen(f"http://127.0.0.1:{http}{page}", timeout=10)
+        assert client.submit(sum, [1, 2]).result() == 3  # type: ignore[attr-defined]
+        for stranger in (address, address.replace("tls://", "tcp://")):  # no certificate, or no TLS
+            with pytest.raises(
+                (OSError, TimeoutError, ValueError, TypeError)
+            ):  # TypeError: tls:// with no TLS
+                distributed.Client(stranger, timeout="3s")
+
+
+def _silent_server() -> tuple[socket.socket, int]:
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen()
+    return server, int(server.getsockname()[1])
+
+
+def test_a_scheduler_address_where_another_server_listens_is_one_line_within_20_s(tmp_path: Path) -> None:
+    """A server that accepts and never speaks Dask's protocol: the handshake hung for minutes."""
+    lab = _lab(tmp_path / "lab", n=1)
+    server, port = _silent_server()
+    with server:
+        started = time.monotonic()
+        done = _ftlog("segment", lab, "--scheduler", f"tcp://127.0.0.1:{port}")
+        took = time.monotonic() - started
+    assert done.returncode == 2
+    (line,) = done.stderr.strip().splitlines()
+    assert "did not answer as a Dask scheduler within 15 s" in line
+    assert took < 40  # the deadline is 15 s; a process start and a loaded machine around it
+
+
+@pytest.fixture(scope="module")
+def tls_scheduler(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, dict[str, Path]]]:
+    """A `dask scheduler` and worker started over TLS with certificate files, as a lab would."""
+    security = distributed.Security.temporary()
+    folder = tmp_path_factory.mktemp("tls")
+    files = {}
+    for name, pem in (("ca", security.tls_ca_file), ("cert", security.tls_client_cert),
+                      ("key", security.tls_client_key)):  # fmt: skip
+        files[name] = folder / f"{name}.pem"
+        files[name].write_text(pem)
+    tls = [
+        "--tls-ca-file",
+        str(files["ca"]),
+        "--tls-cert",
+        str(files["cert"]),
+        "--tls-key",
+        str(files["key"]),
+    ]
+    port = _free_port()
+    address = f"tls://127.0.0.1:{port}"
+    scheduler = [
+        "scheduler",
+        "--host",
+        "127.0.0.1",
+        "--port",
+        str(port),
+        "--no-dashboard",
+        "--protocol",
+        "tls",
+    ]
+    worker = [
+        "worker",
+        address,
+        "--nworkers",
+        "1",
+        "--nthreads",
+        "1",
+        "--host",
+        "127.0.0.1",
+        "--no-dashboard",
+    ]
+    started = [
+        subprocess.Popen([str(BIN / "dask"), *command, *tls], stdout=subprocess.DEVNULL,
+                         stderr=subprocess.DEVNULL, start_new_session=True)
+        for command in (scheduler, worker)
+    ]  # fmt: skip
+    try:
+        with distributed.Client(address, timeout="30s", security=security) as probe:
+            probe.wait_for_workers(1, timeout=60)
+        yield address, files
+    finally:
+        for process in reversed(started):
+            os.killpg(process.pid, signal.SIGTERM)
+        for process in started:
+            try:
+                process.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                os.killpg(process.pid, signal.SIGKILL)
+
+
+def test_the_commands_on_a_tls_scheduler_with_the_files_given(tmp_path: Path, tls_scheduler) -> None:
+    address, files = tls_scheduler
+    lab = _lab(tmp_path / "lab", n=2)
+    (lab / "broken.bag").unlink()
+    table = tmp_path / "phases.csv"
+    tls = ["--tls-ca", files["ca"], "--tls-cert", files["cert"], "--tls-key", files["key"]]
+    done = _ftlog("segment", lab, "--scheduler", address, *tls, "--out", table)
+    assert done.returncode == 0, done.stderr
+    assert len(table.read_text().splitlines()) == 1 + 3
+    refused = _ftlog("segment", lab, "--scheduler", address)  # no certificates: refused in one line
+    assert refused.returncode == 2
+    assert len(refused.stderr.strip().splitlines()) == 1

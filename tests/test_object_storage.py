@@ -5,8 +5,10 @@ from __future__ import annotations
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
+import time
 import uuid
 from pathlib import Path
 
@@ -20,6 +22,7 @@ from ftlog.ranged import sparse_mcap, sparse_ros1
 from ftlog.remote import FRAGMENTS, RemoteDataset
 
 from . import bags
+from .s3server import seaweed
 
 s3fs = pytest.importorskip("s3fs")
 pytestmark = pytest.mark.slow  # a SeaweedFS server and whole processes: make test and .ci/run
@@ -301,3 +304,86 @@ def test_pool_workers_read_inputs_on_s3_with_clients_of_their_own(tmp_path: Path
         assert done.returncode == 0, done.stderr
         assert "Traceback" not in done.stderr  # a client made before the fork, used after it, printed one
         assert "Task exception" not in done.stderr
+
+
+def _one_line_error(done: subprocess.CompletedProcess[str]) -> str:
+    assert done.returncode != 0
+    assert "Traceback" not in done.stderr, done.stderr
+    lines = [line for line in done.stderr.strip().splitlines() if not line.startswith("note:")]
+    assert len(lines) == 1, done.stderr
+    return lines[0]
+
+
+def test_an_endpoint_that_is_down_or_an_option_that_is_off_is_one_line_within_30_s(tmp_path: Path) -> None:
+    lab = _lab(tmp_path / "lab", 1)
+    with socket.socket() as probe:  # a port nothing listens on
+        probe.bind(("127.0.0.1", 0))
+        down = f"http://127.0.0.1:{probe.getsockname()[1]}"
+    env = {**os.environ, "AWS_ACCESS_KEY_ID": "k", "AWS_SECRET_ACCESS_KEY": "s", "AWS_ENDPOINT_URL": down}
+    for command in (("convert", lab, "-o", "s3://ftlog/down"), ("info", "s3://ftlog/down")):
+        started = time.monotonic()
+        done = subprocess.run([str(BIN / "ftlog"), *map(str, command)], capture_output=True, text=True,
+                              env=env, timeout=120, check=False)  # fmt: skip
+        assert time.monotonic() - started < 30
+        assert "the object store refused (EndpointConnectionError" in _one_line_error(done)
+    for option, said in (("endpoint_url=notaurl", "http(s)://HOST:PORT"), ("config_kwargs=3", "JSON object"),
+                         ("anon=perhaps", "true or false")):  # fmt: skip
+        done = _ftlog("convert", lab, "-o", "s3://ftlog/x", "--storage-option", option)
+        assert done.returncode == 2
+        assert said in done.stderr
+        assert "Traceback" not in done.stderr
+
+
+def test_an_object_store_that_dies_mid_run_is_one_line_and_the_dataset_stays_whole(tmp_path: Path) -> None:
+    lab = _lab(tmp_path / "lab", 40)
+    with seaweed(tmp_path / "weed") as (env, server):
+        url = "s3://ftlog/dying"
+        child = subprocess.Popen([str(BIN / "ftlog"), "convert", lab, "-o", url, "-q", "-j", "1"],
+                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                 env={**os.environ, **env})  # fmt: skip
+        fs = s3fs.S3FileSystem(skip_instance_cache=True, key=env["AWS_ACCESS_KEY_ID"],
+                               secret=env["AWS_SECRET_ACCESS_KEY"],
+                               client_kwargs={"endpoint_url": env["AWS_ENDPOINT_URL"]})  # fmt: skip
+        deadline = time.monotonic() + 120
+        while not fs.exists("ftlog/dying/_index") and child.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)  # its first commit: the run is under way
+            fs.invalidate_cache()
+        os.killpg(server.pid, signal.SIGKILL)
+        killed = time.monotonic()
+        out, err = child.communicate(timeout=120)
+        took = time.monotonic() - killed
+    done = subprocess.CompletedProcess(child.args, child.returncode, out, err)
+    if child.returncode == 0:
+        pytest.skip("the convert finished before the server died")  # a fast machine: nothing to see
+    assert "Traceback" not in err, err
+    errors = [line for line in err.splitlines() if line.startswith("ftlog: error:")]
+    assert errors, err
+    assert all("object store" in line for line in errors), err
+    assert len(done.stderr.strip().splitlines()) <= 2 + len(errors)
+    assert took < 60
+
+
+def test_keys_given_by_option_or_environment_are_stored_and_printed_nowhere(tmp_path: Path, s3) -> None:
+    lab = _lab(tmp_path / "lab", 2)
+    url = _bucket()
+    secret = s3["AWS_SECRET_ACCESS_KEY"]
+    env = {k: v for k, v in os.environ.items() if k not in ("AWS_ACCESS_KEY_ID", "AWS_SECRET_ACCESS_KEY")}
+    options = ["--storage-option", f"key={s3['AWS_ACCESS_KEY_ID']}", "--storage-option", f"secret={secret}"]
+    runs = [
+        subprocess.run(
+            [str(BIN / "ftlog"), *map(str, args), *options],
+            capture_output=True,
+            text=True,
+            env=env,
+            timeout=300,
+            check=False,
+        )
+        for args in (("convert", lab, "-o", url, "-v"), ("info", url, "-v"), ("info", url, "--json"))
+    ]
+    runs.append(_ftlog("view", url, "--save", tmp_path / "v.rrd"))  # the keys from the environment
+    assert [r.returncode for r in runs] == [0, 0, 0, 0], [r.stderr for r in runs]
+    assert not [r for r in runs if secret in r.stdout + r.stderr]
+    fs = s3fs.S3FileSystem(skip_instance_cache=True)
+    root = url.removeprefix("s3://")
+    assert not [k for k in fs.find(root) if secret.encode() in fs.cat_file(k)]
+    assert secret.encode() not in (tmp_path / "v.rrd").read_bytes()

@@ -66,7 +66,27 @@ def main(argv: Sequence[str] | None = None) -> int:
             traceback.print_exc()
         say(f"ftlog: error: {exc}")
         return exc.exit_code
+    except Exception as exc:
+        if not isinstance(exc, _storage_errors()):
+            raise
+        if state["debug"]:
+            traceback.print_exc()
+        said = " ".join(str(exc).split())
+        say(
+            f"ftlog: error: the object store failed ({type(exc).__name__}: {said}); check it is up, "
+            "its --storage-option endpoint_url=… and the credentials, then run the command again"
+        )
+        return 1
     return code if isinstance(code, int) else 0
+
+
+def _storage_errors() -> tuple[type[Exception], ...]:
+    """Return an object store's exceptions when one was used in this run (nothing loaded: none)."""
+    remote = sys.modules.get("ftlog.remote")
+    if remote is None:
+        return ()
+    found = remote.storage_errors()
+    return tuple(e for e in found if e is not OSError)  # a local OSError is a bug or said by its code
 
 
 def run() -> None:

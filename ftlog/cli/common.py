@@ -11,6 +11,7 @@ import click
 from rich.console import Console
 
 from ftlog.errors import FtlogError, OptionsError
+from ftlog.names import without_userinfo
 from ftlog.options import READER_OPTIONS, ReaderOption, ReadSpec
 
 if TYPE_CHECKING:
@@ -27,7 +28,7 @@ err = Console(stderr=True, highlight=False, soft_wrap=True, width=_WIDTH)
 def safe_text(text: object) -> str:
     """Return text fit for a terminal: control and escape bytes, and undecodable file-name bytes, escaped."""
     out = []
-    for char in str(text):
+    for char in without_userinfo(str(text)):
         if 0xDC80 <= ord(char) <= 0xDCFF:  # a file-name byte that is no UTF-8 (surrogateescape)
             out.append(f"\\x{ord(char) - 0xDC00:02x}")
         elif char in "\n\t" or char.isprintable():
@@ -91,8 +92,37 @@ def _set_storage(_ctx: click.Context, _param: click.Parameter, values: tuple[str
         key, sep, text = value.partition("=")
         if not sep or not key.strip():
             raise click.BadParameter(f"{value!r}: give KEY=VALUE (e.g. endpoint_url=http://127.0.0.1:8333)")
-        options[key.strip()] = text.strip()
+        options[key.strip()] = _storage_value(key.strip(), text.strip())
     set_storage_options(options)
+
+
+BOOLEANS = {"true": True, "yes": True, "1": True, "false": False, "no": False, "0": False}
+
+
+def _storage_value(key: str, text: str) -> object:
+    """Return a --storage-option's value as the filesystem takes it, or refuse it in one line."""
+    import json  # noqa: PLC0415
+    import urllib.parse  # noqa: PLC0415
+
+    if key == "endpoint_url":
+        parsed = urllib.parse.urlparse(text)
+        if parsed.scheme not in ("http", "https") or not parsed.hostname:
+            raise click.BadParameter(f"endpoint_url={text!r}: give the server's URL, http(s)://HOST:PORT")
+        return text
+    if key.endswith("_kwargs"):  # client_kwargs, config_kwargs: a JSON object
+        try:
+            parsed_json = json.loads(text)
+        except ValueError:
+            parsed_json = None
+        if not isinstance(parsed_json, dict):
+            example = '{"region_name": "x"}'
+            raise click.BadParameter(f"{key}={text!r}: give a JSON object, e.g. {key}='{example}'")
+        return parsed_json
+    if key in ("anon", "use_ssl", "requester_pays", "version_aware", "asynchronous"):
+        if text.lower() not in BOOLEANS:
+            raise click.BadParameter(f"{key}={text!r}: give true or false")
+        return BOOLEANS[text.lower()]
+    return text
 
 
 def storage_options(command: F) -> F:
@@ -105,8 +135,28 @@ def storage_options(command: F) -> F:
     )(command)  # fmt: skip
 
 
+def _tls_option(name: str, what: str) -> Callable[[F], F]:
+    def keep(ctx: click.Context, _param: click.Parameter, value: str | None) -> None:
+        ctx.meta[f"tls_{name}"] = value
+        from ftlog.cluster import set_tls  # noqa: PLC0415 - light: distributed loads only when used
+
+        set_tls(**{k.removeprefix("tls_"): v for k, v in ctx.meta.items() if k.startswith("tls_")})
+
+    return click.option(
+        f"--tls-{name}", metavar="FILE", default=None, expose_value=False, callback=keep,
+        type=click.Path(exists=True, dir_okay=False), help=f"--scheduler over TLS: {what}.",
+    )  # fmt: skip
+
+
 def engine_options(command: F) -> F:
-    """Add --scheduler and --cluster: run the command's tasks on a Dask cluster, not this machine's pool."""
+    """Add --scheduler and --cluster: run the command's tasks on a Dask cluster, not this machine's pool.
+
+    --cluster local:N starts its own cluster over TLS with certificates made for the run; for
+    --scheduler, --tls-ca/--tls-cert/--tls-key (or Dask's distributed.comm.tls config) give TLS.
+    """
+    for name, what in (("key", "this client's private key"), ("cert", "this client's certificate"),
+                       ("ca", "the CA that signed the scheduler's certificate")):  # fmt: skip
+        command = _tls_option(name, what)(command)
     command = click.option(
         "--cluster", metavar="local:N", default=None,
         help="Run the tasks on a new Dask cluster of N worker processes on this machine.",
