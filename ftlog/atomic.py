@@ -9,7 +9,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from ftlog.errors import OptionsError
-from ftlog.recovery import temp_prefix
+from ftlog.recovery import remove_stale, temp_prefix
 
 BAG_FILES = (".mcap", ".db3", ".yaml", ".zstd")  # what a ROS 2 bag folder ftlog writes may hold
 
@@ -37,6 +37,7 @@ def write_atomically(path: Path, write: Callable[[Path], object]) -> Path:
         raise OptionsError(
             f"{path} is a symbolic link; ftlog does not write through it: remove it or choose another -o"
         )
+    remove_stale(path.parent, ours_alone=True)  # what runs killed while writing here left
     tmp = Path(tempfile.mkdtemp(prefix=temp_prefix(path.name), dir=path.parent))
     target = tmp / path.name
     try:

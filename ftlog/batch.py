@@ -25,7 +25,7 @@ from ftlog.inputs import Input, find_inputs, folder_topics, passed_over, stream_
 from ftlog.options import ReadSpec
 from ftlog.pool import pool_of
 from ftlog.recovery import remove_if_empty, remove_own
-from ftlog.remote import STAGE, RemoteDataset, filesystem, is_url
+from ftlog.remote import STAGE, RemoteDataset, filesystem, is_url, run_host
 from ftlog.schema import Trial
 
 STAGE_PREFIX = ".stage-"
@@ -131,6 +131,8 @@ def convert(
     existing = {str(r["id"]): str(r["source_file"]) for r in dataset.index().to_pylist()}
     run = f"{os.getpid()}-{uuid.uuid4().hex[:8]}-"
     if isinstance(dataset, RemoteDataset):
+        dataset.remove_stale_stages()  # what killed runs of this machine left in the store
+        run = f"{run_host()}-{run}"
         todo = [Job(source, Path(f"{dataset.path}/{STAGE}/{run}{i}"), spec, sink, store=dataset.url)
                 for i, source in enumerate(found)]  # fmt: skip
     else:

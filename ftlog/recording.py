@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import math
 import subprocess
-import tempfile
 from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
@@ -37,7 +36,7 @@ from ftlog.entities import (
     WRENCH_ARROW,
 )
 from ftlog.errors import OptionsError
-from ftlog.recovery import scratch_prefix, temp_prefix
+from ftlog.recovery import remove_stale, scratch_folder, temp_prefix
 from ftlog.schema import PHASE, PHASES, POSE, STAMP, TIME, Offset, Trial
 from ftlog.sim.scene import SceneParams, peg_outline, wall_boxes
 from ftlog.viewer import rerun_binary
@@ -312,6 +311,7 @@ def recording_file(
     if path.suffix != ".rrd":
         raise OptionsError(f"{path}: a Rerun recording must end in .rrd")
     rec = rr.RecordingStream(application, recording_id=recording_id)
+    remove_stale(path.parent, ours_alone=True)  # the part files of runs killed while writing here
     tmp = path.with_name(f"{temp_prefix(path.name)}part.tmp")
     rec.save(tmp, default_blueprint=blueprint)
     try:
@@ -349,7 +349,7 @@ def save_rrds(trials: Sequence[Trial], path: Path | str, *, blueprint: str = "tr
         return save_rrd(trials[0], path, blueprint=blueprint)
     if path.suffix != ".rrd":
         raise OptionsError(f"{path}: a Rerun recording must end in .rrd")
-    with tempfile.TemporaryDirectory(prefix=scratch_prefix("rrd"), dir=path.parent) as folder:
+    with scratch_folder("rrd", path.parent) as folder:
         parts = [
             save_rrd(t, Path(folder) / f"{i:05d}.rrd", blueprint=blueprint) for i, t in enumerate(trials)
         ]

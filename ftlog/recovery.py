@@ -13,6 +13,7 @@ import fcntl
 import os
 import re
 import shutil
+import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -20,8 +21,11 @@ from pathlib import Path
 # Hidden scratch entries and the pid in their name: '.stage-PID-…', '.ftlog-KIND-PID-…', '.NAME.PID.….tmp'.
 # A commit journal ('.ftlog-commit-PID-….json', see ftlog.journal) is no scratch: recovery reads it.
 _SCRATCH = re.compile(
-    r"^\.(?:stage-|ftlog-[a-z]+-)(?P<pid>\d+)-|^\..+\.(?P<tmp>\d+)\.[^.]*\.tmp$|^\..+\.(?P<dir>\d+)\.[^.]+$"
+    r"^\.(?:stage-|ftlog-[a-z]+-)(?P<pid>\d+)-|^\..+\.ftlog-(?P<own>\d+)\.|^\..+\.(?P<tmp>\d+)\.[^.]*\.tmp$"
+    r"|^\..+\.(?P<dir>\d+)\.[^.]+$"
 )
+# In a folder of the user's (beside an -o X.rrd, an export) only names no one else would give.
+_OURS_ALONE = re.compile(r"^\.ftlog-[a-z]+-(?P<pid>\d+)-|^\..+\.ftlog-(?P<own>\d+)\.")
 
 
 JOURNAL = ".ftlog-commit-"
@@ -34,7 +38,13 @@ def scratch_prefix(kind: str) -> str:
 
 def temp_prefix(name: str) -> str:
     """Return the prefix of a temporary sibling of `name` (written, then renamed to it)."""
-    return f".{name}.{os.getpid()}."
+    return f".{name}.ftlog-{os.getpid()}."
+
+
+def scratch_folder(kind: str, parent: Path) -> tempfile.TemporaryDirectory[str]:
+    """Return a scratch folder in `parent` (a user's folder), after removing what killed runs left there."""
+    remove_stale(parent, ours_alone=True)
+    return tempfile.TemporaryDirectory(prefix=scratch_prefix(kind), dir=parent)
 
 
 def alive(pid: int) -> bool:
@@ -91,13 +101,21 @@ def remove_if_empty(root: Path) -> bool:
     return True
 
 
-def stale_entries(root: Path) -> list[Path]:
-    """Return the scratch entries of `root` whose process has ended (a crash, a kill -9)."""
+def stale_entries(root: Path, *, ours_alone: bool = False) -> list[Path]:
+    """Return the scratch entries of `root` whose process has ended (a crash, a kill -9).
+
+    In a dataset folder every hidden name of ftlog's patterns is ftlog's; with `ours_alone` (a
+    user's folder) only the names that say ftlog are taken.
+    """
     found = []
-    with os.scandir(root) as entries:  # names only: a folder of 10^5 trial files is scanned in 20 ms
-        hidden = [e.name for e in entries if e.name.startswith(".")]
+    try:
+        with os.scandir(root) as entries:  # names only: a folder of 10^5 trial files is scanned in 20 ms
+            hidden = [e.name for e in entries if e.name.startswith(".")]
+    except OSError:
+        return []
+    pattern = _OURS_ALONE if ours_alone else _SCRATCH
     for name in hidden:
-        match = _SCRATCH.match(name)
+        match = pattern.match(name)
         if match is None or name.startswith(JOURNAL):
             continue
         pid = int(next(g for g in match.groups() if g is not None))
@@ -126,10 +144,10 @@ def remove_own(root: Path) -> None:
             entry.unlink(missing_ok=True)
 
 
-def remove_stale(root: Path) -> list[str]:
+def remove_stale(root: Path, *, ours_alone: bool = False) -> list[str]:
     """Remove what crashed writers left in `root`; return the names removed."""
     removed = []
-    for entry in stale_entries(root):
+    for entry in stale_entries(root, ours_alone=ours_alone):
         if entry.is_dir() and not entry.is_symlink():
             shutil.rmtree(entry, ignore_errors=True)
         else:
@@ -144,6 +162,7 @@ __all__ = [
     "remove_if_empty",
     "remove_own",
     "remove_stale",
+    "scratch_folder",
     "scratch_prefix",
     "stale_entries",
     "temp_prefix",

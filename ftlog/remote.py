@@ -12,6 +12,7 @@ from __future__ import annotations
 import io
 import os
 import re
+import socket
 import sys
 import tempfile
 import time
@@ -28,6 +29,7 @@ from ftlog.errors import DatasetError, OptionsError
 from ftlog.journal import final_rows
 from ftlog.names import without_userinfo
 from ftlog.ranged import Sparse, sparse_mcap, sparse_ros1
+from ftlog.recovery import alive
 from ftlog.schema import Trial
 from ftlog.trialfile import open_parquet, read_trial, write_parquet, write_trial
 
@@ -97,8 +99,10 @@ _filesystems: dict[tuple[int, str, str], Any] = {}
 
 
 def _storage_error(url: str, exc: Exception) -> DatasetError:
+    said = " ".join(str(exc).split())
     return DatasetError(
-        f"{without_userinfo(url)}: the object store refused ({type(exc).__name__}: {exc}); check the URL and credentials"
+        f"{without_userinfo(url)}: the object store refused ({type(exc).__name__}: {said}); "
+        "check the URL and credentials"
     )
 
 
@@ -262,12 +266,41 @@ class RemoteDataset:
             self.put_file(Path(scratch) / file, self.file_path(file))
         return index_row(trial, file)
 
+    def remove_stale_stages(self) -> list[str]:
+        """Remove the stage prefixes that runs of this machine left when killed; return their names.
+
+        A stage is named HOST-PID-…: only this host can tell whether its process still runs, so
+        another machine's stages are left alone whatever their age.
+        """
+        host = run_host()
+        try:
+            listed = self.fs.ls(f"{self.path}/{STAGE}", detail=False, refresh=True)
+        except FileNotFoundError:
+            return []
+        except storage_errors() as exc:
+            raise _storage_error(self.url, exc) from None
+        removed = []
+        for name in (str(n).rstrip("/").rsplit("/", 1)[-1] for n in listed):
+            match = re.match(rf"^{re.escape(host)}-(\d+)-", name)
+            if match is not None and not alive(int(match[1])):
+                try:
+                    self.fs.rm(f"{self.path}/{STAGE}/{name}", recursive=True)
+                except FileNotFoundError:
+                    continue
+                removed.append(name)
+        return removed
+
     def put_file(self, local: Path, key: str) -> None:
         """Upload a local file to a key of this dataset's store (one put: whole or not at all)."""
         try:
             self.fs.put_file(str(local), key)
         except storage_errors() as exc:
             raise _storage_error(self.url, exc) from None
+
+
+def run_host() -> str:
+    """Return this machine's name as a stage prefix takes it (letters, digits, dots and dashes)."""
+    return re.sub(r"[^A-Za-z0-9.-]+", "_", socket.gethostname()) or "host"
 
 
 def read_trial_bytes(data: bytes, name: str) -> Trial:

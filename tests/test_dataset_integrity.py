@@ -150,3 +150,27 @@ def test_ctrl_c_stops_a_conversion_within_a_second_and_leaves_no_partial_file(tm
     if out.exists():  # what was committed reads back whole; no scratch of the run is left
         _check(out)
         assert not [p.name for p in out.iterdir() if p.name.startswith(".")]
+
+
+def test_kill_9_while_writing_an_rrd_leaves_scratch_the_next_run_removes(tmp_path: Path) -> None:
+    """A kill -9 during `-o X.rrd` left its scratch dataset (up to 73 MB) in the user's folder for good."""
+    lab = tmp_path / "lab"
+    _inputs(lab, 40, rows=3000)
+    folder = tmp_path / "out"
+    folder.mkdir()
+    (folder / ".notes.123.txt").write_text("the user's own hidden file")  # not ftlog's: never touched
+    target = folder / "trials.rrd"
+    run = subprocess.Popen(_ftlog("convert", lab, "-o", target, "-j", "1"), stdout=subprocess.DEVNULL,
+                           stderr=subprocess.DEVNULL, start_new_session=True)  # fmt: skip
+    deadline = time.monotonic() + 120
+    while not [p for p in folder.iterdir() if p.name.startswith(".ftlog-")] and time.monotonic() < deadline:
+        time.sleep(0.02)
+    time.sleep(1.0)  # well into the conversion
+    os.killpg(run.pid, signal.SIGKILL)
+    run.wait(timeout=60)
+    left = [p.name for p in folder.iterdir() if p.name.startswith(".ftlog-")]
+    assert left  # what the kill left behind
+    again = subprocess.run(_ftlog("convert", lab, "-o", target, "-q"), capture_output=True, text=True,
+                           check=False, timeout=300)  # fmt: skip
+    assert again.returncode == 0, again.stderr
+    assert sorted(p.name for p in folder.iterdir()) == [".notes.123.txt", "trials.rrd"]

@@ -387,3 +387,20 @@ def test_keys_given_by_option_or_environment_are_stored_and_printed_nowhere(tmp_
     root = url.removeprefix("s3://")
     assert not [k for k in fs.find(root) if secret.encode() in fs.cat_file(k)]
     assert secret.encode() not in (tmp_path / "v.rrd").read_bytes()
+
+
+def test_a_killed_runs_stage_on_s3_is_removed_by_the_next_run_of_this_machine(tmp_path: Path) -> None:
+    from ftlog.remote import run_host
+
+    url = _bucket()
+    assert _ftlog("convert", _lab(tmp_path / "lab", 1), "-o", url, "-q").returncode == 0
+    fs = s3fs.S3FileSystem(skip_instance_cache=True)
+    root = url.removeprefix("s3://")
+    dead = f"{root}/_stage/{run_host()}-999999-deadbeef-0/push-000.parquet"  # pid 999999: long gone
+    elsewhere = f"{root}/_stage/another-host-999999-deadbeef-0/push-000.parquet"  # maybe alive there
+    for key in (dead, elsewhere):
+        fs.pipe_file(key, b"staged")
+    assert _ftlog("convert", _lab(tmp_path / "more", 1, first=5), "-o", url, "-q").returncode == 0
+    fs.invalidate_cache()
+    assert not fs.exists(dead)
+    assert fs.exists(elsewhere)

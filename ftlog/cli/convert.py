@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -101,9 +100,9 @@ def _convert_command(
         from ftlog.atomic import writable_file  # noqa: PLC0415
 
         writable_file(out)
-        from ftlog.recovery import scratch_prefix  # noqa: PLC0415
+        from ftlog.recovery import scratch_folder  # noqa: PLC0415
 
-        with tempfile.TemporaryDirectory(prefix=scratch_prefix("convert"), dir=out.parent) as scratch:
+        with scratch_folder("convert", out.parent) as scratch:  # what a killed run left there removed first
             report = _convert(inputs, Path(scratch) / "dataset", spec, work, sink="rrd")
             _print_report(report, verbose=verbose, target=out)
             if report.rows():

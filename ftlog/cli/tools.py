@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -201,10 +200,10 @@ def _simulate_to_rrd(out: Path, points: list[Any], scene: Any, protocol: Any, wo
     from ftlog.atomic import writable_file  # noqa: PLC0415
     from ftlog.dataset import Dataset  # noqa: PLC0415
     from ftlog.recording import save_rrds  # noqa: PLC0415
-    from ftlog.recovery import scratch_prefix  # noqa: PLC0415
+    from ftlog.recovery import scratch_folder  # noqa: PLC0415
 
     writable_file(out)
-    with tempfile.TemporaryDirectory(prefix=scratch_prefix("simulate"), dir=out.parent) as scratch:
+    with scratch_folder("simulate", out.parent) as scratch:
         folder = Path(scratch) / "dataset"
         _simulate(points, folder, scene, protocol, work)
         trials = list(Dataset(folder))
