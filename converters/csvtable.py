@@ -11,6 +11,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.csv as pacsv
 
+from ftlog.arrow import arrow_file
 from ftlog.errors import FormatError, OptionsError
 from ftlog.schema import (
     WRENCH,
@@ -57,7 +58,8 @@ def load_table(
     if sniffed.delimiter is None:
         return _load_whitespace(path, sniffed, names)
     try:
-        table = pacsv.read_csv(path, read_options=read, parse_options=parse, convert_options=convert)
+        with arrow_file(path) as source:
+            table = pacsv.read_csv(source, read_options=read, parse_options=parse, convert_options=convert)
     except pa.ArrowInvalid as exc:
         raise FormatError(f"{path}: unreadable CSV ({exc})") from exc
     empty = [n for n in names if not n.strip() or n.startswith("column")]

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import os
 import sqlite3
+import urllib.parse
 from collections import Counter
 from collections.abc import Iterator
 from operator import itemgetter
@@ -42,6 +44,11 @@ def _packed(rows: list[Any], at: int) -> Messages:
     except (TypeError, ValueError, OverflowError):  # a damaged row (NULL, text): the careful way
         times = np.fromiter((_stamp(row[at]) for row in rows), dtype=np.int64, count=len(rows))
         return Messages.from_list([_blob(row[at + 1]) for row in rows], times)
+
+
+def sqlite_uri(path: Path) -> str:
+    """Return the read-only URI of an SQLite file: the path's bytes escaped (a '#', '?' or '%' in a name)."""
+    return f"file:{urllib.parse.quote(os.fsencode(path.resolve()))}?mode=ro&immutable=1"
 
 
 def topic_messages(db: sqlite3.Connection, topic_id: int) -> Messages:
@@ -109,7 +116,7 @@ class Db3Recording(_OneEncoding):
         claimed = counts or {}
         try:
             for path in self.paths:
-                db = sqlite3.connect(f"file:{path}?mode=ro&immutable=1", uri=True)
+                db = sqlite3.connect(sqlite_uri(path), uri=True)
                 self.dbs.append(db)
                 self._add(path, db)
         except BaseException:

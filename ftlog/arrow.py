@@ -6,11 +6,38 @@ needs none of it, so the tables ftlog writes are made from buffers here.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from typing import Any
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any, BinaryIO
 
 import numpy as np
 import pyarrow as pa
+
+
+@contextmanager
+def arrow_file(path: Path | str, mode: str = "rb") -> Iterator[str | BinaryIO]:
+    """Yield what pyarrow should be given for a path: the path, or an open file when it is no UTF-8.
+
+    pyarrow encodes a str path as UTF-8, so a file name of other bytes (Latin-1, kept by Python
+    as surrogate escapes) fails there; Python's own open() takes it as it is.
+    """
+    text = str(path)
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        with Path(path).open(mode) as stream:
+            yield stream  # type: ignore[misc]  # opened in a binary mode
+        return
+    yield text
+
+
+def _utf8(text: str) -> bytes:
+    r"""Return valid UTF-8 of a str, a file name's undecodable bytes (surrogate escapes) as \xNN."""
+    try:
+        return text.encode("utf-8")
+    except UnicodeEncodeError:
+        return text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace").encode("utf-8")
 
 
 def _validity(values: Sequence[Any]) -> tuple[pa.Buffer | None, np.ndarray[Any, Any]]:
@@ -64,7 +91,7 @@ def from_values(values: Sequence[Any], kind: pa.DataType) -> pa.Array:
     n = len(values)
     validity, valid = _validity(values)
     if pa.types.is_string(kind):
-        encoded = [str(v).encode("utf-8", "surrogateescape") if v is not None else b"" for v in values]
+        encoded = [_utf8(str(v)) if v is not None else b"" for v in values]
         offsets = np.zeros(n + 1, dtype=np.int32)
         np.cumsum([len(e) for e in encoded], out=offsets[1:])
         return pa.Array.from_buffers(

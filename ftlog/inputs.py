@@ -19,7 +19,7 @@ from ftlog import meta as metadata
 from ftlog.converters import registry
 from ftlog.dataset import INDEX, Dataset
 from ftlog.errors import BugError, FormatError, FtlogError, OptionsError
-from ftlog.names import without_userinfo
+from ftlog.names import printable, without_userinfo
 from ftlog.options import ReadSpec
 from ftlog.plausible import checked
 from ftlog.pose import relative_to_hole
@@ -91,8 +91,11 @@ def _walk_folder(folder: Path, inputs: list[Path], skipped: list[str], seen: set
 
 
 def _is_folder_format(path: Path) -> bool:
-    """Return True for a folder that is one recording itself (e.g. a ROS 2 bag)."""
-    return path.is_dir() and any(c.probe(path) for c in registry.converters().values())
+    """Return True for a folder that is one recording itself (e.g. a ROS 2 bag); an unreadable one is not."""
+    try:
+        return path.is_dir() and any(c.probe(path) for c in registry.converters().values())
+    except OSError:
+        return False  # the walk says why it passes the folder over
 
 
 def _root(stem: str, words: Sequence[str]) -> str | None:
@@ -170,9 +173,10 @@ def stream_trials(
     base = str(fields.pop("id", id_base or stem))
     for trial in raw:
         suffix = trial.meta.id[len(stem) :] if trial.meta.id.startswith(stem) else ("-" + trial.meta.id)
-        changed = metadata.apply(trial.meta, fields).replaced(id=base + suffix)
+        changed = metadata.apply(trial.meta, fields).replaced(id=printable(base + suffix))
         if changed.source.file == str(path):
             changed.source.file = str(path.resolve())
+        changed.source.file = printable(changed.source.file)
         if hole is not None:
             changed.user["hole_pose"] = list(hole)
             changed.source.notes.append(f"pose made relative to the hole at x,y,z,yaw = {hole}")

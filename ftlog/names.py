@@ -30,6 +30,19 @@ def safe_name(trial_id: str) -> str:
     return f"{slug}-{digest}"
 
 
+def printable(text: str) -> str:
+    r"""Return `text` as valid Unicode: the bytes of a file name that is no UTF-8 written as \xNN.
+
+    Python keeps such bytes as surrogate escapes, which no Parquet string, JSON consumer or
+    terminal takes; an id or a source path made from them is stored in this form instead.
+    """
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        return text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+    return text
+
+
 _USERINFO = re.compile(r"(?i)\b([a-z][a-z0-9+.-]*://)[^/\s@]*@")
 
 
@@ -62,4 +75,4 @@ class NameBook:
         return stem
 
 
-__all__ = ["MAX_STEM", "NameBook", "safe_name", "without_userinfo"]
+__all__ = ["MAX_STEM", "NameBook", "printable", "safe_name", "without_userinfo"]

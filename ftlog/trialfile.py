@@ -17,7 +17,7 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from ftlog.arrow import table_from_columns, to_numpy
+from ftlog.arrow import arrow_file, table_from_columns, to_numpy
 from ftlog.errors import DatasetError, SchemaError
 from ftlog.recovery import temp_prefix
 from ftlog.schema import Trial, TrialMeta
@@ -64,7 +64,8 @@ def write_atomic(table: pa.Table, path: Path) -> None:
 def is_trial(path: Path) -> bool:
     """Return True for a Parquet file that carries ftlog's trial metadata."""
     try:
-        return META_KEY in (pq.read_schema(path).metadata or {})
+        with arrow_file(path) as source:
+            return META_KEY in (pq.read_schema(source).metadata or {})
     except (pa.ArrowException, OSError, UnicodeDecodeError):
         return False
 
@@ -137,6 +138,14 @@ def _digest(schema: pa.Schema, rows: int, footer: dict[bytes, bytes] | None) -> 
     return h.hexdigest()[:32].encode()
 
 
+def _utf8(text: str) -> bool:
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        return False
+    return True
+
+
 def checked(table: pa.Table) -> pa.Table:
     """Return the table with its footer digest in the key-value metadata."""
     meta = {k: v for k, v in (table.schema.metadata or {}).items() if k != CHECK_KEY}
@@ -146,11 +155,17 @@ def checked(table: pa.Table) -> pa.Table:
 
 def write_parquet(table: pa.Table, where: Any, **options: Any) -> None:  # noqa: ANN401 - a path or a stream
     """Write a table with page checksums and the footer's digest (ftlog's one way to write Parquet)."""
+    if isinstance(where, str | Path):
+        with arrow_file(where, "wb") as sink:
+            pq.write_table(checked(table), sink, write_page_checksum=True, **options)
+        return
     pq.write_table(checked(table), where, write_page_checksum=True, **options)
 
 
 def open_parquet(source: Any, name: object) -> pq.ParquetFile:  # noqa: ANN401 - a path or a buffer
     """Open a Parquet file whose pages are verified as read, its footer checked against its digest."""
+    if isinstance(source, str | Path) and not _utf8(str(source)):
+        source = pa.PythonFile(Path(source).open("rb"), mode="r")  # noqa: SIM115 - the ParquetFile owns it
     opened = pq.ParquetFile(source, page_checksum_verification=True)
     footer = opened.metadata.metadata  # the raw key-value pairs: what ftlog reads its metadata from
     stored = (footer or {}).get(CHECK_KEY)

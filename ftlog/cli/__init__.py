@@ -15,7 +15,7 @@ import click
 
 from ftlog import __version__
 from ftlog.cli import convert, learn, policy, segment, store, tools, view
-from ftlog.cli.common import err, say, state
+from ftlog.cli.common import err, say_error, state
 from ftlog.errors import FtlogError
 
 
@@ -64,7 +64,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except FtlogError as exc:
         if state["debug"]:
             traceback.print_exc()
-        say(f"ftlog: error: {exc}")
+        say_error(exc)
         return exc.exit_code
     except Exception as exc:
         if not isinstance(exc, _storage_errors()):
@@ -72,8 +72,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if state["debug"]:
             traceback.print_exc()
         said = " ".join(str(exc).split())
-        say(
-            f"ftlog: error: the object store failed ({type(exc).__name__}: {said}); check it is up, "
+        say_error(
+            f"the object store failed ({type(exc).__name__}: {said}); check it is up, "
             "its --storage-option endpoint_url=… and the credentials, then run the command again"
         )
         return 1

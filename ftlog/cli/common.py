@@ -38,6 +38,11 @@ def safe_text(text: object) -> str:
     return "".join(out)
 
 
+def say_error(message: object) -> None:
+    """Print `ftlog: error: MESSAGE` as one line, whatever the message holds (a newline in a file name)."""
+    say("ftlog: error: " + str(message).replace("\r", "\\r").replace("\n", "\\n"))
+
+
 def say(message: object) -> None:
     """Print one line on stderr, made safe for the terminal (notes are left out with -q)."""
     text = safe_text(message)
@@ -214,6 +219,7 @@ __all__ = [
     "reader_options",
     "safe_text",
     "say",
+    "say_error",
     "state",
     "storage_options",
 ]

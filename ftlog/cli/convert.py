@@ -22,6 +22,7 @@ from ftlog.cli.common import (
     reader_options,
     safe_text,
     say,
+    say_error,
     state,
     storage_options,
 )
@@ -218,7 +219,7 @@ def _print_report(report: ConvertReport, *, verbose: bool, target: Path | None =
     for result in report.failed:
         if state["debug"] and result.detail:
             err.print(result.detail, markup=False)
-        say(f"ftlog: error: {result.error}")
+        say_error(result.error)
 
 
 @click.command("info")

@@ -16,7 +16,7 @@ from ftlog.cli.common import (
     progress_bar,
     read_spec,
     reader_options,
-    say,
+    say_error,
     storage_options,
 )
 from ftlog.errors import OptionsError
@@ -163,7 +163,7 @@ def segment_command(
     rows = [row for r in results for row in r.rows]
     failed = [r for r in results if r.error]
     for r in failed:
-        say(f"ftlog: error: {str(r.error).splitlines()[0]}")
+        say_error(str(r.error).splitlines()[0])
     verdicts = judge(rows, checks=do_check, min_confidence=min_confidence, baseline=base, tolerance=tol)
     if table is not None:
         write_table(rows, table)

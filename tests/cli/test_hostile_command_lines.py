@@ -91,7 +91,13 @@ def test_a_damaged_index(tmp_path: Path, damage: str) -> None:
 
 @pytest.mark.parametrize(
     "content",
-    [b"1,2\n", b"t,Fx,Fy,Fz,Mx,My,Mz\n0,1\x1b[31m,2,3,4,5,6\n0.01,1,2,3,4,5,6\n", b"\xff\xfe\x00\x00garbage"],
+    [
+        b"1,2\n",
+        b"t,Fx,Fy,Fz,Mx,My,Mz\n0,1\x1b[31m,2,3,4,5,6\n0.01,1,2,3,4,5,6\n",
+        b"\xff\xfe\x00\x00garbage",
+        b"t,Fx,Fy,Fz,Mx,My,Mz\n0,1,2,3,4,5,6\n0.01,1,2\n0.02,1\x01,2,3,4,5,6\n0.03,1,2,3,4,5,6\n",  # short, control
+        b"t;Fx;Fy;Fz;Mx;My;Mz\n0;1;2;3;4;5;6\n0.01;1\x00;2;3;4;5;6\n0.02;1;2\n0.03;1;2;3;4;5;6\n",
+    ],
 )
 def test_odd_csv_content(tmp_path: Path, content: bytes) -> None:
     path = tmp_path / "odd.csv"
@@ -101,8 +107,9 @@ def test_odd_csv_content(tmp_path: Path, content: bytes) -> None:
     assert "Traceback" not in err
     assert "internal error" not in err
     assert "\x1b" not in err  # control bytes are escaped before they reach the terminal
-    if done.returncode == 0:  # a row dropped, one sample left: said, not silent
-        assert "WARNING" in err
+    if done.returncode == 0:  # rows dropped: said, not silent
+        (trial,) = ftlog.load(tmp_path / "ds")
+        assert "WARNING" in err or sum(trial.meta.counts.dropped.values()) > 0
     else:
         _one_line(done)
 
@@ -120,3 +127,72 @@ def test_names_with_control_bytes_and_invalid_utf8(tmp_path: Path) -> None:
     odd_name.write_bytes(b"1,2\n")
     line = _one_line(_run("convert", odd_name, "-o", tmp_path / "ds2"))
     assert "\udce9" not in line
+
+
+def test_a_file_name_that_is_no_utf8_converts(tmp_path: Path) -> None:
+    """A name of Latin-1 bytes: pyarrow took it as a str path and failed ('internal error')."""
+    folder = tmp_path / "lab"
+    folder.mkdir()
+    name = os.fsdecode(b"caf\xe9.csv")
+    (folder / name).write_bytes(CSV.read_bytes())
+    done = _run("convert", folder / name, "-o", tmp_path / "ds")
+    assert done.returncode == 0, done.stderr
+    (trial,) = ftlog.load(tmp_path / "ds")
+    assert len(trial) > 0
+    assert trial.meta.id.startswith("caf")
+    again = _run("convert", folder, "-o", tmp_path / "ds2")  # the same file found in its folder
+    assert again.returncode == 0, again.stderr
+
+
+@pytest.mark.parametrize("odd", ["#", "?", "%", "%41", " "])
+def test_a_sqlite3_bag_folder_with_uri_characters_in_its_name_converts(tmp_path: Path, odd: str) -> None:
+    """sqlite3 was opened by a URI built from the name unescaped: a valid bag was refused."""
+    from .. import bags
+
+    written = tmp_path / "run1"
+    bags.write_ros2(written, bags.push(ros1=False)[0])
+    bag = written.rename(tmp_path / f"run{odd}1")  # renamed by a user (rosbags cannot write it)
+    done = _run("convert", bag, "-o", tmp_path / "ds")
+    assert done.returncode == 0, done.stderr.decode()
+    (trial,) = ftlog.load(tmp_path / "ds")
+    assert len(trial) == 300
+
+
+def test_an_unreadable_subfolder_is_passed_over_with_its_reason(tmp_path: Path, cli, monkeypatch) -> None:
+    """The OS refusing a folder (as it does another user's): listed as passed over, not a traceback."""
+    lab = tmp_path / "lab"
+    (lab / "locked").mkdir(parents=True)
+    (lab / "ok").mkdir()
+    (lab / "ok" / "push.csv").write_bytes(CSV.read_bytes())
+    (lab / "locked" / "push.csv").write_bytes(CSV.read_bytes())
+    real_stat = Path.stat
+
+    def refuse(self: Path, *args: object, **kwargs: object) -> os.stat_result:
+        if "locked" in self.parts[-2:] and self.name != "locked":
+            raise PermissionError(13, "Permission denied", str(self))
+        return real_stat(self, *args, **kwargs)
+
+    real_iterdir = Path.iterdir
+
+    def refuse_listing(self: Path):
+        if self.name == "locked":
+            raise PermissionError(13, "Permission denied", str(self))
+        return real_iterdir(self)
+
+    monkeypatch.setattr(Path, "stat", refuse)
+    monkeypatch.setattr(Path, "iterdir", refuse_listing)
+    run = cli("convert", lab, "-o", tmp_path / "ds")
+    assert run.code == 0, run.err
+    assert "Traceback" not in run.err
+    assert "locked (unreadable: Permission denied)" in run.err
+
+
+def test_a_newline_in_a_file_name_gives_a_one_line_error(tmp_path: Path) -> None:
+    bad = tmp_path / "two\nlines.csv"
+    bad.write_text("not,a\nrecording\n")
+    done = _run("convert", bad, "-o", tmp_path / "ds")
+    assert done.returncode != 0
+    lines = [line for line in done.stderr.decode().splitlines() if line.strip()]
+    assert len([line for line in lines if line.startswith("ftlog: error:")]) == 1
+    assert lines[-1].startswith("ftlog: error:"), lines
+    assert "two\\nlines.csv" in lines[-1]
