@@ -95,7 +95,7 @@ def test_a_damaged_index(tmp_path: Path, damage: str) -> None:
         b"1,2\n",
         b"t,Fx,Fy,Fz,Mx,My,Mz\n0,1\x1b[31m,2,3,4,5,6\n0.01,1,2,3,4,5,6\n",
         b"\xff\xfe\x00\x00garbage",
-        b"t,Fx,Fy,Fz,Mx,My,Mz\n0,1,2,3,4,5,6\n0.01,1,2\n0.02,1\x01,2,3,4,5,6\n0.03,1,2,3,4,5,6\n",  # short, control
+        b"t,Fx,Fy,Fz,Mx,My,Mz\n0,1,2,3,4,5,6\n0.01,1,2\n0.02,1\x01,2,3,4,5,6\n0.03,1,2,3,4,5,6\n",
         b"t;Fx;Fy;Fz;Mx;My;Mz\n0;1;2;3;4;5;6\n0.01;1\x00;2;3;4;5;6\n0.02;1;2\n0.03;1;2;3;4;5;6\n",
     ],
 )
