@@ -10,12 +10,15 @@ from __future__ import annotations
 
 import bz2
 import mmap
+from collections.abc import Iterator
+from typing import Any
 
 import lz4.frame  # type: ignore[import-untyped]
 import zstandard
 
 MAX_RATIO = 256  # no real chunk compresses F/T data better than this (measured: ~3-20)
-MAX_CHUNK = 1 << 30  # bytes one chunk may unpack to at the most, whatever it declares
+MAX_CHUNK = 256 << 20  # bytes one chunk may unpack to at the most (rosbag writes 768 KB, MCAP 4 MB)
+PIECE = 16 << 20  # bytes decompressed at a time, straight into the chunk's buffer
 RELEASE_FROM = 1 << 16  # bytes of a record copied out of a file mapping past which its pages are dropped
 
 
@@ -24,28 +27,44 @@ def bound(declared: int, compressed: int) -> int:
     return max(0, min(declared, MAX_RATIO * max(compressed, 1) + 4096, MAX_CHUNK))
 
 
-def inflate(compression: str, data: bytes, declared: int, where: str) -> bytes:
+def inflate(compression: str, data: bytes, declared: int, where: str) -> bytes | bytearray:
     """Decompress `data` ('none', '', 'bz2', 'lz4' or 'zstd') to at most its bound; ValueError past it."""
     if compression in ("", "none"):
         return data
     cap = bound(declared, len(data))
     if compression == "bz2":
-        out = bz2.BZ2Decompressor().decompress(data, max_length=cap + 1)
+        pieces = _pieces(bz2.BZ2Decompressor(), data)
     elif compression == "lz4":
-        out = lz4.frame.LZ4FrameDecompressor().decompress(data, max_length=cap + 1)
+        pieces = _pieces(lz4.frame.LZ4FrameDecompressor(), data)
     elif compression == "zstd":
         reader = zstandard.ZstdDecompressor().stream_reader(data)
-        out = reader.read(cap + 1)
+        pieces = iter(lambda: reader.read(PIECE), b"")
     else:
         msg = f"{where} has unknown compression {compression!r}"
         raise ValueError(msg)
-    if len(out) > cap:
-        msg = (
-            f"{where} unpacks to more than {cap:,} bytes (it declares {declared:,}, from {len(data):,} "
-            "compressed): refused as damaged or hostile"
-        )
-        raise ValueError(msg)
-    return bytes(out)
+    out = bytearray(min(declared, cap))  # one allocation of what it declares (pages filled as written)
+    size = 0
+    for piece in pieces:
+        if size + len(piece) > cap:
+            msg = (
+                f"{where} unpacks to more than {cap:,} bytes (it declares {declared:,}, from {len(data):,} "
+                "compressed): refused as damaged or hostile"
+            )
+            raise ValueError(msg)
+        out[size : size + len(piece)] = piece
+        size += len(piece)
+    del out[size:]
+    return out
+
+
+def _pieces(decompressor: Any, data: bytes) -> Iterator[bytes]:  # noqa: ANN401 - bz2's or lz4's
+    """Yield what `data` decompresses to, PIECE bytes at a time (never the whole output at once)."""
+    piece = decompressor.decompress(data, max_length=PIECE)
+    while piece:
+        yield piece
+        if decompressor.eof or (decompressor.needs_input and not piece):
+            return
+        piece = decompressor.decompress(b"", max_length=PIECE)
 
 
 def release_all(mapped: mmap.mmap) -> None:

@@ -103,11 +103,13 @@ class _File:
         self.summary = summary
         self.checked = 0  # chunks whose CRC was checked
         self.unchecked = 0  # chunks that carry none
+        self.misnamed = 0  # chunk indexes whose channel map is not the message indexes that follow the chunk
+        self._indexes: dict[int, dict[int, int]] = {}
 
     def close(self) -> None:
         self._map.close()
 
-    def chunk(self, index: Any) -> bytes:  # noqa: ANN401 - an mcap ChunkIndex
+    def chunk(self, index: Any) -> bytes | bytearray:  # noqa: ANN401 - an mcap ChunkIndex
         """Return the uncompressed records of a chunk."""
         pos = index.chunk_start_offset
         if not 0 <= pos < len(self._map) or self._map[pos] != OP_CHUNK:
@@ -134,6 +136,31 @@ class _File:
         else:
             self.unchecked += 1
         return chunk
+
+    def message_indexes(self, index: Any) -> dict[int, int]:  # noqa: ANN401 - an mcap ChunkIndex
+        """Return the offset of each message index record after a chunk, by the channel the record names.
+
+        The chunk index's own map (channel -> offset) lies outside every CRC: a writer that got it
+        wrong made ftlog skip whole chunks of a topic. The records themselves are read instead
+        (and each is checked against the chunk's records when used); a map that disagrees is noted.
+        """
+        key = int(index.chunk_start_offset)
+        if key in self._indexes:
+            return self._indexes[key]
+        at = key + int(index.chunk_length)
+        end = min(at + int(index.message_index_length), len(self._map))
+        found: dict[int, int] = {}
+        while at + 15 <= end and self._map[at] == OP_MESSAGE_INDEX:
+            (length,) = struct.unpack_from("<Q", self._map, at + 1)
+            (channel,) = struct.unpack_from("<H", self._map, at + 9)
+            found.setdefault(channel, at)
+            at += 9 + length
+        if not found and index.message_index_offsets:  # none where the index says: take its map
+            found = {int(c): int(o) for c, o in index.message_index_offsets.items()}
+        if found != {int(c): int(o) for c, o in index.message_index_offsets.items()}:
+            self.misnamed += 1
+        self._indexes[key] = found
+        return found
 
     def index(self, offset: int) -> tuple[int, Array]:
         """Return (channel id, entries) of the message index record at `offset`."""
@@ -233,8 +260,8 @@ class McapBulkRecording:
         if key is None or self.encodings.get(key) != "json" or key in self._leaves:
             return
         for index in file.summary.chunk_indexes:
-            if channel in index.message_index_offsets:
-                first = self._from_chunk(file, index, channel, index.message_index_offsets[channel])
+            if channel in file.message_indexes(index):
+                first = self._from_chunk(file, index, channel, file.message_indexes(index)[channel])
                 if len(first):
                     try:
                         self._leaves[key] = flat_leaves(json.loads(first.raw(0)))
@@ -243,7 +270,19 @@ class McapBulkRecording:
                     return
 
     def integrity_notes(self) -> list[str]:
-        """Say when the chunks read carry no CRC, so that damage to their bytes goes unseen."""
+        """Say when the chunks read carry no CRC (damage goes unseen), or their index named other channels."""
+        misnamed = sum(f.misnamed for f in self.files)
+        said = (
+            [
+                f"WARNING: {misnamed} chunk index records name other channels than the message indexes after "
+                "their chunks; the message indexes (checked against each chunk's records) were read instead"
+            ]
+            if misnamed
+            else []
+        )
+        return said + self._crc_notes()
+
+    def _crc_notes(self) -> list[str]:
         unchecked = sum(f.unchecked for f in self.files)
         if unchecked and not sum(f.checked for f in self.files):
             return [
@@ -284,7 +323,7 @@ class McapBulkRecording:
         """Yield the raw messages of one topic and type, chunk by chunk."""
         for file, channel in self._channels.get((topic, msgtype), []):
             for index in file.summary.chunk_indexes:
-                offset = index.message_index_offsets.get(channel)
+                offset = file.message_indexes(index).get(channel)
                 if offset is not None:
                     block = self._from_chunk(file, index, channel, offset)
                     self.read += len(block)
@@ -297,7 +336,7 @@ class McapBulkRecording:
             (int(index.message_start_time), int(index.message_end_time))
             for file, channel in self._channels.get((topic, msgtype), [])
             for index in file.summary.chunk_indexes
-            if channel in index.message_index_offsets
+            if channel in file.message_indexes(index)
         ]
         return spans_in_order(spans)
 
@@ -352,10 +391,10 @@ class McapBulkRecording:
     def first_time(self, topic: str, msgtype: str) -> int:
         """Return the log time of the first message of a topic."""
         times = [
-            int(file.index(index.message_index_offsets[channel])[1]["log_time"].min())
+            int(file.index(file.message_indexes(index)[channel])[1]["log_time"].min())
             for file, channel in self._channels.get((topic, msgtype), [])
             for index in file.summary.chunk_indexes
-            if channel in index.message_index_offsets
+            if channel in file.message_indexes(index)
         ]
         return min(times, default=NO_TIME)
 
