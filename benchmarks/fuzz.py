@@ -217,8 +217,12 @@ def fuzz(reader: str, cases: int, seed: int, log: Callable[[str], None] | None =
     """Run `cases` seeded mutations of one reader's file; return how many came out how."""
     rng = random.Random(f"{reader}-{seed}")  # noqa: S311 - seeded mutations, not secrets
     counts: Counter[str] = Counter()
-    with tempfile.TemporaryDirectory(prefix="ftlog-fuzz-") as scratch:
-        work = Path(scratch)
+    # One path for every run: the seed files hold their own path (a dataset's index names its
+    # source), so a random folder name changed their bytes, and so the figures, from run to run.
+    work = Path(tempfile.gettempdir()) / f"ftlog-fuzz-{reader}-{seed}"
+    shutil.rmtree(work, ignore_errors=True)
+    work.mkdir()
+    try:
         target, victim = seed_file(reader, work / "seed")
         original = _summary(ftlog.load(target))
         pristine = victim.read_bytes()
@@ -232,6 +236,8 @@ def fuzz(reader: str, cases: int, seed: int, log: Callable[[str], None] | None =
             if log is not None and outcome in ("silent loss", "other exception", "hang or out of memory"):
                 log(f"{reader} case {k}: {outcome}: {detail}")
             shutil.rmtree(case)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
     return counts
 
 

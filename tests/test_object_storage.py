@@ -389,6 +389,7 @@ def test_keys_given_by_option_or_environment_are_stored_and_printed_nowhere(tmp_
     assert secret.encode() not in (tmp_path / "v.rrd").read_bytes()
 
 
+@pytest.mark.usefixtures("s3")
 def test_a_killed_runs_stage_on_s3_is_removed_by_the_next_run_of_this_machine(tmp_path: Path) -> None:
     from ftlog.remote import run_host
 
@@ -404,3 +405,24 @@ def test_a_killed_runs_stage_on_s3_is_removed_by_the_next_run_of_this_machine(tm
     fs.invalidate_cache()
     assert not fs.exists(dead)
     assert fs.exists(elsewhere)
+
+
+@pytest.mark.usefixtures("s3")
+@pytest.mark.parametrize("damage", ["../x.parquet", "/abs.parquet", "shared", "twice"])
+def test_a_damaged_index_fragment_on_s3_is_one_line_as_locally(tmp_path: Path, damage: str) -> None:
+    """A fragment naming a file outside the dataset, another trial's file, or an id twice: refused."""
+    url = _bucket()
+    assert _ftlog("convert", _lab(tmp_path / "lab", 2), "-o", url, "-q").returncode == 0
+    rows = RemoteDataset(url).index().to_pylist()
+    if damage == "shared":
+        rows = [{**rows[1], "file": rows[0]["file"]}]  # the second trial said to be in the first's file
+    elif damage == "twice":
+        rows = [{**rows[0], "id": rows[1]["id"]}]  # a phantom: another id for the first trial's row
+    else:
+        rows = [{**rows[0], "file": damage}]
+    RemoteDataset(url).update_index(rows)  # a later fragment: its rows win
+    for command in (("info", url), ("segment", url), ("export", url, "-o", tmp_path / "out", "--to", "csv")):
+        line = _one_line_error(_ftlog(*command))
+        assert "not a trial file inside the dataset" in line or "share the file" in line or "holds" in line, (
+            line
+        )
