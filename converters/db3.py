@@ -146,7 +146,8 @@ class Db3Recording(_OneEncoding):
                 self.types.add(str(msgtype), str(text), "idl" if "idl" in str(encoding) else "msg")
         for topic_id, name, msgtype in db.execute("SELECT id, name, type FROM topics"):
             if not isinstance(topic_id, int) or not isinstance(name, str) or not isinstance(msgtype, str):
-                raise BulkUnavailable(f"{path}: a topic row of the bag is damaged (id {topic_id!r}, name {name!r})")
+                said = f"id {topic_id!r}, name {name!r}"
+                raise BulkUnavailable(f"{path}: a topic row of the bag is damaged ({said})")
             key = (str(name), str(msgtype))
             self._ids.setdefault(key, []).append((db, int(topic_id)))
             self.types.add(str(msgtype), "")

@@ -272,14 +272,11 @@ class McapBulkRecording:
     def integrity_notes(self) -> list[str]:
         """Say when the chunks read carry no CRC (damage goes unseen), or their index named other channels."""
         misnamed = sum(f.misnamed for f in self.files)
-        said = (
-            [
-                f"WARNING: {misnamed} chunk index records name other channels than the message indexes after "
-                "their chunks; the message indexes (checked against each chunk's records) were read instead"
-            ]
-            if misnamed
-            else []
+        warning = (
+            f"WARNING: {misnamed} chunk index records name other channels than the message indexes after "
+            "their chunks; the message indexes (checked against each chunk's records) were read instead"
         )
+        said = [warning] if misnamed else []
         return said + self._crc_notes()
 
     def _crc_notes(self) -> list[str]:

@@ -75,15 +75,26 @@ def examine(dataset: Dataset) -> tuple[list[Finding], list[dict[str, Any]] | Non
         if not (root / str(row["file"])).is_file():
             findings.append(Finding("drop", str(row["id"]), f"its file {row['file']} is gone"))
     for path in _unlisted(root, set(listed.values())):
-        trial_id = _id_of(path)
-        if trial_id is None:
-            findings.append(Finding("foreign", path.name, "is no ftlog trial; left as it is"))
-        elif trial_id in listed:
-            findings.append(Finding("conflict", path.name, _copy_of(trial_id, listed[trial_id])))
-        else:
+        trial_id = _claim(path, listed, findings)
+        if trial_id is not None:
             findings.append(Finding("index", path.name, f"trial {trial_id!r}, not in the index"))
-            listed[trial_id] = path.name
     return findings, None
+
+
+def _claim(path: Path, listed: dict[str, str], findings: list[Finding]) -> str | None:
+    """Give an unlisted file its trial's place in `listed` and return the id, unless another file has it.
+
+    A file that is no trial, or a copy of a trial another file holds, is said in `findings` and kept.
+    """
+    trial_id = _id_of(path)
+    if trial_id is None:
+        findings.append(Finding("foreign", path.name, "is no ftlog trial; left as it is"))
+        return None
+    if trial_id in listed:
+        findings.append(Finding("conflict", path.name, _copy_of(trial_id, listed[trial_id])))
+        return None
+    listed[trial_id] = path.name
+    return trial_id
 
 
 def _row_meta(row: dict[str, Any]) -> None:
@@ -112,13 +123,7 @@ def _rebuilt(dataset: Dataset, findings: list[Finding]) -> list[dict[str, Any]]:
     """Return index rows from the trial files' footers (newest file of an id); say each conflict."""
     chosen: dict[str, str] = {}
     for path in _unlisted(dataset.root, set()):  # newest first: the first file of an id wins
-        trial_id = _id_of(path)
-        if trial_id is None:
-            findings.append(Finding("foreign", path.name, "is no ftlog trial; left as it is"))
-        elif trial_id in chosen:
-            findings.append(Finding("conflict", path.name, _copy_of(trial_id, chosen[trial_id])))
-        else:
-            chosen[trial_id] = path.name
+        _claim(path, chosen, findings)
     return [{"id": i, "file": f} for i, f in sorted(chosen.items())]
 
 

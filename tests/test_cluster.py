@@ -189,13 +189,18 @@ def scheduler(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
             probe.wait_for_workers(2, timeout=60)
         yield address
     finally:
-        for process in reversed(started):
-            os.killpg(process.pid, signal.SIGTERM)
-        for process in started:
-            try:
-                process.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                os.killpg(process.pid, signal.SIGKILL)
+        _stop(started)
+
+
+def _stop(started: list[subprocess.Popen[bytes]]) -> None:
+    """End a cluster's processes, newest first, each by its process group."""
+    for process in reversed(started):
+        os.killpg(process.pid, signal.SIGTERM)
+    for process in started:
+        try:
+            process.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            os.killpg(process.pid, signal.SIGKILL)
 
 
 def _ftlog(*args: str | Path) -> subprocess.CompletedProcess[str]:
@@ -338,13 +343,7 @@ def tls_scheduler(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[st
             probe.wait_for_workers(1, timeout=60)
         yield address, files
     finally:
-        for process in reversed(started):
-            os.killpg(process.pid, signal.SIGTERM)
-        for process in started:
-            try:
-                process.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                os.killpg(process.pid, signal.SIGKILL)
+        _stop(started)
 
 
 def test_the_commands_on_a_tls_scheduler_with_the_files_given(tmp_path: Path, tls_scheduler) -> None:

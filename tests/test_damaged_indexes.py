@@ -1,4 +1,4 @@
-"""Indexes that lie: a reader trusts the records the CRC covers, and keeps memory bounded whatever a chunk declares."""
+"""Indexes that lie: trust the records the CRC covers; memory stays bounded whatever a chunk declares."""
 
 from __future__ import annotations
 
@@ -98,7 +98,7 @@ def _lz4_bomb_bag(path: Path, unpacked: int = 1 << 30) -> Path:
     data = path.read_bytes()
     records = _records(data, 13)
     (chunk,) = [r for r in records if r[1].get("op") == b"\x05"]
-    at, fields, start, length = chunk
+    at, _, start, length = chunk
     compressor = lz4.frame.LZ4FrameCompressor()
     zeros = bytes(64 << 20)
     bomb = compressor.begin() + b"".join(compressor.compress(zeros) for _ in range(unpacked // len(zeros)))
@@ -121,12 +121,24 @@ def test_a_ros1_chunk_that_unpacks_to_a_gibibyte_is_refused_in_bounded_memory(tm
     bag = _lz4_bomb_bag(tmp_path / "bomb.bag")
     assert bag.stat().st_size < 8 << 20
     probe = (
-        "import resource, subprocess, sys; done = subprocess.run(sys.argv[1:], capture_output=True, text=True); "
+        "import resource, subprocess, sys; "
+        "done = subprocess.run(sys.argv[1:], capture_output=True, text=True); "
         "print(done.returncode); print(done.stderr.strip().splitlines()[-1]); "
         "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)"
     )
-    done = subprocess.run([sys.executable, "-c", probe, sys.executable, "-m", "ftlog", "convert", bag, "-o",
-                           tmp_path / "ds"], capture_output=True, text=True, check=True, timeout=300)  # fmt: skip
+    command = [
+        sys.executable,
+        "-c",
+        probe,
+        sys.executable,
+        "-m",
+        "ftlog",
+        "convert",
+        bag,
+        "-o",
+        tmp_path / "ds",
+    ]
+    done = subprocess.run(command, capture_output=True, text=True, check=True, timeout=300)
     code, line, peak_kb = done.stdout.strip().splitlines()
     assert code == "1"
     assert "refused as damaged or hostile" in line, line
