@@ -104,6 +104,7 @@ class _File:
         self.checked = 0  # chunks whose CRC was checked
         self.unchecked = 0  # chunks that carry none
         self.misnamed = 0  # chunk indexes whose channel map is not the message indexes that follow the chunk
+        self.disagree: set[int] = set()  # those chunks, by offset
         self._indexes: dict[int, dict[int, int]] = {}
 
     def close(self) -> None:
@@ -159,8 +160,35 @@ class _File:
             found = {int(c): int(o) for c, o in index.message_index_offsets.items()}
         if found != {int(c): int(o) for c, o in index.message_index_offsets.items()}:
             self.misnamed += 1
+            self.disagree.add(key)  # neither index is taken for it: its own records are read
         self._indexes[key] = found
         return found
+
+    def holds(self, index: Any, channel: int) -> bool:  # noqa: ANN401 - an mcap ChunkIndex
+        """Return whether a chunk may hold messages of `channel` (a chunk whose indexes disagree may)."""
+        return channel in self.message_indexes(index) or int(index.chunk_start_offset) in self.disagree
+
+    def scanned(self, index: Any, channel: int) -> Messages:  # noqa: ANN401 - an mcap ChunkIndex
+        """Return the messages of `channel` in a chunk, found by walking its own records (CRC-checked)."""
+        chunk = self.chunk(index)
+        starts, lengths, logs = [], [], []
+        at, end = 0, len(chunk)
+        while at + 9 <= end:
+            (length,) = struct.unpack_from("<Q", chunk, at + 1)
+            body = at + 9
+            if body + length > end:
+                msg = f"a record runs past the end of the chunk at offset {index.chunk_start_offset}"
+                raise ValueError(msg)
+            if chunk[at] == OP_MESSAGE and length >= MESSAGE_HEADER - 9:
+                (found,) = struct.unpack_from("<H", chunk, body)
+                if found == channel:
+                    starts.append(at + MESSAGE_HEADER)
+                    lengths.append(length - (MESSAGE_HEADER - 9))
+                    logs.append(struct.unpack_from("<Q", chunk, body + 6)[0])
+            at = body + length
+        buffer = np.frombuffer(chunk, dtype=np.uint8)
+        as_int = np.array(starts, dtype=np.int64), np.array(lengths, dtype=np.int64)
+        return Messages.gathered(buffer, *as_int, np.array(logs, dtype=np.int64))
 
     def index(self, offset: int) -> tuple[int, Array]:
         """Return (channel id, entries) of the message index record at `offset`."""
@@ -274,7 +302,7 @@ class McapBulkRecording:
         misnamed = sum(f.misnamed for f in self.files)
         warning = (
             f"WARNING: {misnamed} chunk index records name other channels than the message indexes after "
-            "their chunks; the message indexes (checked against each chunk's records) were read instead"
+            "their chunks; those chunks' own records were read instead"
         )
         said = [warning] if misnamed else []
         return said + self._crc_notes()
@@ -321,11 +349,15 @@ class McapBulkRecording:
         for file, channel in self._channels.get((topic, msgtype), []):
             for index in file.summary.chunk_indexes:
                 offset = file.message_indexes(index).get(channel)
-                if offset is not None:
+                if int(index.chunk_start_offset) in file.disagree:
+                    block = file.scanned(index, channel)
+                elif offset is not None:
                     block = self._from_chunk(file, index, channel, offset)
-                    self.read += len(block)
-                    report(len(block))
-                    yield block
+                else:
+                    continue
+                self.read += len(block)
+                report(len(block))
+                yield block
 
     def in_order(self, topic: str, msgtype: str) -> bool:
         """Return whether the chunks holding the topic, file by file, never overlap in time (by the index)."""
@@ -333,7 +365,7 @@ class McapBulkRecording:
             (int(index.message_start_time), int(index.message_end_time))
             for file, channel in self._channels.get((topic, msgtype), [])
             for index in file.summary.chunk_indexes
-            if channel in file.message_indexes(index)
+            if file.holds(index, channel)
         ]
         return spans_in_order(spans)
 
@@ -388,10 +420,18 @@ class McapBulkRecording:
     def first_time(self, topic: str, msgtype: str) -> int:
         """Return the log time of the first message of a topic."""
         times = [
+            int(block.log_ns.min())
+            for file, channel in self._channels.get((topic, msgtype), [])
+            for index in file.summary.chunk_indexes
+            if int(index.chunk_start_offset) in file.disagree
+            for block in [file.scanned(index, channel)]
+            if len(block)
+        ]
+        times += [
             int(file.index(file.message_indexes(index)[channel])[1]["log_time"].min())
             for file, channel in self._channels.get((topic, msgtype), [])
             for index in file.summary.chunk_indexes
-            if channel in file.message_indexes(index)
+            if channel in file.message_indexes(index) and int(index.chunk_start_offset) not in file.disagree
         ]
         return min(times, default=NO_TIME)
 

@@ -36,3 +36,9 @@ def test_model_file_mutations_never_crash_hang_or_raise_a_traceback(tmp_path) ->
     bad = {path: said for path, said in outcomes.items() if not said.startswith(("ok", "refused"))}
     assert bad == {}
     assert counts["refused"] > 50  # the mutations did damage something
+
+
+@pytest.mark.parametrize("reader", ["dataset", "ros2-sqlite3"])
+def test_the_same_seed_gives_the_same_figures(reader: str) -> None:
+    """The README's table is what the script prints: a seed means the same counts every run."""
+    assert fuzz.fuzz(reader, 12, seed=3) == fuzz.fuzz(reader, 12, seed=3)
