@@ -12,7 +12,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
-from ftlog.errors import OptionsError
+from ftlog.errors import FtlogError, OptionsError
 
 T = TypeVar("T")
 INSTALL = "pip install 'ftlog[cluster]'"
@@ -119,6 +119,8 @@ def engine(scheduler: str | None = None, cluster: str | None = None) -> Iterator
         ):
             yield client
         return
+    for name in ("", ".client", ".core", ".comm", ".utils"):  # ftlog says what went wrong, in one line
+        logging.getLogger(f"distributed{name}").setLevel(logging.CRITICAL)
     with _connect(distributed, str(scheduler)) as client:
         yield client
 
@@ -260,7 +262,15 @@ def _on_dask(
     try:
         at = 0
         while at < len(futures):
-            distributed.wait(futures[at])
+            try:
+                distributed.wait(futures[at])
+            except (distributed.client.FuturesCancelledError, OSError) as exc:
+                if client.status == "running":
+                    raise
+                raise FtlogError(
+                    f"the Dask scheduler went away mid-run ({type(exc).__name__}); what had come back is "
+                    "committed: start the scheduler again and run the same command, which does the rest"
+                ) from None
             statuses = [f.status for f in futures[at : at + GATHER_AT_MOST]]  # one look: they change
             run = 0
             while run < len(statuses) and statuses[run] in TERMINAL:

@@ -358,3 +358,49 @@ def test_the_commands_on_a_tls_scheduler_with_the_files_given(tmp_path: Path, tl
     refused = _ftlog("segment", lab, "--scheduler", address)  # no certificates: refused in one line
     assert refused.returncode == 2
     assert len(refused.stderr.strip().splitlines()) == 1
+
+
+def test_a_scheduler_killed_mid_run_is_one_line_and_the_dataset_stays_whole(tmp_path: Path) -> None:
+    lab = tmp_path / "lab"
+    lab.mkdir()
+    for k in range(200):
+        (lab / f"p{k:03d}.csv").write_text(
+            HEADER + "".join(f"{i / 100},{k},{i},-30,0,0,0\n" for i in range(2000))
+        )
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    commands = (
+        ["scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+        ["worker", address, "--nworkers", "1", "--nthreads", "1", "--no-dashboard"],
+    )
+    started = [
+        subprocess.Popen([str(BIN / "dask"), *command], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                         start_new_session=True)
+        for command in commands
+    ]  # fmt: skip
+    try:
+        with distributed.Client(address, timeout="30s") as probe:
+            probe.wait_for_workers(1, timeout=60)
+        out = tmp_path / "ds"
+        run = subprocess.Popen([str(BIN / "ftlog"), "convert", lab, "-o", out, "-q", "--scheduler", address],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+        deadline = time.monotonic() + 120
+        while not (out / INDEX).exists() and run.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)  # the first commit: the run is under way
+        os.killpg(started[0].pid, signal.SIGKILL)
+        killed = time.monotonic()
+        _, err = run.communicate(timeout=120)
+        took = time.monotonic() - killed
+    finally:
+        _stop(started[1:])
+    if run.returncode == 0:
+        pytest.skip("the convert finished before the scheduler died")
+    said = (
+        "ftlog: error: the Dask scheduler went away mid-run (FuturesCancelledError); what had come back is "
+        "committed: start the scheduler again and run the same command, which does the rest"
+    )
+    assert [line for line in err.splitlines() if line.strip()] == [said]
+    assert took < 30
+    dataset = ftlog.Dataset(out)
+    for trial in dataset:  # every row that was committed reads back as its trial
+        assert trial.meta.id in dataset.ids()
