@@ -14,7 +14,15 @@ if TYPE_CHECKING:
     from ftlog.api import load, save
     from ftlog.batch import ConvertReport, convert
     from ftlog.dataset import Dataset
-    from ftlog.errors import DatasetError, FormatError, FtlogError, OptionsError, SchemaError
+    from ftlog.errors import (
+        DatasetError,
+        FormatError,
+        FtlogError,
+        FtlogWarning,
+        OptionsError,
+        SchemaError,
+        TrialWarning,
+    )
     from ftlog.inputs import read_trials
     from ftlog.meta import MetaSpec
     from ftlog.notebook import show
@@ -30,6 +38,8 @@ _WHERE = {
     "DatasetError": "ftlog.errors",
     "FormatError": "ftlog.errors",
     "FtlogError": "ftlog.errors",
+    "FtlogWarning": "ftlog.errors",
+    "TrialWarning": "ftlog.errors",
     "OptionsError": "ftlog.errors",
     "SchemaError": "ftlog.errors",
     "MetaSpec": "ftlog.meta",
@@ -68,6 +78,7 @@ __all__ = [
     "DatasetError",
     "FormatError",
     "FtlogError",
+    "FtlogWarning",
     "MetaSpec",
     "Offset",
     "OptionsError",
@@ -75,6 +86,7 @@ __all__ = [
     "Source",
     "Trial",
     "TrialMeta",
+    "TrialWarning",
     "__version__",
     "convert",
     "load",

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
 from ftlog.dataset import Dataset
+from ftlog.errors import TrialWarning
 from ftlog.inputs import read_all
 from ftlog.meta import MetaSpec
 from ftlog.options import ReadSpec
@@ -25,7 +27,13 @@ def load(
     It reads exactly what `ftlog convert` reads, the same way (pose files paired, folders walked).
     """
     paths = [path] if isinstance(path, str | Path) else list(path)
-    return read_all(paths, ReadSpec(format=format, options=options, meta=meta))
+    trials = read_all(paths, ReadSpec(format=format, options=options, meta=meta))
+    for trial in trials:  # what the command line prints, Python says: once per trial
+        said = [note for note in trial.meta.source.notes if "WARNING" in note]
+        if said:
+            more = f" (and {len(said) - 1} more WARNING notes)" if len(said) > 1 else ""
+            warnings.warn(f"{trial.meta.id}: {said[0]}{more}", TrialWarning, stacklevel=2)
+    return trials
 
 
 def save(trials: Trial | Iterable[Trial], path: Path | str) -> Dataset:

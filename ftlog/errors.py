@@ -40,5 +40,13 @@ class SimulationError(FtlogError):
     """A simulation that went unstable or read what the sensor cannot: its trial is not written."""
 
 
+class FtlogWarning(UserWarning):
+    """Base class of the warnings ftlog gives in Python (a WARNING note, said once)."""
+
+
+class TrialWarning(FtlogWarning):
+    """A trial read carries WARNING notes: values implausible for their units, guessed units, loss."""
+
+
 class BugError(FormatError):
     """Reading a file raised what no damaged byte explains: a bug of ftlog's, not of the file."""

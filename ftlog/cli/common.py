@@ -46,8 +46,8 @@ def say_error(message: object) -> None:
 def say(message: object) -> None:
     """Print one line on stderr, made safe for the terminal (notes are left out with -q)."""
     text = safe_text(message)
-    if state["quiet"] and text.startswith("note:"):
-        return
+    if state["quiet"] and text.startswith("note:") and "WARNING" not in text:
+        return  # -q drops progress and chatter, never a WARNING
     err.print(text, markup=False, highlight=False)
 
 

@@ -52,7 +52,12 @@ NOTEWORTHY = ("chosen", "guessed", "assumed", "from ", "sorted", "moved", "pause
     "-j", "--jobs", type=click.IntRange(min=1), default=None, help="Worker processes (default: one per core)."
 )
 @click.option("-v", "--verbose", is_flag=True, help="Print every note about every trial.")
-@click.option("-q", "--quiet", is_flag=True, help="No progress bar and no notes (the table and errors stay).")
+@click.option(
+    "-q",
+    "--quiet",
+    is_flag=True,
+    help="No progress bar and no notes but WARNINGs (the table, WARNINGs and errors stay).",
+)
 @click.option("--rrd", "rrd_dir", type=click.Path(file_okay=False, path_type=Path),
               help="Also write each trial converted as a Rerun recording DIR/ID.rrd.")  # fmt: skip
 @engine_options
