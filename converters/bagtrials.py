@@ -210,10 +210,25 @@ class _PoseTrack:
         return int((~self.known).sum())
 
     def onto(self, at_ns: Array, segments: list[tuple[int, int]]) -> dict[str, Array]:
-        """Return the pose at F/T times, each trial from its own span of pose messages only."""
+        """Return the pose at F/T times, each trial from its own span of pose messages.
+
+        The span takes the last pose message before the trial's first F/T time too (when it
+        comes after the previous trial's last one), so that the first row is interpolated from
+        the two pose samples around it; never across a pause (the pose's longest step).
+        """
         out = {channel: np.full(len(at_ns), np.nan) for channel in self.values}
+        known = np.flatnonzero(self.known)
+        known = known[np.argsort(self.stamp[known], kind="stable")]
+        stamps = self.stamp[known]
+        previous_end = np.iinfo(np.int64).min
         for start, stop in segments:
-            inside = self.known & (self.stamp >= at_ns[start]) & (self.stamp <= at_ns[stop - 1])
+            low = int(np.searchsorted(stamps, at_ns[start], side="left"))
+            if low > 0 and stamps[low - 1] > previous_end:
+                low -= 1  # the pose sample just before the first row: the other side of its bracket
+            high = int(np.searchsorted(stamps, at_ns[stop - 1], side="right"))
+            previous_end = int(at_ns[stop - 1])
+            inside = np.zeros(len(self.stamp), dtype=bool)
+            inside[known[low:high]] = True
             times = (self.stamp[inside] - at_ns[start]).astype(np.float64)
             at = (at_ns[start:stop] - at_ns[start]).astype(np.float64)
             for channel, values in self.values.items():
