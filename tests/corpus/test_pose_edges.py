@@ -22,10 +22,8 @@ def _bag(path: Path, *, lead_ns: int, pause_at: int | None = None) -> Path:
                 for i, (s, v) in enumerate(zip(stamps, values, strict=True))]  # fmt: skip
     first, last = int(stamps[0]) - lead_ns, int(stamps[-1]) + 20_000_000
     for k, at in enumerate(range(first, last, 20_000_000)):
-        x = (at - START) / 1e9
-        messages.append(
-            ("/peg", "geometry_msgs/msg/PoseStamped", at, pose(store, at, (x, 0.0, 0.01), 0.0, seq=k))
-        )
+        here = pose(store, at, ((at - START) / 1e9, 0.0, 0.01), 0.0, seq=k)
+        messages.append(("/peg", "geometry_msgs/msg/PoseStamped", at, here))
     messages.sort(key=lambda m: m[2])
     return write_ros1(path, messages)
 
