@@ -159,11 +159,24 @@ def split_unit(name: str) -> tuple[str, str | None]:
     return name[: match.start()].strip(), match.group(1).strip() or None
 
 
+# A time column that says its unit in its last word: t_sec, time_ms, timestamp_us, stamp_ns, elapsed_msec.
+TIME_WORDS = ("time", "t", "timestamp", "stamp", "elapsed")
+TIME_UNIT_WORDS = {
+    **dict.fromkeys(("s", "sec", "secs", "second", "seconds"), "s"),
+    **dict.fromkeys(("ms", "msec", "msecs", "millis", "millisecond", "milliseconds"), "ms"),
+    **dict.fromkeys(("us", "usec", "usecs", "micros", "microsecond", "microseconds"), "us"),
+    **dict.fromkeys(("ns", "nsec", "nsecs", "nanos", "nanosecond", "nanoseconds"), "ns"),
+}
+
+
 def parse_column(name: str) -> Column:
     """Tell what a header cell names, by its trailing tokens; the leading ones name the group."""
     bare, unit = split_unit(name)
     tokens = [(m.group().lower(), m.start(), m.end()) for m in _TOKEN.finditer(bare)]
     words = [t[0] for t in tokens]
+    if unit is None and len(words) >= 2 and words[-1] in TIME_UNIT_WORDS and words[-2] in TIME_WORDS:
+        group = bare[: tokens[-2][1]].strip("_.-/ ")
+        return Column(name=name, unit=TIME_UNIT_WORDS[words[-1]], group=group, channel="time")
     for size in range(min(_MAX_SUFFIX, len(words)), 0, -1):
         channel = _SUFFIXES.get(tuple(words[-size:]))
         if channel is None:

@@ -22,6 +22,7 @@ from .csvlayout import (
     QUANTITY,
     describe_columns,
     group_columns,
+    parse_column,
     split_unit,
 )
 from .csvplan import Plan, plan_pose, time_pair
@@ -140,6 +141,9 @@ def _time_unit(column: str, units: dict[str, str]) -> tuple[str | None, str]:
     _, written = split_unit(column)
     if written:
         return written, "header"
+    named = parse_column(column)
+    if named.channel == "time" and named.unit:  # t_sec, time_ms, stamp_ns: the unit is in the name
+        return named.unit, "its name"
     if column in TIME_UNITS:
         return TIME_UNITS[column], "exporter convention"
     return None, "guessed"

@@ -85,9 +85,11 @@ def from_values(values: Array, unit: str | None, *, name: str, how: str = "given
     `how` says where the unit came from, for the note ('option', 'header', …).
     """
     epoch = guess_epoch_unit(values)
-    if unit is None:
-        unit = epoch or "s"
-        how = "guessed from magnitude" if epoch else "assumed"
+    warning = None
+    if unit is None and epoch is not None:
+        unit, how = epoch, "guessed from magnitude"
+    elif unit is None:
+        unit, how, warning = unit_from_steps(values, name)
     key = unit.lower().replace("µ", "u")
     factor("time", unit)  # raises on an unknown unit
     if key == "sec":
@@ -103,8 +105,50 @@ def from_values(values: Array, unit: str | None, *, name: str, how: str = "given
         kind = ""
     names = {"s": "seconds", "ms": "milliseconds", "us": "microseconds", "ns": "nanoseconds"}
     note = f"time column {name!r} read as {kind}{names.get(key, key)} ({how}"
-    note += "; --units time=UNIT overrides)" if how.startswith(("guessed", "assumed")) else ")"
+    note += "; --units time=UNIT overrides)" if how.startswith(("guessed", "assumed", "inferred")) else ")"
+    if warning is not None:
+        note = f"{warning}; {note}"
     return Timebase(t=t, stamp_ns=stamp, note=note)
+
+
+SENSOR_RATES = (10.0, 10_000.0)  # Hz: what an F/T sensor samples at
+SHORTEST, LONGEST = 0.1, 3600.0  # s: a push lasts seconds to minutes, not milliseconds nor hours
+STEP_UNITS = (("s", 1.0), ("ms", 1e-3), ("us", 1e-6), ("ns", 1e-9))
+
+
+def unit_from_steps(values: Array, name: str) -> tuple[str, str, str | None]:
+    """Return the unit a time column without one is read in, why, and a WARNING when none is plausible.
+
+    Seconds unless they make an implausible recording: the first of s, ms, us and ns whose steps
+    give a sensor's rate (10 Hz-10 kHz) over 0.1 s to an hour is taken and said.
+    """
+    finite = np.sort(values[np.isfinite(values.astype(np.float64))].astype(np.float64))
+    steps = np.diff(finite)
+    steps = steps[steps > 0]
+    if len(steps) == 0:
+        return "s", "assumed", None
+    step, span = float(np.median(steps)), float(finite[-1] - finite[0])
+    low, high = SENSOR_RATES
+    plausible = [
+        (u, f) for u, f in STEP_UNITS if low <= 1 / (step * f) <= high and SHORTEST <= span * f <= LONGEST
+    ]
+    rate_s = 1 / step
+    if plausible and plausible[0][0] == "s":
+        return "s", "assumed: its steps give a sensor's rate in seconds", None
+    if plausible:
+        unit, f = plausible[0]
+        why = f"inferred from its steps: {rate_s:.4g} Hz over {span:.4g} s in seconds"
+        why += f", {rate_s / f:.4g} Hz in {unit}"
+        return unit, why, None
+    return (
+        "s",
+        "assumed",
+        (
+            f"WARNING: time column {name!r}: its steps give {rate_s:.4g} Hz over {span:.4g} s in seconds, and no "
+            f"unit makes them an F/T sensor's {low:g}-{high:g} Hz over {SHORTEST:g} s to an hour; pass "
+            "--units time=ms (or s, us, ns), or --rate HZ"
+        ),
+    )
 
 
 def to_ns(values: Array, unit: str) -> Array:
