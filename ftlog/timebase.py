@@ -144,9 +144,9 @@ def unit_from_steps(values: Array, name: str) -> tuple[str, str, str | None]:
         "s",
         "assumed",
         (
-            f"WARNING: time column {name!r}: its steps give {rate_s:.4g} Hz over {span:.4g} s in seconds, and no "
-            f"unit makes them an F/T sensor's {low:g}-{high:g} Hz over {SHORTEST:g} s to an hour; pass "
-            "--units time=ms (or s, us, ns), or --rate HZ"
+            f"WARNING: time column {name!r}: its steps give {rate_s:.4g} Hz over {span:.4g} s in seconds, "
+            f"and no unit makes them an F/T sensor's {low:g}-{high:g} Hz over {SHORTEST:g} s to an hour; "
+            "pass --units time=ms (or s, us, ns), or --rate HZ"
         ),
     )
 
