@@ -169,6 +169,13 @@ TIME_UNIT_WORDS = {
 }
 
 
+ANGLES = ("Az", "roll", "pitch", "yaw")
+ANGLE_UNIT_WORDS = {
+    **dict.fromkeys(("deg", "degs", "degree", "degrees"), "deg"),
+    **dict.fromkeys(("rad", "rads", "radian", "radians"), "rad"),
+}
+
+
 def parse_column(name: str) -> Column:
     """Tell what a header cell names, by its trailing tokens; the leading ones name the group."""
     bare, unit = split_unit(name)
@@ -177,6 +184,11 @@ def parse_column(name: str) -> Column:
     if unit is None and len(words) >= 2 and words[-1] in TIME_UNIT_WORDS and words[-2] in TIME_WORDS:
         group = bare[: tokens[-2][1]].strip("_.-/ ")
         return Column(name=name, unit=TIME_UNIT_WORDS[words[-1]], group=group, channel="time")
+    if unit is None and len(words) >= 2 and words[-1] in ANGLE_UNIT_WORDS:  # yaw_deg, heading_degrees
+        inner = parse_column(bare[: tokens[-1][1]].rstrip("_.-/ "))
+        if inner.channel in ANGLES:
+            said = ANGLE_UNIT_WORDS[words[-1]]
+            return Column(name=name, unit=said, group=inner.group, channel=inner.channel)
     for size in range(min(_MAX_SUFFIX, len(words)), 0, -1):
         channel = _SUFFIXES.get(tuple(words[-size:]))
         if channel is None:

@@ -13,7 +13,6 @@ from ftlog.errors import FormatError
 from ftlog.pose import resample
 from ftlog.schema import (
     COUNTER,
-    POSITION,
     STAMP,
     TIME,
     WRENCH,
@@ -66,12 +65,7 @@ class TrialBuilder:
             self.applied[QUANTITY[channel]] = f"{unit} ({origin})"
             values = floats(self.table.column(column))
             wrench.append(values * f if f != 1.0 else values)
-        pose = pose_values(self.table, self.plan, self.units)
-        for channel in pose:
-            if self.plan.orientation in ("Az", "rpy") or channel in POSITION:
-                column = self.plan.pose.get(channel) or self.plan.pose.get("yaw", "")
-                _, unit, origin = unit_factor(column, channel, self.units)
-                self.applied[QUANTITY[channel]] = f"{unit} ({origin})"
+        pose = pose_values(self.table, self.plan, self.units, self.applied)
         timebase = self._timebase(self.table.num_rows)
         first = True
         for value, rows in self._trial_values():
@@ -236,6 +230,7 @@ class TrialBuilder:
             for channel, values in source.values.items():
                 out[channel] = resample(times, values, at, angle=channel == "Az")
             notes.append(f"pose ({', '.join(source.values)}) from {source.name}, interpolated onto F/T times")
+            notes.extend(f"{source.name}: {note}" for note in source.notes)
             return out
         if not pose_rows:
             return out

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +40,7 @@ def unit_factor(column: str, channel: str, units: dict[str, str]) -> tuple[float
     if quantity in units:
         return factor(quantity, units[quantity]), units[quantity], "option"
     _, written = split_unit(column)
+    written = written or parse_column(column).unit  # yaw_deg: the unit is in the name
     if written:
         if quantity_of_unit(written) != quantity:
             raise SchemaError(
@@ -59,6 +60,7 @@ class PoseSource:
     values: dict[str, Array]
     rows: int
     complete: int
+    notes: list[str] = field(default_factory=list)  # what reading it decided (an angle in degrees)
 
     @classmethod
     def from_file(
@@ -79,7 +81,7 @@ class PoseSource:
         timebase = time_of(table, time, dict(units), None, path)
         values = pose_values(table, plan, dict(units))
         complete = np.all([np.isfinite(v) for v in values.values()], axis=0)
-        return cls(path.name, timebase, values, table.num_rows + malformed, int(complete.sum()))
+        return cls(path.name, timebase, values, table.num_rows + malformed, int(complete.sum()), plan.notes)
 
 
 def _raw_time(column: pa.ChunkedArray) -> tuple[Array, Array | None]:
@@ -149,18 +151,49 @@ def _time_unit(column: str, units: dict[str, str]) -> tuple[str | None, str]:
     return None, "guessed"
 
 
-def pose_values(table: pa.Table, plan: Plan, units: dict[str, str]) -> dict[str, Array]:
-    """Return Px Py Pz Az (those known) in SI from the planned pose columns."""
+TWO_PI = 2 * np.pi + 1e-3  # rad: an orientation past this is in degrees, or its unit is off
+
+
+def _angle(
+    column: str, values: Array, units: dict[str, str], said: dict[str, str], notes: list[str]
+) -> Array:
+    """Return an orientation column in rad: degrees told from the name or the values, said in a note."""
+    f, unit, origin = unit_factor(column, "Az", units)
+    reach = float(np.nanmax(np.abs(values))) if np.isfinite(values).any() else 0.0
+    if origin == "default" and TWO_PI < reach <= 360.5:
+        f, unit, origin = float(np.pi / 180), "deg", "inferred: its values reach past 2π"
+        notes.append(
+            f"orientation column {column!r} read in degrees: its values reach {reach:.4g}, past ±2π rad "
+            "(--units angle=rad overrides)"
+        )
+    elif reach * f > TWO_PI:
+        notes.append(
+            f"WARNING: orientation column {column!r} reaches {reach * f:.4g} rad, past ±2π: if it is in "
+            "degrees, pass --units angle=deg"
+        )
+    said["angle"] = f"{unit} ({origin})"
+    return values * f
+
+
+def pose_values(
+    table: pa.Table, plan: Plan, units: dict[str, str], applied: dict[str, str] | None = None
+) -> dict[str, Array]:
+    """Return Px Py Pz Az (those known) in SI from the planned pose columns.
+
+    `applied` is told the unit each quantity was read in; a note on the angle's unit, when it
+    was inferred or looks wrong, goes to the plan's notes.
+    """
     out: dict[str, Array] = {}
+    said = applied if applied is not None else {}
     for channel in POSITION:
         if channel in plan.pose:
-            f, _, _ = unit_factor(plan.pose[channel], channel, units)
+            f, unit, origin = unit_factor(plan.pose[channel], channel, units)
             out[channel] = floats(table.column(plan.pose[channel])) * f
+            said["length"] = f"{unit} ({origin})"
     cols = {k: floats(table.column(v)) for k, v in plan.pose.items() if k not in POSITION}
-    if plan.orientation == "Az":
-        out["Az"] = cols["Az"] * unit_factor(plan.pose["Az"], "Az", units)[0]
-    elif plan.orientation == "rpy":
-        out["Az"] = cols["yaw"] * unit_factor(plan.pose["yaw"], "yaw", units)[0]
+    if plan.orientation in ("Az", "rpy"):
+        channel = "Az" if plan.orientation == "Az" else "yaw"
+        out["Az"] = _angle(plan.pose[channel], cols[channel], units, said, plan.notes)
     elif plan.orientation == "quaternion":
         out["Az"] = yaw_from_quaternion(cols["qx"], cols["qy"], cols["qz"], cols["qw"])
     elif plan.orientation == "matrix":
