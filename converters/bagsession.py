@@ -25,6 +25,7 @@ from .bagstreams import (
     no_wrench_error,
     pick,
     read_streams,
+    with_copy_only,
 )
 from .bagtrials import TrialParts, iter_trials
 from .msglayout import Decoded, decode_blocks, extract
@@ -152,12 +153,20 @@ class Session:
             upstream, copy = (best_read, candidate) if lag > 0 else (candidate, best_read)
             if upstream is candidate:  # the ranking's note named the copy: the choice is said below instead
                 notes[:] = [n for n in notes if not n.startswith(f"F/T stream {best.name} ")]
+            merged, copy_only, upstream_only = with_copy_only(upstream.read, copy.read)
+            taken = (
+                f"{copy_only} samples only the copy holds were taken from it"
+                if merged.from_copy is not None
+                else f"{copy_only} samples only the copy holds"
+            )
             notes.append(
                 f"F/T topics {upstream.read.stream.name} and {copy.read.stream.name} hold the same samples "
-                f"(a republished copy, logged {abs(lag) / 1e6:.3g} ms later): {upstream.read.stream.name} "
-                "chosen, the upstream one; --wrench-topic NAME picks another"
+                f"where both have one (a republished copy, logged {abs(lag) / 1e6:.3g} ms later): "
+                f"{upstream.read.stream.name} chosen, the upstream one; {taken}, {upstream_only} only the "
+                "upstream one; the copy's others are counted as its duplicates; --wrench-topic NAME picks "
+                "one alone"
             )
-            best, best_read = upstream.read.stream, upstream
+            best, best_read = upstream.read.stream, StreamRead(merged, upstream.raws_first)
         return best, best_read
 
     def _streamable(

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -182,6 +182,41 @@ def copy_lag(a: Read, b: Read) -> float | None:
     return float(np.median(b.log_ns[ib].astype(np.float64) - a.log_ns[ia].astype(np.float64)))
 
 
+def with_copy_only(upstream: Read, copy: Read) -> tuple[Read, int, int]:
+    """Return the upstream stream with the samples only its copy holds merged in, in stamp order.
+
+    Also return how many samples only the copy held, and how many only the upstream one did.
+    A copy of another message type (other fields) lends nothing: its samples stay counted.
+    """
+    up, _ = upstream.stamps("auto")
+    down, _ = copy.stamps("auto")
+    only = ~np.isin(down, up) & ~copy.decoded.failed
+    upstream_only = int((~np.isin(up, down) & ~upstream.decoded.failed).sum())
+    n = int(only.sum())
+    if n == 0 or set(upstream.decoded.columns) != set(copy.decoded.columns):
+        return replace(upstream, copy=(copy.stream.topic, len(down), n), from_copy=None), n, upstream_only
+    order = np.argsort(np.concatenate([up, down[only]]), kind="stable")
+    columns = {
+        path: np.concatenate([values, copy.decoded.columns[path][only]])[order]
+        for path, values in upstream.decoded.columns.items()
+    }
+    decoded = replace(
+        upstream.decoded,
+        columns=columns,
+        failed=np.concatenate([upstream.decoded.failed, copy.decoded.failed[only]])[order],
+        slow=None,
+    )
+    merged = Read(
+        upstream.stream,
+        np.concatenate([upstream.log_ns, copy.log_ns[only]])[order],
+        decoded,
+        upstream.encoding,
+        from_copy=np.concatenate([np.zeros(len(up), dtype=bool), np.ones(n, dtype=bool)])[order],
+        copy=(copy.stream.topic, len(down), 0),
+    )
+    return merged, n, upstream_only
+
+
 def describe_topics(connections: Iterable[Connection], leave_out: Iterable[str] = ()) -> str:
     """Return 'topic (type, count), …' with the connections of one topic and type added up."""
     skip = set(leave_out)
@@ -209,6 +244,8 @@ class Read:
     log_ns: Array
     decoded: Decoded
     encoding: str = "cdr"
+    from_copy: Array | None = None  # per message: taken from a republished copy (only it held the sample)
+    copy: tuple[str, int, int] | None = None  # that copy's topic, its messages read, its samples not taken
 
     def stamps(self, source: str) -> tuple[Array, str]:
         """Return the sample times in ns and which clock they come from."""

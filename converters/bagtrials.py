@@ -128,6 +128,20 @@ def iter_trials(
         read = {wrench.stream.topic: len(t_ns) + (wrench_dropped if first else 0)}
         merged = per_segment[index]
         trial_dropped = dict(dropped) if first else {}
+        if wrench.copy is not None:  # a republished copy: what it alone held is written, its others dropped
+            copy_topic, copy_read, not_taken = wrench.copy
+            from_copy = int(wrench.from_copy[rows].sum()) if wrench.from_copy is not None else 0
+            read[wrench.stream.topic] -= from_copy
+            read[copy_topic] = from_copy
+            if first:
+                taken = int(wrench.from_copy.sum()) if wrench.from_copy is not None else 0
+                read[copy_topic] += copy_read - taken
+                add(
+                    trial_dropped,
+                    f"a duplicate in the republished copy {copy_topic}",
+                    copy_read - taken - not_taken,
+                )
+                add(trial_dropped, f"only in the copy {copy_topic}, of another message type", not_taken)
         if track is not None and parts.pose is not None:
             read[parts.pose.stream.topic] = merged + (track.failed if first else 0)
             if first:

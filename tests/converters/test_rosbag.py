@@ -37,6 +37,7 @@ def rosbags_values(path, topic):
         ("Test_metal_1.bag", 803, "/netft_data", "/forcetorque"),  # more messages
         # As many messages, and /forcetorque's first came first, but it is /netft_data's republished copy.
         ("Test_st_1.bag", 602, "/netft_data", "/forcetorque"),
+        # (each copy also holds one sample its upstream lost: it is taken from the copy)
     ],
 )
 def test_real_ros1_bags_equal_rosbags(realdata, name, samples, chosen, other):
@@ -44,14 +45,24 @@ def test_real_ros1_bags_equal_rosbags(realdata, name, samples, chosen, other):
     trial = one(path)
     assert trial.meta.user["wrench_topic"] == chosen
     stamps, values = rosbags_values(path, chosen)
-    assert len(trial) == samples == len(stamps)
+    assert samples == len(stamps)
+    copy_stamps, copy_values = rosbags_values(path, other)  # what only the copy holds is taken from it
+    only = ~np.isin(copy_stamps, stamps)
+    assert only.sum() == 1
+    stamps, values = np.concatenate([stamps, copy_stamps[only]]), np.vstack([values, copy_values[only]])
+    assert len(trial) == len(stamps)
     order = np.argsort(stamps, kind="stable")
     assert np.array_equal(trial["stamp_ns"], stamps[order])
     assert np.array_equal(trial.wrench, values[order])
     assert trial.meta.sensor_frame == "link_ft"
     assert trial.meta.counts.read[chosen] == samples
+    assert trial.meta.counts.read[other] == len(copy_stamps)
+    assert trial.meta.counts.balanced()
     notes = " | ".join(trial.meta.source.notes)
-    assert f"F/T topics {chosen} and {other} hold the same samples (a republished copy" in notes
+    assert (
+        f"F/T topics {chosen} and {other} hold the same samples where both have one (a republished" in notes
+    )
+    assert "1 samples only the copy holds were taken from it" in notes
     assert trial.meta.user["pose_topic"].startswith("/vicon/")
     assert trial.has_pose
     assert 99 < trial.meta.sample_rate < 101

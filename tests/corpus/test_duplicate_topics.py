@@ -31,7 +31,7 @@ def test_the_upstream_topic_is_chosen_over_a_copy_with_one_message_more(tmp_path
     (trial,) = ftlog.load(_bag(tmp_path / "copy.bag", copy_extra=True))
     assert trial.meta.user["wrench_topic"] == DRIVER
     assert any("republished copy" in n and "upstream" in n for n in trial.meta.source.notes)
-    assert len(trial) == 199
+    assert len(trial) == 200  # the first sample, lost by the driver, taken from the relay (199 lost it)
 
 
 def test_every_file_of_a_folder_gets_the_same_topic(tmp_path: Path, cli) -> None:
@@ -78,3 +78,31 @@ def test_a_folder_takes_one_topic_where_the_ranking_would_flip(tmp_path: Path, c
     assert run.code == 0, run.err
     assert {t.meta.user["wrench_topic"] for t in ftlog.Dataset(tmp_path / "ds")} == {"/a"}
     assert run.err.count("as for most files of its folder") == 1  # said once, for the one file
+
+
+def _gappy(path: Path, *, missing_every: int) -> tuple[Path, np.ndarray, np.ndarray]:
+    """The driver lost every `missing_every`-th message; the relay republished all of them."""
+    store = typestore(ros1=True)
+    stamps, values = signal(300)
+    topic_type = "geometry_msgs/msg/WrenchStamped"
+    messages = []
+    for i, (s, v) in enumerate(zip(stamps, values, strict=True)):
+        if i % missing_every:
+            messages.append((DRIVER, topic_type, s + 1_000_000, wrench(store, s, v, seq=i)))
+        messages.append((RELAY, topic_type, s + 4_000_000, wrench(store, s, v, seq=i + 1)))
+    return write_ros1(path, sorted(messages, key=lambda m: m[2])), stamps, values
+
+
+def test_samples_only_the_copy_holds_are_taken_from_it_and_counted(tmp_path: Path) -> None:
+    """Every 10th driver message lost: 30 of 300 samples existed only in the copy and were dropped, unsaid."""
+    path, stamps, values = _gappy(tmp_path / "gappy.bag", missing_every=10)
+    (trial,) = ftlog.load(path)
+    assert trial.meta.user["wrench_topic"].startswith(DRIVER)  # the upstream one is still the one chosen
+    assert np.array_equal(trial["stamp_ns"], stamps)  # all 300, in order
+    assert np.allclose(trial.wrench, values)
+    counts = trial.meta.counts
+    assert counts.balanced()
+    assert counts.read == {DRIVER: 270, RELAY: 300}
+    assert sum(counts.dropped.values()) == 270  # the copy's duplicates, counted with their reason
+    note = next(n for n in trial.meta.source.notes if RELAY in n and DRIVER in n)
+    assert "30" in note  # the numbers said

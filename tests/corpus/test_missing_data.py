@@ -90,4 +90,4 @@ def test_segment_says_low_confidence_without_check(realdata: Path, cli, tmp_path
     assert "low-confidence" in run.out
     checked = cli("segment", realdata / "ros1" / "Test_metal_1.bag", "--check")
     assert checked.code == 1
-    assert "confidence 0.17 < 0.50" in checked.out
+    assert "confidence 0.16 < 0.50" in checked.out  # (0.17 before the copy's one sample was taken)
