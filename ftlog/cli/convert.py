@@ -204,7 +204,7 @@ def _print_report(report: ConvertReport, *, verbose: bool, target: Path | None =
     trials = len(report.rows())
     console.print(
         f"{trials} trials, {samples} samples, {duration:.2f} s "
-        f"{'read' if target else 'written to ' + str(report.out)}; "
+        f"{'read' if target else ('written to ' + str(report.out) if trials else '(nothing written)')}; "
         f"{len(report.failed)} of {len(report.results)} inputs failed"
     )
     for note in report.notes:

@@ -197,3 +197,14 @@ def test_convert_to_one_rrd_logs_each_trial_in_its_worker(tmp_path, cli):
         trial = trials[store.recording_id]
         assert np.array_equal(logged, trial.wrench[:, :3])  # every sample, as read
     assert not [p for p in tmp_path.iterdir() if p.name != "three.rrd"]  # no scratch, no part file
+
+
+def test_a_run_that_writes_nothing_never_says_written_to(cli, tmp_path) -> None:
+    """'0 trials … written to X' was printed for a folder the run never made."""
+    bad = tmp_path / "bad.csv"
+    bad.write_text("a,b\n1,2\n")
+    run = cli("convert", bad, "-o", tmp_path / "ds")
+    assert run.code == 1
+    assert "written to" not in run.out
+    assert "nothing written" in run.out
+    assert not (tmp_path / "ds").exists()
