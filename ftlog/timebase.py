@@ -119,8 +119,8 @@ STEP_UNITS = (("s", 1.0), ("ms", 1e-3), ("us", 1e-6), ("ns", 1e-9))
 def unit_from_steps(values: Array, name: str) -> tuple[str, str, str | None]:
     """Return the unit a time column without one is read in, why, and a WARNING when none is plausible.
 
-    Seconds unless they make an implausible recording: the first of s, ms, us and ns whose steps
-    give a sensor's rate (10 Hz-10 kHz) over 0.1 s to an hour is taken and said.
+    Seconds when their steps give a sensor's rate (10 Hz-10 kHz) over at most an hour; else the
+    first of ms, us and ns that gives one over 0.1 s to an hour, said in the note.
     """
     finite = np.sort(values[np.isfinite(values.astype(np.float64))].astype(np.float64))
     steps = np.diff(finite)
@@ -129,8 +129,10 @@ def unit_from_steps(values: Array, name: str) -> tuple[str, str, str | None]:
         return "s", "assumed", None
     step, span = float(np.median(steps)), float(finite[-1] - finite[0])
     low, high = SENSOR_RATES
-    plausible = [
-        (u, f) for u, f in STEP_UNITS if low <= 1 / (step * f) <= high and SHORTEST <= span * f <= LONGEST
+    plausible = [  # seconds at a sensor's rate stand however short; another unit must make a push
+        (u, f)
+        for u, f in STEP_UNITS
+        if low <= 1 / (step * f) <= high and (u == "s" or span * f >= SHORTEST) and span * f <= LONGEST
     ]
     rate_s = 1 / step
     if plausible and plausible[0][0] == "s":

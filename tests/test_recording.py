@@ -2,7 +2,6 @@
 
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -17,6 +16,7 @@ from ftlog.recording import save_rrd
 from ftlog.synthetic import make_trial
 
 from .conftest import SAMPLES
+from .webviewer import free_port
 
 
 def frame(path, contents="/**"):
@@ -124,22 +124,18 @@ def test_convert_to_rrd_and_view_save(cli, tmp_path):
     assert cli("view", bag, "--blueprint", "nope", "--save", tmp_path / "x.rrd").code == 2
 
 
-def _free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def test_view_serves_the_web_viewer_on_loopback(tmp_path):
-    port = _free_port()
+    port = free_port()  # and the next one free too: the viewer serves its data there
     bag = SAMPLES / "sim" / "sim-n4-x+3.0-y+0.0-a+0-s0.bag"
     command = [sys.executable, "-m", "ftlog", "view", str(bag), "--web", "--port", str(port)]
     process = subprocess.Popen(
         command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
     )
     try:
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + 120  # a bound for a loaded machine, not a speed check
         while time.monotonic() < deadline:
+            if process.poll() is not None:  # it ended (a port taken meanwhile?): say why, at once
+                pytest.fail(f"ftlog view ended with {process.returncode}: {process.stderr.read()}")
             try:
                 with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=2) as page:
                     assert page.status == 200
