@@ -25,7 +25,7 @@ from ftlog.inputs import Input, find_inputs, folder_topics, passed_over, stream_
 from ftlog.options import ReadSpec
 from ftlog.pool import pool_of
 from ftlog.recovery import remove_if_empty, remove_own
-from ftlog.remote import STAGE, RemoteDataset, filesystem, is_url, run_host
+from ftlog.remote import STAGE, RemoteDataset, StoreError, filesystem, is_url, run_host
 from ftlog.schema import Trial
 
 STAGE_PREFIX = ".stage-"
@@ -41,6 +41,7 @@ class InputResult:
     error: str | None = None
     detail: str | None = None  # a traceback, for --debug, when the error is a bug
     passed_over: str | None = None  # a folder's .txt that is no recording: why, in the skipped list
+    fatal: bool = False  # the object store the run writes to failed: no later input can be committed
 
     @property
     def ok(self) -> bool:
@@ -161,6 +162,8 @@ def convert(
                 pending.append((job, result))
             if on_result is not None:
                 on_result(result)
+            if result.fatal:
+                raise StoreError(str(result.error))
             if time.monotonic() - last > COMMIT_EVERY:  # at most this much work is lost to a crash
                 commit()
                 last = time.monotonic()
@@ -334,6 +337,9 @@ def convert_one(job: Job) -> InputResult:
             result.passed_over = passed_over(job.source, exc)
         else:
             result.error = str(exc)
+    except StoreError as exc:  # the store is gone: the run stops (the inputs after it would fail alike)
+        result.error = str(exc)
+        result.fatal = True
     except FtlogError as exc:
         result.error = str(exc)
     except Exception as exc:  # noqa: BLE001 - a bug in one input must not stop the batch

@@ -40,7 +40,7 @@ INSTALL = "pip install 'ftlog[cluster]' (s3fs)"
 _options: dict[str, object] = {}  # --storage-option KEY=VALUE, for every filesystem opened
 
 
-TIMEOUTS = {"connect_timeout": 5, "read_timeout": 30, "retries": {"max_attempts": 3, "mode": "standard"}}
+TIMEOUTS = {"connect_timeout": 5, "read_timeout": 20, "retries": {"max_attempts": 2, "mode": "standard"}}
 
 
 def storage_errors() -> tuple[type[Exception], ...]:
@@ -98,9 +98,13 @@ def filesystem(url: str) -> tuple[Any, str]:
 _filesystems: dict[tuple[int, str, str], Any] = {}
 
 
+class StoreError(DatasetError):
+    """The object store refused or did not answer: no later request of the run will fare better."""
+
+
 def _storage_error(url: str, exc: Exception) -> DatasetError:
     said = " ".join(str(exc).split())
-    return DatasetError(
+    return StoreError(
         f"{without_userinfo(url)}: the object store refused ({type(exc).__name__}: {said}); "
         "check the URL and credentials"
     )
@@ -367,4 +371,4 @@ def download(url: str, folder: Path, *, ranged: bool = True) -> tuple[Path, list
 
 
 __all__ = ["RemoteDataset", "download", "filesystem", "is_url", "list_inputs", "read_trial_bytes"]
-__all__ += ["set_storage_options", "storage_errors"]
+__all__ += ["StoreError", "set_storage_options", "storage_errors"]
