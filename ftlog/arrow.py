@@ -14,6 +14,8 @@ from typing import Any, BinaryIO
 import numpy as np
 import pyarrow as pa
 
+from ftlog.names import is_utf8, printable
+
 
 @contextmanager
 def arrow_file(path: Path | str, mode: str = "rb") -> Iterator[str | BinaryIO]:
@@ -23,21 +25,11 @@ def arrow_file(path: Path | str, mode: str = "rb") -> Iterator[str | BinaryIO]:
     as surrogate escapes) fails there; Python's own open() takes it as it is.
     """
     text = str(path)
-    try:
-        text.encode("utf-8")
-    except UnicodeEncodeError:
-        with Path(path).open(mode) as stream:
-            yield stream  # type: ignore[misc]  # opened in a binary mode
+    if is_utf8(text):
+        yield text
         return
-    yield text
-
-
-def _utf8(text: str) -> bytes:
-    r"""Return valid UTF-8 of a str, a file name's undecodable bytes (surrogate escapes) as \xNN."""
-    try:
-        return text.encode("utf-8")
-    except UnicodeEncodeError:
-        return text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace").encode("utf-8")
+    with Path(path).open(mode) as stream:
+        yield stream  # type: ignore[misc]  # opened in a binary mode
 
 
 def _validity(values: Sequence[Any]) -> tuple[pa.Buffer | None, np.ndarray[Any, Any]]:
@@ -91,7 +83,7 @@ def from_values(values: Sequence[Any], kind: pa.DataType) -> pa.Array:
     n = len(values)
     validity, valid = _validity(values)
     if pa.types.is_string(kind):
-        encoded = [_utf8(str(v)) if v is not None else b"" for v in values]
+        encoded = [printable(str(v)).encode("utf-8") if v is not None else b"" for v in values]
         offsets = np.zeros(n + 1, dtype=np.int32)
         np.cumsum([len(e) for e in encoded], out=offsets[1:])
         return pa.Array.from_buffers(

@@ -24,11 +24,11 @@ from ftlog.errors import BugError, FormatError, FtlogError
 from ftlog.inputs import Input, find_inputs, folder_topics, passed_over, stream_input
 from ftlog.options import ReadSpec
 from ftlog.pool import pool_of
+from ftlog.recovery import STAGE as LOCAL_STAGE
 from ftlog.recovery import remove_if_empty, remove_own
 from ftlog.remote import STAGE, RemoteDataset, StoreError, filesystem, is_url, run_host
 from ftlog.schema import Trial
 
-STAGE_PREFIX = ".stage-"
 COMMIT_EVERY = 1.0  # s: finished inputs are committed together (an index rewrite each), this often
 
 
@@ -138,8 +138,7 @@ def convert(
                 for i, source in enumerate(found)]  # fmt: skip
     else:
         todo = [
-            Job(source, dataset.root / f"{STAGE_PREFIX}{run}{i}", spec, sink)
-            for i, source in enumerate(found)
+            Job(source, dataset.root / f"{LOCAL_STAGE}{run}{i}", spec, sink) for i, source in enumerate(found)
         ]
     if on_start is not None:
         on_start(len(todo))

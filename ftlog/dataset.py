@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import tempfile
 from collections import Counter
 from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
@@ -18,7 +17,7 @@ from ftlog.arrow import table_from_rows
 from ftlog.errors import DatasetError
 from ftlog.journal import commit, dead_journals, journaled
 from ftlog.names import safe_name
-from ftlog.recovery import locked, remove_stale
+from ftlog.recovery import STAGE, locked, remove_stale, stage_folder
 from ftlog.schema import POSE, WRENCH, Trial
 from ftlog.trialfile import (
     is_trial,
@@ -196,11 +195,11 @@ class Dataset:
         if not self.root.is_dir() or not os.access(self.root, os.W_OK):
             return []
         with locked(self.root):
-            changed = [f"listed {row['file']}" for row in self._adopt_journals()]
+            changed = [f"listed {row['file']}" for row in self.adopt_journals()]
             changed += [f"removed {name}" for name in remove_stale(self.root)]
         return changed
 
-    def _adopt_journals(self, *, dry_run: bool = False) -> list[dict[str, Any]]:
+    def adopt_journals(self, *, dry_run: bool = False) -> list[dict[str, Any]]:
         """List the rows of dead journals whose files still hold what the journal says (the lock is held)."""
         adopted: list[dict[str, Any]] = []
         for journal in dead_journals(self.root):
@@ -233,7 +232,7 @@ class Dataset:
         visible = [p for p in entries if not p.name.startswith(".")]
         if any(not (p.name.endswith(SUFFIX) and is_trial(p)) for p in visible):
             return False
-        return bool(visible) or any(p.name.startswith((".stage-", ".ftlog-")) for p in entries)
+        return bool(visible) or any(p.name.startswith((STAGE, ".ftlog-")) for p in entries)
 
     @classmethod
     def is_dataset(cls, root: Path | str) -> bool:
@@ -314,8 +313,7 @@ class Dataset:
         The files are written into a stage folder first, then committed under the lock with names
         that no other trial holds (see ftlog.journal).
         """
-        self.root.mkdir(parents=True, exist_ok=True)
-        stage = Path(tempfile.mkdtemp(prefix=f".stage-{os.getpid()}-", dir=self.root))
+        stage = stage_folder(self.root)
         try:
             staging = Dataset(stage)
             staged = [(stage / row["file"], row) for row in (staging.write_file(t) for t in trials)]

@@ -36,11 +36,18 @@ def printable(text: str) -> str:
     Python keeps such bytes as surrogate escapes, which no Parquet string, JSON consumer or
     terminal takes; an id or a source path made from them is stored in this form instead.
     """
+    if is_utf8(text):
+        return text
+    return text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+
+
+def is_utf8(text: str) -> bool:
+    """Return True when `text` encodes as UTF-8 (a file name of other bytes holds surrogate escapes)."""
     try:
         text.encode("utf-8")
     except UnicodeEncodeError:
-        return text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
-    return text
+        return False
+    return True
 
 
 _USERINFO = re.compile(r"(?i)\b([a-z][a-z0-9+.-]*://)[^/\s@]*@")
@@ -75,4 +82,4 @@ class NameBook:
         return stem
 
 
-__all__ = ["MAX_STEM", "NameBook", "printable", "safe_name", "without_userinfo"]
+__all__ = ["MAX_STEM", "NameBook", "is_utf8", "printable", "safe_name", "without_userinfo"]

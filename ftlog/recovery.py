@@ -31,6 +31,15 @@ _OURS_ALONE = re.compile(r"^\.ftlog-[a-z]+-(?P<pid>\d+)-|^\..+\.ftlog-(?P<own>\d
 JOURNAL = ".ftlog-commit-"
 
 
+STAGE = ".stage-"  # a writer's folder of trial files not yet committed: '.stage-PID-…'
+
+
+def stage_folder(root: Path, kind: str = "") -> Path:
+    """Make and return a stage folder of this process in the dataset folder `root`."""
+    root.mkdir(parents=True, exist_ok=True)
+    return Path(tempfile.mkdtemp(prefix=f"{STAGE}{os.getpid()}-{kind}", dir=root))
+
+
 def scratch_prefix(kind: str) -> str:
     """Return the prefix of a scratch entry this process makes: its pid is in it, for the clean-up."""
     return f".ftlog-{kind}-{os.getpid()}-"
@@ -157,6 +166,7 @@ def remove_stale(root: Path, *, ours_alone: bool = False) -> list[str]:
 
 
 __all__ = [
+    "STAGE",
     "alive",
     "locked",
     "remove_if_empty",
@@ -164,6 +174,7 @@ __all__ = [
     "remove_stale",
     "scratch_folder",
     "scratch_prefix",
+    "stage_folder",
     "stale_entries",
     "temp_prefix",
 ]

@@ -67,7 +67,7 @@ def examine(dataset: Dataset) -> tuple[list[Finding], list[dict[str, Any]] | Non
         findings.append(Finding("rebuild", INDEX, str(exc).removeprefix(f"{root / INDEX}: ")))
         rebuilt = _rebuilt(dataset, findings)
         return findings, rebuilt
-    adopted = dataset._adopt_journals(dry_run=True)  # noqa: SLF001 - the one adoption rule, read-only
+    adopted = dataset.adopt_journals(dry_run=True)  # the one adoption rule, read-only
     findings += [Finding("list", str(r["file"]), "a commit cut short by a crash") for r in adopted]
     listed = {str(r["id"]): str(r["file"]) for r in rows}
     listed.update({str(r["id"]): str(r["file"]) for r in adopted})
@@ -139,7 +139,7 @@ def repair(dataset: Dataset, *, dry_run: bool = False) -> list[Finding]:
             rows = [index_row(read_trial(dataset.root / r["file"]), r["file"]) for r in rebuilt]
             write_atomic(table_from_rows(rows, INDEX_SCHEMA), dataset.root / INDEX)
         else:
-            dataset._adopt_journals()  # noqa: SLF001
+            dataset.adopt_journals()
             new = [
                 index_row(read_trial(dataset.root / f.name), f.name) for f in findings if f.action == "index"
             ]

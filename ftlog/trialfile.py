@@ -19,6 +19,7 @@ import pyarrow.parquet as pq
 
 from ftlog.arrow import arrow_file, table_from_columns, to_numpy
 from ftlog.errors import DatasetError, SchemaError
+from ftlog.names import is_utf8
 from ftlog.recovery import temp_prefix
 from ftlog.schema import Trial, TrialMeta
 
@@ -138,14 +139,6 @@ def _digest(schema: pa.Schema, rows: int, footer: dict[bytes, bytes] | None) -> 
     return h.hexdigest()[:32].encode()
 
 
-def _utf8(text: str) -> bool:
-    try:
-        text.encode("utf-8")
-    except UnicodeEncodeError:
-        return False
-    return True
-
-
 def checked(table: pa.Table) -> pa.Table:
     """Return the table with its footer digest in the key-value metadata."""
     meta = {k: v for k, v in (table.schema.metadata or {}).items() if k != CHECK_KEY}
@@ -164,7 +157,7 @@ def write_parquet(table: pa.Table, where: Any, **options: Any) -> None:  # noqa:
 
 def open_parquet(source: Any, name: object) -> pq.ParquetFile:  # noqa: ANN401 - a path or a buffer
     """Open a Parquet file whose pages are verified as read, its footer checked against its digest."""
-    if isinstance(source, str | Path) and not _utf8(str(source)):
+    if isinstance(source, str | Path) and not is_utf8(str(source)):
         source = pa.PythonFile(Path(source).open("rb"), mode="r")  # noqa: SIM115 - the ParquetFile owns it
     opened = pq.ParquetFile(source, page_checksum_verification=True)
     footer = opened.metadata.metadata  # the raw key-value pairs: what ftlog reads its metadata from

@@ -5,9 +5,10 @@ from concurrent.futures import ThreadPoolExecutor
 import pytest
 
 import ftlog
-from ftlog.batch import STAGE_PREFIX, convert
+from ftlog.batch import convert
 from ftlog.dataset import INDEX, Dataset, file_name
 from ftlog.inputs import pair_pose_files, trial_ids
+from ftlog.recovery import STAGE as STAGE_PREFIX
 
 from .conftest import write_csv
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 import os
 import shutil
-import tempfile
 import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import Executor
@@ -20,7 +19,7 @@ from ftlog.cluster import engine_of, results_in_order
 from ftlog.dataset import Dataset
 from ftlog.errors import FtlogError
 from ftlog.pool import pool_of
-from ftlog.recovery import remove_if_empty
+from ftlog.recovery import remove_if_empty, stage_folder
 from ftlog.sim.protocol import Protocol, simulate, trial_name
 from ftlog.sim.scene import SHAPES, SceneParams
 
@@ -115,7 +114,7 @@ def run_grid(
         on_start(len(todo), skipped)
     scene = scene or SceneParams()
     protocol = protocol or Protocol()
-    stage = Path(tempfile.mkdtemp(prefix=f".stage-{os.getpid()}-grid-", dir=dataset.root))
+    stage = stage_folder(dataset.root, "grid-")
     task = partial(_run_one, scene=scene, protocol=protocol, root=str(stage))
     lost: list[str] = []
     done: list[dict[str, Any]] = []
