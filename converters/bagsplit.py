@@ -78,9 +78,14 @@ class _PoseFeed:
     blocks: _Blocks
     held: list[Rows] = field(default_factory=list)
     done: bool = False
+    lead: Rows | None = None  # the last decoded message handed out: lent to the next trial
 
     def until(self, boundary: int | None) -> Read:
-        """Return the pose messages not handed out yet that were logged before `boundary` (None: all)."""
+        """Return the pose messages not handed out yet that were logged before `boundary` (None: all).
+
+        The last decoded message handed to the trial before leads them, lent (`Read.lent`, counted
+        once, by that trial): the pose sample before a trial's first row brackets it with the next.
+        """
         while not self.done and (boundary is None or self.blocks.last is None or self.blocks.last < boundary):
             block = self.blocks.pull()
             if block is None:
@@ -95,8 +100,13 @@ class _PoseFeed:
             if n < len(rows[1]):
                 kept.append(_take(rows, slice(n, None)))
         self.held = kept
-        decoded, log = _join(taken, self.blocks.paths)
-        return Read(self.blocks.stream, log, decoded, self.blocks.encoding)
+        lent = [] if self.lead is None else [self.lead]
+        decoded, log = _join([*lent, *taken], self.blocks.paths)
+        good = np.flatnonzero(~decoded.failed[len(lent) :])
+        if len(good):
+            last = len(lent) + int(good[-1])
+            self.lead = _take((decoded, log), slice(last, last + 1), lead=False)
+        return Read(self.blocks.stream, log, decoded, self.blocks.encoding, lent=len(lent))
 
 
 @dataclass

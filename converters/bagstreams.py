@@ -246,6 +246,7 @@ class Read:
     encoding: str = "cdr"
     from_copy: Array | None = None  # per message: taken from a republished copy (only it held the sample)
     copy: tuple[str, int, int] | None = None  # that copy's topic, its messages read, its samples not taken
+    lent: int = 0  # leading messages lent by the trial before, to bracket its first row (counted there)
 
     def stamps(self, source: str) -> tuple[Array, str]:
         """Return the sample times in ns and which clock they come from."""

@@ -100,7 +100,7 @@ def iter_trials(
         pose = track.onto(kept_stamp, segments)
     read_per_topic = {wrench.stream.topic: len(stamp)}
     if track is not None and parts.pose is not None:
-        read_per_topic[parts.pose.stream.topic] = len(parts.pose.log_ns)
+        read_per_topic[parts.pose.stream.topic] = len(parts.pose.log_ns) - parts.pose.lent
     if whole:
         warn_short(parts.connections, read_per_topic, notes)
     applied = _scale(values, pose, dict(units or {}))
@@ -113,6 +113,8 @@ def iter_trials(
     stem = parts.path.stem if parts.path.is_file() else parts.path.name
     topics = {c.topic: c.msgtype for c in parts.connections}
     per_segment = track.counts(kept_stamp, segments) if track is not None else [0] * len(segments)
+    if track is not None and parts.pose is not None:
+        per_segment[0] -= parts.pose.lent  # counted by the trial that lent them
     for index, (start, stop) in enumerate(segments):
         rows: Array | slice = slice(start, stop) if keep is None else keep[start:stop]
         t_ns = stamp[rows]

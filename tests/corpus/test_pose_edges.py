@@ -13,7 +13,7 @@ from ..bags import START, pose, signal, typestore, wrench, write_ros1
 
 
 def _bag(path: Path, *, lead_ns: int, pause_at: int | None = None) -> Path:
-    """F/T at 100 Hz; pose at 50 Hz starting `lead_ns` before the first F/T message, x = t (m/s)."""
+    """F/T at 100 Hz; pose at 50 Hz starting `lead_ns` before the first F/T message, x = t / 10 (m)."""
     store = typestore(ros1=True)
     stamps, values = signal(400)
     if pause_at is not None:  # a pause of 3 s in the recording: two trials with --split-gap
@@ -22,7 +22,7 @@ def _bag(path: Path, *, lead_ns: int, pause_at: int | None = None) -> Path:
                 for i, (s, v) in enumerate(zip(stamps, values, strict=True))]  # fmt: skip
     first, last = int(stamps[0]) - lead_ns, int(stamps[-1]) + 20_000_000
     for k, at in enumerate(range(first, last, 20_000_000)):
-        here = pose(store, at, ((at - START) / 1e9, 0.0, 0.01), 0.0, seq=k)
+        here = pose(store, at, ((at - START) / 1e10, 0.0, 0.01), 0.0, seq=k)
         messages.append(("/peg", "geometry_msgs/msg/PoseStamped", at, here))
     messages.sort(key=lambda m: m[2])
     return write_ros1(path, messages)
@@ -35,18 +35,15 @@ def test_the_first_row_takes_the_pose_the_samples_around_it_give(tmp_path: Path)
     assert np.isfinite(trial["Px"][:-2]).all()  # (the last rows: no pose sample after them)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="a recording split as it streams hands each trial the pose logged from its own start: the "
-    "sample before a later trial's first row went to the trial before it (#25 item 4, not done yet)",
-)
 def test_each_split_trial_starts_with_its_pose(tmp_path: Path) -> None:
     bag = _bag(tmp_path / "split.bag", lead_ns=5_000_000, pause_at=200)
     first, second = ftlog.load(bag, split_gap=1.0)
     for trial in (first, second):
         assert np.isfinite(trial["Px"][0]), trial.meta.id
-        t0 = (int(trial["stamp_ns"][0]) - START) / 1e9
-        assert trial["Px"][0] == pytest.approx(t0, abs=1e-6)  # x = t along the whole recording
+        t0 = (int(trial["stamp_ns"][0]) - START) / 1e10
+        assert trial["Px"][0] == pytest.approx(t0, abs=1e-7)  # x = t / 10 along the whole recording
+    poses = len(range(START - 5_000_000, int(second["stamp_ns"][-1]) + 20_000_000, 20_000_000))
+    assert first.meta.counts.read["/peg"] + second.meta.counts.read["/peg"] == poses  # each counted once
 
 
 def test_no_pose_is_made_up_before_the_first_pose_sample(tmp_path: Path) -> None:
