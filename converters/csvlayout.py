@@ -204,6 +204,11 @@ def parse_column(name: str) -> Column:
         return Column(name=name, unit=unit, group=group, channel=channel)
     if unit is not None and quantity_of_unit(unit) == "time":  # 'Zeit (s)', 'elapsed [ms]'
         return Column(name=name, unit=unit, group="", channel="time")
+    if len(words) >= 2 and words[-1].isdigit():  # a sensor's index after its channel: Fx_1, force_x_0
+        inner = parse_column(bare[: tokens[-1][1]].rstrip("_.-/ "))
+        if inner.channel in WRENCH:
+            group = f"{inner.group}_{words[-1]}" if inner.group else words[-1]
+            return Column(name=name, unit=unit, group=group, channel=inner.channel)
     return Column(name=name, unit=unit, group="", channel=None)
 
 

@@ -194,7 +194,8 @@ def _rank_wrench(
         if i != best
     )
     notes.append(
-        f"F/T group {complete[best].name!r} chosen ({scores[best][0]} rows, force range "
+        f"{len(complete)} F/T groups (sensors) in the file: {complete[best].name!r} chosen "
+        f"({scores[best][0]} rows, force range "
         f"{scores[best][1]:.3g}) over {others}: most rows, then largest force range, then "
         "first in the header; --group NAME picks another"
     )

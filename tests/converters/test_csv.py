@@ -119,7 +119,7 @@ def test_groups_ranked_and_selectable(tmp_path):
     path = write_csv(tmp_path / "two.csv", header + "\n" + body + "\n")
     trial = one(path)
     assert trial["Fx"].tolist() == [0, 1, 2, 3, 4]  # 'right' moves: largest force range
-    assert any("F/T group 'right' chosen" in n for n in trial.meta.source.notes)
+    assert any("'right' chosen" in n for n in trial.meta.source.notes)
     assert one(path, group="left")["Fx"].tolist() == [0.0] * 5
     with pytest.raises(FormatError, match="no column group 'middle' for F/T; groups found: 'left', 'right'"):
         one(path, group="middle")

@@ -23,7 +23,7 @@ def test_sarafun_lab_recording(realdata):
     assert trial["Fx"][0] == 0.008
     assert trial["Px"][0] == -0.016291  # objectRightX(m) of the first row
     assert trial["Az"][0] == 0.00076324  # the yaw column
-    assert any("F/T group 'objectRight' chosen" in n for n in trial.meta.source.notes)
+    assert any("'objectRight' chosen" in n for n in trial.meta.source.notes)
     (left,) = read(realdata / "csv" / "sarafun_Trial_3.csv", group="objectLeft")
     assert left["Px"][0] == -0.24315
     assert trial.meta.counts.balanced()
