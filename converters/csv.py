@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 
@@ -50,15 +51,24 @@ class CsvConverter:
     ) -> Iterator[Trial]:
         """Yield the trials of a CSV file (several when a trial column or blocks split it)."""
         sniffed = sniff(path)
-        table, names, malformed, labels = load_table(path, sniffed, columns)
+        headed = bool(columns) and sniffed.header is not None  # --columns names headerless files only
+        table, names, malformed, labels = load_table(path, sniffed, None if headed else columns)
         column_map = dict(column_map or {})
         if time_col:
             column_map["t"] = time_col
         if sniffed.blocks:
             trial_col = BLOCK_COL
         plan = plan_columns(path, names, table, column_map, group, pose_group, trial_col)
+        if headed:
+            plan.notes.append("--columns not used: the file has a header row (--map renames its columns)")
         if sniffed.preamble:
             plan.notes.append("preamble: " + " | ".join(s.strip() for s in sniffed.preamble))
+        stated = sniffed.rate
+        if rate is not None and stated is not None and not math.isclose(rate, stated, rel_tol=1e-3):
+            plan.notes.append(
+                f"WARNING: --rate {rate:g} Hz overrides the rate the file gives ({stated:g} Hz); "
+                "leave --rate out to use the file's"
+            )
         rate = rate or sniffed.rate
         unused = [n for n in names if n not in plan.needed() and n != BLOCK_COL]
         if unused:

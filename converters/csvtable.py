@@ -12,7 +12,7 @@ import pyarrow as pa
 import pyarrow.csv as pacsv
 
 from ftlog.arrow import arrow_file
-from ftlog.errors import FormatError, OptionsError
+from ftlog.errors import FormatError, NeedsOptionsError, OptionsError
 from ftlog.schema import (
     WRENCH,
 )
@@ -29,7 +29,8 @@ def load_table(
     """Read the whole table; return it, its column names, malformed rows and block labels."""
     if sniffed.header is None and not columns:
         hint = naming_hint(path, sniffed, option)
-        raise FormatError(f"{path}: no header row ({sniffed.width} numeric columns); {hint}")
+        error = NeedsOptionsError if sniffed.width >= len(WRENCH) else FormatError  # enough columns for F/T
+        raise error(f"{path}: no header row ({sniffed.width} numeric columns); {hint}")
     names = list(columns) if columns else _clean_names(sniffed.header or [])
     if columns and len(names) != sniffed.width:
         raise OptionsError(f"{option} names {len(names)} columns but {path} has {sniffed.width} per row")

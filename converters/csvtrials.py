@@ -180,6 +180,10 @@ class TrialBuilder:
         if self.plan.trial == BLOCK_COL and value is not None:
             trial_id = f"{self.path.stem}-{int(value):03d}"
         notes.insert(0, timebase.note)
+        if self.rate is not None and timebase.rate is None:
+            notes.insert(
+                1, f"the rate given ({self.rate:g} Hz) not used: the times come from the time column"
+            )
         topics = {self.plan.wrench_group or "(columns)": "F/T columns"}
         if self.plan.pose_group is not None:
             topics[self.plan.pose_group or "(columns)"] = f"pose columns ({self.plan.orientation})"
@@ -192,7 +196,7 @@ class TrialBuilder:
         meta = TrialMeta(
             id=trial_id,
             sensor_frame=frame,
-            sample_rate=self.rate or _estimate_rate(columns[TIME]),
+            sample_rate=timebase.rate or _estimate_rate(columns[TIME]),
             source=Source(
                 file=str(self.path), format="csv", topics=topics, units=dict(self.applied), notes=notes
             ),

@@ -20,8 +20,8 @@ from ftlog import meta as metadata
 from ftlog.cluster import engine_of, results_in_order
 from ftlog.converters import registry
 from ftlog.dataset import RRD, SUFFIX, Dataset, file_name, index_row
-from ftlog.errors import BugError, FormatError, FtlogError
-from ftlog.inputs import Input, find_inputs, folder_topics, passed_over, stream_input
+from ftlog.errors import FormatError, FtlogError
+from ftlog.inputs import Input, find_inputs, folder_topics, passed_over, passes_over, stream_input
 from ftlog.options import ReadSpec
 from ftlog.pool import pool_of
 from ftlog.recovery import STAGE as LOCAL_STAGE
@@ -332,7 +332,7 @@ def convert_one(job: Job) -> InputResult:
                     RemoteDataset(job.store).put_file(stage / row["file"], f"{job.stage}/{row['file']}")
                     (stage / row["file"]).unlink()
     except FormatError as exc:
-        if job.source.optional and not isinstance(exc, BugError):
+        if passes_over(job.source, exc):
             result.passed_over = passed_over(job.source, exc)
         else:
             result.error = str(exc)

@@ -26,6 +26,13 @@ class FormatError(FtlogError):
     """An input file that no converter can read, or that its converter cannot make sense of."""
 
 
+class NeedsOptionsError(FormatError):
+    """A recording ftlog recognizes but cannot read without options (a table without a header row).
+
+    Found in a folder, it fails its input with the hint, never passed over as no recording.
+    """
+
+
 class OptionsError(FtlogError):
     """Options that contradict each other or do not apply to the input."""
 

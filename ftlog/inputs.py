@@ -18,7 +18,7 @@ from typing import Any
 from ftlog import meta as metadata
 from ftlog.converters import registry
 from ftlog.dataset import INDEX, Dataset
-from ftlog.errors import BugError, FormatError, FtlogError, OptionsError
+from ftlog.errors import BugError, FormatError, FtlogError, NeedsOptionsError, OptionsError
 from ftlog.names import printable, without_userinfo
 from ftlog.options import ReadSpec
 from ftlog.plausible import checked
@@ -336,7 +336,7 @@ def read_all(paths: Iterable[Path | str], spec: ReadSpec | None = None) -> list[
         try:
             by_input[str(source.path)] = (source, read_input(source, spec))
         except FormatError as exc:
-            if not source.optional or isinstance(exc, BugError):
+            if not passes_over(source, exc):
                 raise
             skipped.append(passed_over(source, exc))
     chosen = {
@@ -387,6 +387,11 @@ def folder_topics(chosen: Mapping[str, str]) -> dict[str, str]:
     return switch
 
 
+def passes_over(source: Input, exc: FormatError) -> bool:
+    """Return True when a file that failed to read is passed over: found in a folder, and no recording."""
+    return source.optional and not isinstance(exc, (BugError, NeedsOptionsError))
+
+
 def passed_over(source: Input, exc: Exception) -> str:
     """Return how a folder's file that is no recording is listed among those passed over."""
     reason = str(exc).removeprefix(f"{source.path}: ")
@@ -398,6 +403,7 @@ __all__ = [
     "find_inputs",
     "iter_trials",
     "pair_pose_files",
+    "passes_over",
     "read_all",
     "read_input",
     "read_trials",

@@ -24,6 +24,7 @@ class Timebase:
     t: Array
     stamp_ns: Array | None
     note: str
+    rate: float | None = None  # Hz: the rate given, for times made from sample indices
 
 
 def guess_epoch_unit(values: Array) -> str | None:
@@ -76,7 +77,7 @@ def from_index(values: Array, rate: float) -> Timebase:
     """Return the time of sample-index values at `rate` Hz."""
     index = values.astype(np.float64)
     t = (index - index.min()) / rate
-    return Timebase(t=t, stamp_ns=None, note=f"sample index at {rate:g} Hz")
+    return Timebase(t=t, stamp_ns=None, note=f"sample index at {rate:g} Hz", rate=rate)
 
 
 def from_values(values: Array, unit: str | None, *, name: str, how: str = "given") -> Timebase:

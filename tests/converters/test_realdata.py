@@ -68,10 +68,23 @@ def test_folder_walk_pairs_pose_files_and_reports_the_rest(realdata, tmp_path):
     converted = {r.path.split("/")[-1] for r in report.results if r.ok}
     failed = {r.path.split("/")[-1]: r.error for r in report.failed}
     assert converted == {"1-baseline_wrench.csv", "3-vibrations-contact_wrench.csv", "sarafun_Trial_3.csv"}
-    assert failed == {}  # in a folder, a .data or .txt file that is no recording as it is: passed over
+    # A headerless F/T table is a recording that needs its column names: it fails, with the hint.
+    assert list(failed) == ["lp1.data"]
+    assert "--columns Fx,Fy,Fz,Mx,My,Mz" in failed["lp1.data"]
     skipped = {s.split(" (")[0].split("/")[-1]: s for s in report.skipped}
-    assert sorted(skipped) == ["lp1.data", "robotFailureInformation.txt"]
-    assert "--columns" in skipped["lp1.data"]  # with what to pass to read it
+    assert sorted(skipped) == ["robotFailureInformation.txt"]  # prose: passed over, and said
     ds = Dataset(tmp_path / "ds")
     assert len(ds) == 3
     assert ds["1-baseline_wrench"].has_pose
+    # The hint, followed for that file, adds it; its rate given to the whole folder is a WARNING on
+    # the file that states its own, and --columns leaves the files with a header row alone.
+    options = {"columns": ["Fx", "Fy", "Fz", "Mx", "My", "Mz"], "rate": 1 / 0.021}
+    again = convert([realdata / "csv" / "uci" / "lp1.data"], tmp_path / "ds", options=options, jobs=2)
+    assert not again.failed
+    assert len(Dataset(tmp_path / "ds")) == 3 + 88  # lp1.data: 88 blocks of 15 samples
+    folder = convert([realdata / "csv"], tmp_path / "ds2", options=options, jobs=2)
+    assert not folder.failed
+    sarafun = Dataset(tmp_path / "ds2")["sarafun_Trial_3"]
+    notes = " ".join(sarafun.meta.source.notes)
+    assert "WARNING: --rate 47.619 Hz overrides the rate the file gives (1000 Hz)" in notes
+    assert "--columns not used: the file has a header row" in notes
