@@ -160,6 +160,7 @@ class McapBulkRecording:
             "their chunks; those chunks' own records were read instead"
         )
         said = [warning] if misnamed else []
+        said += [f.scanned_note for f in self.files if f.scanned_note is not None]
         return said + self._crc_notes()
 
     def _crc_notes(self) -> list[str]:

@@ -10,9 +10,13 @@ from pathlib import Path
 from typing import Any, BinaryIO
 
 import numpy as np
+from mcap.exceptions import McapError
 from mcap.reader import make_reader
 
+from ftlog.errors import FormatError
+
 from .inflate import inflate, release_all
+from .mcapscan import scan
 from .msglayout import Messages
 from .ros1bulk import BulkUnavailable
 
@@ -51,17 +55,44 @@ class McapFile:
     def __init__(self, path: Path) -> None:
         self.path = path
         with path.open("rb") as stream:
-            summary = make_reader(_Bounded(stream, path.stat().st_size)).get_summary()  # type: ignore[arg-type]
+            try:
+                summary = make_reader(_Bounded(stream, path.stat().st_size)).get_summary()  # type: ignore[arg-type]
+            except (
+                McapError
+            ):  # no footer or summary where they belong (a file cut off): its records are scanned
+                summary = None
             self._map = mmap.mmap(stream.fileno(), 0, access=mmap.ACCESS_READ)
-        if summary is None or not summary.chunk_indexes:
-            self._map.close()
-            raise BulkUnavailable("the MCAP file has no summary with chunk indexes")
-        self.summary = summary
         self.checked = 0  # chunks whose CRC was checked
         self.unchecked = 0  # chunks that carry none
         self.misnamed = 0  # chunk indexes whose channel map is not the message indexes that follow the chunk
         self.disagree: set[int] = set()  # those chunks, by offset
         self._indexes: dict[int, dict[int, int]] = {}
+        self.scanned_note: str | None = None  # how the records were found when there is no summary
+        if summary is None or not summary.chunk_indexes:
+            summary = self._scan(summary is None)
+        self.summary = summary
+
+    def _scan(self, no_summary: bool) -> Any:  # noqa: ANN401 - an mcap Summary
+        """Return a summary made by walking the records (a recorder that crashed wrote none)."""
+        try:
+            found = scan(self._map, self.chunk)
+        except BaseException:
+            self._map.close()
+            raise
+        if not found.summary.chunk_indexes:
+            self._map.close()
+            if found.loose or not no_summary:  # messages outside chunks: the general reader takes them
+                raise BulkUnavailable("the MCAP file has no chunks")
+            raise FormatError(
+                f"{self.path}: the MCAP file is truncated (no summary or footer) and holds no whole chunk: "
+                f"nothing can be read of its {found.size:,} bytes"
+            )
+        if found.loose:
+            self._map.close()
+            raise BulkUnavailable("messages outside chunks")
+        self.scanned_note = found.note()
+        self.checked = self.unchecked = 0  # counted again as the chunks are read
+        return found.summary
 
     def close(self) -> None:
         """Release the file's mapping."""
@@ -113,6 +144,8 @@ class McapFile:
             (channel,) = struct.unpack_from("<H", self._map, at + 9)
             found.setdefault(channel, at)
             at += 9 + length
+        if not found and self.scanned_note is not None:  # a scanned chunk without message indexes
+            self.disagree.add(key)  # its own records are read
         if not found and index.message_index_offsets:  # none where the index says: take its map
             found = {int(c): int(o) for c, o in index.message_index_offsets.items()}
         if found != {int(c): int(o) for c, o in index.message_index_offsets.items()}:

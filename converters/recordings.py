@@ -136,7 +136,8 @@ class Ros1BulkRecording(_OneEncoding):
                     self.bag.connections[conn].topic if conn in self.bag.connections else f"connection {conn}"
                 )
                 off[topic] = off.get(topic, 0) + held.get(conn, 0) - listed.get(conn, 0)
-        return [
+        scanned = [self.bag.scanned_note] if self.bag.scanned_note is not None else []
+        return scanned + [
             f"WARNING: the chunk infos of the bag list {abs(n)} {'fewer' if n > 0 else 'more'} messages on "
             f"{topic} than its chunks' own indexes hold (a damaged index): the chunks' indexes were read"
             for topic, n in off.items()

@@ -73,23 +73,21 @@ class Bag1:
         index_pos = struct.unpack("<Q", header["index_pos"])[0]
         conn_count = struct.unpack("<I", header["conn_count"])[0]
         chunk_count = struct.unpack("<I", header["chunk_count"])[0]
-        if index_pos == 0:
-            raise BulkUnavailable("the bag has no index (not closed cleanly)")
-        pos = index_pos
         self.connections: dict[int, BagConnection] = {}
+        self.chunks: list[tuple[int, dict[int, int]]] = []
+        self.spans: list[tuple[int, int] | None] = []  # each chunk's [first, last] log time, its chunk info's
+        self.mismatches: list[tuple[int, dict[int, int], dict[int, int]]] = []  # chunk, listed, held
+        self.scanned_note: str | None = None  # said when the index was missing and the records were walked
+        if index_pos == 0 or index_pos >= len(self._map):  # never closed (the recorder crashed)
+            self.scanned_note = self._scan(self._header(len(MAGIC))[1])
+            self._types()
+            return
+        pos = index_pos
         for _ in range(conn_count):
             fields, data, pos = self._record(pos)
             if fields.get("op") != bytes([OP_CONNECTION]):
                 raise BulkUnavailable("unexpected record among the connections")
-            conn = struct.unpack("<I", fields["conn"])[0]
-            info = _fields(data)
-            msgtype = normalize_msgtype(info["type"].decode())
-            self.connections[conn] = BagConnection(
-                conn, fields["topic"].decode(), msgtype, info.get("message_definition", b"").decode()
-            )
-        self.chunks: list[tuple[int, dict[int, int]]] = []
-        self.spans: list[tuple[int, int] | None] = []  # each chunk's [first, last] log time, its chunk info's
-        self.mismatches: list[tuple[int, dict[int, int], dict[int, int]]] = []  # chunk, listed, held
+            self.add_connection(fields, data)
         for _ in range(chunk_count):
             fields, data, pos = self._record(pos)
             if fields.get("op") != bytes([OP_CHUNK_INFO]):
@@ -102,9 +100,99 @@ class Bag1:
                 self.mismatches.append((chunk_pos, listed, counts))
             self.chunks.append((chunk_pos, counts))
             self.spans.append(_span(fields))
+        self._types()
+
+    def _types(self) -> None:
         self.types = TypeBook(Stores.ROS1_NOETIC)  # each connection's own definitions
         for connection in self.connections.values():
             self.types.add(connection.msgtype, connection.msgdef)
+
+    def add_connection(self, fields: dict[str, bytes], data: bytes) -> None:
+        """Take a connection record (the first of each id)."""
+        conn = struct.unpack("<I", fields["conn"])[0]
+        if conn in self.connections:
+            return
+        info = _fields(data)
+        msgtype = normalize_msgtype(info["type"].decode())
+        self.connections[conn] = BagConnection(
+            conn, fields["topic"].decode(), msgtype, info.get("message_definition", b"").decode()
+        )
+
+    def _scan(self, pos: int) -> str:
+        """Walk the records of a bag without an index (as `rosbag reindex` does); return what to say.
+
+        Each chunk is followed by its index data records (the writer's own); connection records
+        are inside the chunks. A chunk without its index records, or cut off, is not read: said.
+        """
+        size, unindexed = len(self._map), 0
+        while pos + 8 <= size:
+            try:
+                fields, end = self._header(pos)
+            except (ValueError, struct.error):
+                break  # a record cut off: the end of what the recorder wrote
+            op = fields.get("op")
+            if op == bytes([OP_CHUNK]):
+                try:
+                    counts = self._index_counts(pos)
+                except (ValueError, struct.error):
+                    break  # its index records cut off: the chunk is not read, and the rest is lost
+                if counts:
+                    self.chunks.append((pos, counts))
+                    self.spans.append(None)
+                else:
+                    unindexed += 1
+                if not set(counts) <= set(self.connections):
+                    self._connections_in(pos)
+                end = self._after_index(end)
+            elif op == bytes([OP_CONNECTION]):
+                _, data, _ = self._record(pos)
+                self.add_connection(fields, data)
+            pos = end
+        messages = sum(n for _, counts in self.chunks for n in counts.values())
+        lost = (
+            f"; the last {size - pos:,} of {size:,} bytes (a record cut off) could not be"
+            if pos < size
+            else ""
+        )
+        skipped = f"; {unindexed} chunks without their index records were not read" if unindexed else ""
+        return (
+            "WARNING: the bag has no index (the recorder did not close it; `rosbag reindex` rebuilds it): "
+            f"its records were scanned, {messages} messages in {len(self.chunks)} whole chunks read"
+            f"{skipped}{lost}"
+        )
+
+    def _after_index(self, pos: int) -> int:
+        """Return the position after the index data records that follow a chunk."""
+        while pos + 8 <= len(self._map):
+            try:
+                fields, end = self._header(pos)
+            except (ValueError, struct.error):
+                return pos
+            if fields.get("op") != bytes([OP_INDEX_DATA]):
+                return pos
+            pos = end
+        return pos
+
+    def _connections_in(self, chunk_pos: int) -> None:
+        """Take the connection records inside a chunk."""
+        records = self.chunk_records(chunk_pos)
+        pos = 0
+        while pos + 8 <= len(records):
+            (header_len,) = struct.unpack_from("<I", records, pos)
+            fields = _fields(bytes(records[pos + 4 : pos + 4 + header_len]))
+            (data_len,) = struct.unpack_from("<I", records, pos + 4 + header_len)
+            start = pos + 8 + header_len
+            if fields.get("op") == bytes([OP_CONNECTION]):
+                self.add_connection(fields, bytes(records[start : start + data_len]))
+            pos = start + data_len
+
+    def chunk_records(self, chunk_pos: int) -> bytes | bytearray:
+        """Return the uncompressed records of the chunk at `chunk_pos`."""
+        fields, data, _ = self._record(chunk_pos)
+        declared = struct.unpack("<I", fields["size"])[0] if "size" in fields else len(data)
+        return inflate(
+            fields.get("compression", b"none").decode(), data, declared, f"the chunk at offset {chunk_pos}"
+        )
 
     def close(self) -> None:
         """Release the file mapping."""
