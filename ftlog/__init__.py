@@ -16,6 +16,7 @@ if TYPE_CHECKING:
     from ftlog.dataset import Dataset
     from ftlog.errors import (
         DatasetError,
+        DuplicateInputWarning,
         FormatError,
         FtlogError,
         FtlogWarning,
@@ -36,6 +37,7 @@ _WHERE = {
     "read_trials": "ftlog.inputs",
     "Dataset": "ftlog.dataset",
     "DatasetError": "ftlog.errors",
+    "DuplicateInputWarning": "ftlog.errors",
     "FormatError": "ftlog.errors",
     "FtlogError": "ftlog.errors",
     "FtlogWarning": "ftlog.errors",
@@ -76,6 +78,7 @@ __all__ = [
     "Counts",
     "Dataset",
     "DatasetError",
+    "DuplicateInputWarning",
     "FormatError",
     "FtlogError",
     "FtlogWarning",

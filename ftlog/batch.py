@@ -21,12 +21,14 @@ from ftlog.cluster import engine_of, results_in_order
 from ftlog.converters import registry
 from ftlog.dataset import RRD, SUFFIX, Dataset, file_name, index_row
 from ftlog.errors import FormatError, FtlogError
-from ftlog.inputs import Input, find_inputs, folder_topics, passed_over, passes_over, stream_input
+from ftlog.folders import folder_topics
+from ftlog.inputs import Input, find_inputs, passed_over, passes_over, stream_input
 from ftlog.options import ReadSpec
 from ftlog.pool import pool_of
 from ftlog.recovery import STAGE as LOCAL_STAGE
 from ftlog.recovery import remove_if_empty, remove_own
 from ftlog.remote import STAGE, RemoteDataset, StoreError, filesystem, is_url, run_host
+from ftlog.sameness import Signature, copy_of, signature
 from ftlog.schema import Trial
 
 COMMIT_EVERY = 1.0  # s: finished inputs are committed together (an index rewrite each), this often
@@ -41,6 +43,8 @@ class InputResult:
     error: str | None = None
     detail: str | None = None  # a traceback, for --debug, when the error is a bug
     passed_over: str | None = None  # a folder's .txt that is no recording: why, in the skipped list
+    signatures: list[Signature] = field(default_factory=list)  # of its trials: to tell copies (sameness)
+    same_as: str | None = None  # an earlier input of the run holds its samples: nothing written for it
     fatal: bool = False  # the object store the run writes to failed: no later input can be committed
 
     @property
@@ -144,6 +148,7 @@ def convert(
         on_start(len(todo))
     made: dict[str, str] = {}
     pending: list[tuple[Job, InputResult]] = []
+    held: list[tuple[str, Signature]] = []  # each trial taken so far: its input, its samples
 
     def commit() -> (
         None
@@ -157,6 +162,8 @@ def convert(
         for job, result in zip(todo, _run(todo, executor, jobs), strict=True):
             if result.passed_over is not None:
                 report.skipped.append(result.passed_over)
+            elif _copy_of_earlier(result, held, report):
+                report.results.append(result)
             else:
                 pending.append((job, result))
             if on_result is not None:
@@ -176,6 +183,23 @@ def convert(
             if created and not report.rows():  # nothing converted: no empty folder of ours left behind
                 remove_if_empty(dataset.root)  # (never what another run committed there meanwhile)
     return report
+
+
+def _copy_of_earlier(result: InputResult, held: list[tuple[str, Signature]], report: ConvertReport) -> bool:
+    """Return True (and say so once) when an earlier input of the run holds every sample of this one."""
+    if not result.ok:
+        return False
+    earlier = copy_of(result.signatures, held)
+    if earlier is None:
+        held.extend((result.path, sig) for sig in result.signatures)
+        return False
+    samples = sum(int(numbers[0]) for _, numbers in result.signatures)
+    report.notes.append(
+        f"{Path(result.path).name} holds the same {samples} samples as {Path(earlier).name} (an export or "
+        f"copy of it): written once, from {Path(earlier).name}; convert it on its own to keep both"
+    )
+    result.rows, result.same_as = [], earlier
+    return True
 
 
 def _same_topic_per_folder(
@@ -236,7 +260,8 @@ def _commit(
                 if row["id"] in made:
                     result.error = (
                         f"{job.path}: trial id {row['id']!r} was also made from "
-                        f"{made[row['id']]}; pass --meta id=NEW or rename one file"
+                        f"{made[row['id']]}; convert this input on its own with --meta id=NEW, or rename "
+                        "one file"
                     )
                 elif existing.get(row["id"], source) != source:
                     result.error = (
@@ -326,6 +351,8 @@ def convert_one(job: Job) -> InputResult:
         with _stage_of(job) as stage:
             write = Dataset(stage).write_file if job.sink == "parquet" else partial(_write_rrd, stage)
             for trial in stream_input(job.source, job.spec):  # one by one, none held while the next is made
+                if not job.source.in_dataset:  # a dataset's trials are all its own: never taken for copies
+                    result.signatures.append(signature(trial))
                 result.rows.append(row := write(trial))
                 del trial
                 if job.store is not None:  # up into the store's stage, the local copy let go

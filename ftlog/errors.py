@@ -55,5 +55,9 @@ class TrialWarning(FtlogWarning):
     """A trial read carries WARNING notes: values implausible for their units, guessed units, loss."""
 
 
+class DuplicateInputWarning(FtlogWarning):
+    """An input holds the same samples as an earlier one (a bag and its export): it is read once."""
+
+
 class BugError(FormatError):
     """Reading a file raised what no damaged byte explains: a bug of ftlog's, not of the file."""

@@ -9,136 +9,32 @@ is paired with it, and clashing file stems get their folders in the trial id.
 from __future__ import annotations
 
 import tempfile
-from collections import Counter
-from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+import warnings
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from ftlog import meta as metadata
 from ftlog.converters import registry
-from ftlog.dataset import INDEX, Dataset
-from ftlog.errors import BugError, FormatError, FtlogError, NeedsOptionsError, OptionsError
+from ftlog.dataset import Dataset
+from ftlog.errors import (
+    BugError,
+    DuplicateInputWarning,
+    FormatError,
+    FtlogError,
+    NeedsOptionsError,
+    OptionsError,
+)
+from ftlog.folders import WEAK_SUFFIXES, folder_topics, pair_pose_files, trial_ids, walk
 from ftlog.names import printable, without_userinfo
 from ftlog.options import ReadSpec
 from ftlog.plausible import checked
 from ftlog.pose import relative_to_hole
 from ftlog.remote import RemoteDataset, download, filesystem, is_url, list_inputs, read_trial_bytes
+from ftlog.sameness import Signature, copy_of, signature
 from ftlog.schema import Trial
 from ftlog.trialfile import read_trial
-
-# Files beside recordings that are no recordings: sidecars, docs, scripts; passed over quietly.
-QUIET = {".json", ".yaml", ".yml", ".md", ".rst", ".py"}
-# Endings shared with prose and other data: in folders, such files must pass a probe first.
-WEAK_SUFFIXES = {".txt", ".dat", ".data"}
-# Name endings of a wrench file and of the pose file recorded beside it.
-WRENCH_WORDS = ("wrench", "wrenches", "ft", "forcetorque", "force_torque", "forces")
-POSE_WORDS = ("pose", "poses", "orientation", "orientations", "position", "positions", "tf")
-
-
-def walk(paths: Iterable[Path | str]) -> tuple[list[Path], list[str]]:
-    """Expand folders into the files a converter claims; return (inputs, files passed over)."""
-    inputs: list[Path] = []
-    skipped: list[str] = []
-    seen: set[tuple[int, int]] = set()
-    for raw in paths:
-        path = Path(raw)
-        if not path.exists():
-            raise OptionsError(f"{path}: no such file or folder")
-        if path.is_file() or _is_folder_format(path):
-            inputs.append(path)
-            continue
-        if not path.is_dir():
-            raise OptionsError(f"{path}: not a file or folder ftlog reads (a FIFO or device?); give a file")
-        _walk_folder(path, inputs, skipped, seen)
-    return list(dict.fromkeys(inputs)), skipped
-
-
-def _walk_folder(folder: Path, inputs: list[Path], skipped: list[str], seen: set[tuple[int, int]]) -> None:
-    """Add the recordings below `folder`; a folder that is a recording (a ROS 2 bag) is one input."""
-    try:
-        info = folder.stat()
-        children = sorted(folder.iterdir())
-    except OSError as exc:
-        skipped.append(f"{folder} (unreadable: {exc.strerror})")
-        return
-    if (info.st_dev, info.st_ino) in seen:
-        return  # a link back to a folder already walked: once is enough (and no loop)
-    seen.add((info.st_dev, info.st_ino))
-    for child in children:
-        if child.name.startswith("."):
-            continue
-        if child.is_dir():
-            if _is_folder_format(child):
-                inputs.append(child)
-            else:
-                _walk_folder(child, inputs, skipped, seen)
-            continue
-        if child.name == INDEX and Dataset.is_dataset(child.parent):
-            continue
-        if not child.is_file():
-            skipped.append(f"{child} (not a regular file)")
-            continue
-        if child.stat().st_size == 0:
-            skipped.append(f"{child} (empty)")
-            continue
-        if registry.claims(child) and (
-            child.suffix.lower() not in WEAK_SUFFIXES or registry.recognized(child)
-        ):
-            inputs.append(child)
-        elif child.suffix.lower() not in QUIET:
-            skipped.append(str(child))
-
-
-def _is_folder_format(path: Path) -> bool:
-    """Return True for a folder that is one recording itself (e.g. a ROS 2 bag); an unreadable one is not."""
-    try:
-        return path.is_dir() and any(c.probe(path) for c in registry.converters().values())
-    except OSError:
-        return False  # the walk says why it passes the folder over
-
-
-def _root(stem: str, words: Sequence[str]) -> str | None:
-    for word in words:
-        for sep in ("_", "-", "."):
-            if stem.lower().endswith(sep + word):
-                return stem[: -len(word) - 1]
-    return None
-
-
-def pair_pose_files(inputs: Sequence[Path]) -> tuple[list[Path], dict[Path, Path]]:
-    """Find pose files recorded beside wrench files ('x_wrench.csv' + 'x_orientations.csv').
-
-    Return the inputs left to convert and, for each wrench file, its pose file.
-    """
-    pose_files: dict[tuple[Path, str], Path] = {}
-    for path in inputs:
-        root = _root(path.stem, POSE_WORDS)
-        if root is not None and path.is_file():
-            pose_files[(path.parent, root.lower())] = path
-    pairs: dict[Path, Path] = {}
-    for path in inputs:
-        root = _root(path.stem, WRENCH_WORDS)
-        if root is None:
-            continue
-        pose = pose_files.get((path.parent, root.lower()))
-        text = registry.get("csv").suffixes
-        if pose is not None and path.suffix.lower() in text and pose.suffix.lower() in text:
-            pairs[path] = pose
-    used = set(pairs.values())
-    return [p for p in inputs if p not in used], pairs
-
-
-def trial_ids(inputs: Sequence[Path], is_file: Callable[[Path], bool] = Path.is_file) -> list[str]:
-    """Return the id base of each input: its stem (a folder's name), qualified by folders where they clash."""
-    stems = [p.stem if is_file(p) else p.name for p in inputs]
-    counts = Counter(stems)
-    ids = list(stems)
-    for i, stem in enumerate(stems):
-        if counts[stem] > 1:
-            parts = inputs[i].resolve().parts
-            ids[i] = "-".join([*parts[-3:-1], stem])
-    return ids
 
 
 def read_trials(
@@ -198,6 +94,8 @@ class Input:
     # recording, it is passed over and counted; a file named on the command line fails the run.
     optional: bool = False
     url: str | None = None  # on object storage: read from there (`path` is its key, for ids)
+    beside: tuple[str, ...] = ()  # URLs of what its reading takes from its folder: its sidecar
+    pose_url: str | None = None  # the pose file recorded beside it, on object storage
 
 
 def find_inputs(paths: Iterable[Path | str], spec: ReadSpec | None = None) -> tuple[list[Input], list[str]]:
@@ -247,14 +145,24 @@ def _remote_inputs(url: str, options: dict[str, Any]) -> list[Input]:
         dataset = RemoteDataset(url)
         files = dataset.index(columns=("file",)).column("file").to_pylist()
         return [Input(Path(str(f)), in_dataset=True, url=f"{dataset.url}/{f}") for f in files]
-    urls = list_inputs(url)
+    urls, around = list_inputs(url, with_keys=True)
     if not urls:
         raise OptionsError(f"{without_userinfo(url)}: no recordings ftlog reads there")
-    paths = [Path(without_userinfo(u).split("://", 1)[1]) for u in urls]  # ids and names: no password
+    keys = {Path(without_userinfo(k).split("://", 1)[1]): k for k in around}
+    by_path = {Path(without_userinfo(u).split("://", 1)[1]): u for u in urls}  # ids and names: no password
+    paths = list(by_path)
+    pairs: dict[Path, Path] = {}
+    if options.get("pose_file") is None:  # as in a local folder: 'x_wrench.csv' takes 'x_pose.csv'
+        paths, pairs = pair_pose_files(paths, is_file=registry.claims)
     bases = trial_ids(paths, is_file=registry.claims)  # a key a converter claims is a file; else a bag folder
-    return [
-        Input(p, id_base=base, options=options, url=u) for p, base, u in zip(paths, bases, urls, strict=True)
-    ]
+    found = []
+    for path, base in zip(paths, bases, strict=True):
+        candidates = metadata.sidecar_candidates(path, folder=not registry.claims(path))
+        sidecar = next((keys[c] for c in candidates if c in keys), None)
+        pose = by_path[pairs[path]] if path in pairs else None
+        found.append(Input(path, id_base=base, options=options, url=by_path[path],
+                           beside=(sidecar,) if sidecar else (), pose_url=pose))  # fmt: skip
+    return found
 
 
 def read_input(source: Input, spec: ReadSpec | None = None) -> list[Trial]:
@@ -296,9 +204,13 @@ def _stream_remote(source: Input, spec: ReadSpec | None) -> Iterator[Trial]:
         fs, key = filesystem(source.url)
         yield _given(read_trial_bytes(fs.cat_file(key), source.url), source.path, spec)
         return
-    yielded = False
+    yielded, url = False, source.url
     with tempfile.TemporaryDirectory(prefix="ftlog-input-") as scratch:
-        local, ranged = download(source.url, Path(scratch) / "ranged")
+        if source.pose_url is not None:  # the pose file beside it: read from a copy, as the option names one
+            pose, _ = download(source.pose_url, Path(scratch) / "pose", ranged=False)
+            source = replace(source, options={**source.options, "pose_file": pose})
+        local, ranged = download(url, Path(scratch) / "ranged")
+        _beside(source, local)
         try:
             for trial in _read_copy(source, local, spec, [s.note() for s in ranged]):
                 yielded = True
@@ -307,8 +219,15 @@ def _stream_remote(source: Input, spec: ReadSpec | None) -> Iterator[Trial]:
             if not ranged or yielded:
                 raise
             # the ranged copy lacked something the reader wanted: the whole object, once more
-            local, _ = download(source.url, Path(scratch) / "whole", ranged=False)
+            local, _ = download(url, Path(scratch) / "whole", ranged=False)
+            _beside(source, local)
             yield from _read_copy(source, local, spec, [])
+
+
+def _beside(source: Input, local: Path) -> None:
+    """Copy what an input at a URL takes from its folder (its sidecar) beside its local copy."""
+    for url in source.beside:
+        download(url, local if local.is_dir() else local.parent, ranged=False)
 
 
 def _read_copy(source: Input, local: Path, spec: ReadSpec | None, notes: list[str]) -> Iterator[Trial]:
@@ -360,31 +279,25 @@ def read_all(paths: Iterable[Path | str], spec: ReadSpec | None = None) -> list[
                 f"(the ranking alone chose {chosen[path]})"
             )
         by_input[path] = (redo, again)
-    trials = [trial for _, got in by_input.values() for trial in got]
+    trials: list[Trial] = []
+    held: list[tuple[str, Signature]] = []
+    for path, (source, got) in by_input.items():
+        mine = [] if source.in_dataset else [signature(t) for t in got]  # a dataset's trials are all its own
+        earlier = copy_of(mine, held)
+        if earlier is None:
+            held.extend((path, sig) for sig in mine)
+            trials.extend(got)
+            continue
+        warnings.warn(
+            f"{Path(path).name} holds the same {sum(len(t) for t in got)} samples as "
+            f"{Path(earlier).name} (an export or copy of it): read once, from {Path(earlier).name}",
+            DuplicateInputWarning,
+            stacklevel=3,
+        )
     if not trials:
         extra = f" ({len(skipped)} files passed over, first: {skipped[0]})" if skipped else ""
         raise OptionsError("no recordings ftlog reads in " + ", ".join(map(str, paths)) + extra)
     return trials
-
-
-def folder_topics(chosen: Mapping[str, str]) -> dict[str, str]:
-    """Return the inputs whose F/T topic is not the one most bags of their folder chose, with that topic.
-
-    A relay's copy may outnumber the driver's topic in one file of a folder: the folder's files
-    are read with one topic wherever it exists. A tie changes nothing.
-    """
-    folders: dict[Path, Counter[str]] = {}
-    for path, topic in chosen.items():
-        folders.setdefault(Path(path).parent, Counter())[topic] += 1
-    switch = {}
-    for path, mine in chosen.items():
-        votes = folders[Path(path).parent]
-        if sum(votes.values()) < 2:
-            continue
-        (top, count), *rest = votes.most_common(2)
-        if top != mine and not (rest and rest[0][1] == count):
-            switch[path] = top
-    return switch
 
 
 def passes_over(source: Input, exc: FormatError) -> bool:
@@ -402,11 +315,8 @@ __all__ = [
     "Input",
     "find_inputs",
     "iter_trials",
-    "pair_pose_files",
     "passes_over",
     "read_all",
     "read_input",
     "read_trials",
-    "trial_ids",
-    "walk",
 ]  # fmt: skip

@@ -114,14 +114,17 @@ def unit_map(values: Mapping[str, Any]) -> dict[str, str]:
         raise FormatError(f"sidecar units: {exc}") from exc
 
 
+def sidecar_candidates(path: Path, *, folder: bool) -> list[Path]:
+    """Return where an input's sidecar may be, first first: 'trial.csv.json', 'trial.json', …."""
+    if folder:
+        return [path / f"meta{s}" for s in SIDECAR_SUFFIXES]
+    candidates = [path.with_name(path.name + s) for s in SIDECAR_SUFFIXES]
+    return candidates + [path.with_suffix(s) for s in SIDECAR_SUFFIXES if path.suffix != s]
+
+
 def find_sidecar(path: Path) -> Path | None:
     """Return the sidecar beside an input: 'trial.csv.json', 'trial.json', 'trial.yaml', …."""
-    if path.is_dir():
-        candidates = [path / f"meta{s}" for s in SIDECAR_SUFFIXES]
-    else:
-        candidates = [path.with_name(path.name + s) for s in SIDECAR_SUFFIXES]
-        candidates += [path.with_suffix(s) for s in SIDECAR_SUFFIXES if path.suffix != s]
-    return next((c for c in candidates if c.is_file()), None)
+    return next((c for c in sidecar_candidates(path, folder=path.is_dir()) if c.is_file()), None)
 
 
 def read_sidecar(path: Path) -> dict[str, Any]:

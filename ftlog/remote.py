@@ -19,7 +19,7 @@ import time
 import uuid
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, overload
 
 import pyarrow as pa
 
@@ -315,22 +315,33 @@ def read_trial_bytes(data: bytes, name: str) -> Trial:
         raise DatasetError(str(exc).replace(str(Path(name)), name)) from None
 
 
-def list_inputs(url: str) -> list[str]:
-    """Return the URLs of the recordings under a URL: files a converter claims, ROS 2 bag folders whole."""
+@overload
+def list_inputs(url: str) -> list[str]: ...
+@overload
+def list_inputs(url: str, *, with_keys: Literal[True]) -> tuple[list[str], list[str]]: ...
+def list_inputs(url: str, *, with_keys: bool = False) -> list[str] | tuple[list[str], list[str]]:
+    """Return the URLs of the recordings under a URL: files a converter claims, ROS 2 bag folders whole.
+
+    `with_keys` adds the URL of every object around them (under the URL, or beside the one file
+    it names), where their sidecars are looked for.
+    """
     from ftlog.converters import registry  # noqa: PLC0415
 
     fs, path = filesystem(url)
     scheme = url.split("://", 1)[0]
     try:
         if fs.isfile(path):
-            return [url]
+            folder = path.rsplit("/", 1)[0]
+            around = [str(k) for k in fs.ls(folder, detail=False)] if with_keys and "/" in path else []
+            return ([url], [f"{scheme}://{k}" for k in around]) if with_keys else [url]
         keys = sorted(str(k) for k in fs.find(path))
     except storage_errors() as exc:
         raise _storage_error(url, exc) from None
     bags = sorted({k.rsplit("/", 1)[0] for k in keys if k.endswith("/metadata.yaml")})
     inside = tuple(f"{b}/" for b in bags)
     files = [k for k in keys if not k.startswith(inside) and registry.claims(Path(k))]
-    return [f"{scheme}://{k}" for k in sorted([*bags, *files])]
+    found = [f"{scheme}://{k}" for k in sorted([*bags, *files])]
+    return (found, [f"{scheme}://{k}" for k in keys]) if with_keys else found
 
 
 RANGED = {".mcap": sparse_mcap, ".bag": sparse_ros1}  # formats whose index says where each chunk is

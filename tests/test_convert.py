@@ -7,7 +7,7 @@ import pytest
 import ftlog
 from ftlog.batch import convert
 from ftlog.dataset import INDEX, Dataset, file_name
-from ftlog.inputs import pair_pose_files, trial_ids
+from ftlog.folders import pair_pose_files, trial_ids
 from ftlog.recovery import STAGE as STAGE_PREFIX
 
 from .conftest import write_csv

@@ -180,6 +180,11 @@ def _print_report(report: ConvertReport, *, verbose: bool, target: Path | None =
         if not result.ok:
             table.add_row(safe_text(result.path), "-", "-", "-", "[red]failed[/red]")
             continue
+        if result.same_as is not None:
+            table.add_row(
+                safe_text(result.path), "0", "-", "-", f"same as {safe_text(Path(result.same_as).name)}"
+            )
+            continue
         metas = [json.loads(row["meta"]) for row in result.rows]
         dropped: dict[str, int] = {}
         for meta in metas:

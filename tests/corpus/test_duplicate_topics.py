@@ -38,7 +38,7 @@ def test_every_file_of_a_folder_gets_the_same_topic(tmp_path: Path, cli) -> None
     lab = tmp_path / "lab"
     lab.mkdir()
     for k in range(4):
-        _bag(lab / f"push{k}.bag", copy_extra=k == 2)
+        _bag(lab / f"push{k}.bag", copy_extra=k == 2, offset=float(k))  # four pushes, no copies
     run = cli("convert", lab, "-o", tmp_path / "ds")
     assert run.code == 0, run.err
     topics = {t.meta.user["wrench_topic"] for t in ftlog.Dataset(tmp_path / "ds")}
@@ -70,6 +70,7 @@ def test_a_folder_takes_one_topic_where_the_ranking_would_flip(tmp_path: Path, c
     for k in range(4):
         stamps, values = signal(100)
         sizes = {"/a": 100, "/b": 99} if k != 1 else {"/a": 99, "/b": 100}
+        stamps = stamps + k * 10**10  # four pushes, one after the other (not copies of one)
         messages = [(topic, kind, s + j, wrench(store, s, v + j, seq=i))
                     for j, (topic, n) in enumerate(sizes.items())
                     for i, (s, v) in enumerate(zip(stamps[:n], values[:n], strict=True))]  # fmt: skip
