@@ -142,7 +142,7 @@ class TrialBuilder:
         where = f"{self.path}: time column {self.plan.time!r}" if self.plan.time else f"{self.path}"
         if value is not None:
             where += f" (trial {value!r})"
-        check_advances(t[full], where)
+        check_advances(t[full], where, reorder=self.reorder)
         keep = kept(t, w, full, dropped, notes, reorder=self.reorder, where=where)
         n_rows = len(t)
         if (len(t) if keep is None else len(keep)) == 0:

@@ -53,8 +53,12 @@ def looks_like_index(values: Array) -> bool:
 MAX_STALLED = 0.5  # share of steps that may go back or stand still in a column still taken for time
 
 
-def check_advances(values: Array, where: str) -> None:
-    """Refuse a time column that does not advance: constant, or going back or stalling at most steps."""
+def check_advances(values: Array, where: str, *, reorder: bool = False) -> None:
+    """Refuse a time column that does not advance: constant, or going back or stalling at most steps.
+
+    Rows out of order (their times all distinct: sorted, they advance) are said so, with --reorder;
+    with `reorder` they pass, to be sorted by the caller.
+    """
     as_float = values.astype(np.float64)
     finite = as_float[np.isfinite(as_float)]
     if len(finite) < 2:
@@ -67,6 +71,14 @@ def check_advances(values: Array, where: str) -> None:
     steps = np.diff(values[np.isfinite(as_float)])
     stalled = int(np.sum(steps <= 0))
     if stalled > MAX_STALLED * len(steps):
+        distinct = len(np.unique(finite)) == len(finite)
+        if distinct and reorder:
+            return
+        if distinct:
+            raise FormatError(
+                f"{where} goes back at {stalled} of {len(steps)} steps, but its times are all distinct: the "
+                "rows are out of order; pass --reorder to sort them by time"
+            )
         raise FormatError(
             f"{where} does not advance: it goes back or stands still at {stalled} of {len(steps)} steps "
             "(a part that wraps, such as nanoseconds? give --time-col SEC+NSEC, or --rate HZ)"
