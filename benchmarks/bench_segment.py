@@ -5,6 +5,7 @@ Run: python benchmarks/bench_segment.py [--per-shape N] [--trials M]. Simulates 
 noise and resolution), prints the median and p95 boundary errors in ms for each method, then
 times the batch runner (`ftlog segment` without the CLI) over a dataset of M trials of 10 s at
 100 Hz with 1 and 2 processes, threshold and ruptures side by side.
+Then the same trials from an untared sensor (+10 N) and one that zeroes itself, tare auto beside off.
 Targets: onset median <= 10 ms, p95 <= 30 ms; settling median <= 100 ms; 1,000 trials < 5 s.
 """
 
@@ -55,6 +56,7 @@ def main() -> None:
         print(f"{method:9s}: {ok}/{len(trials)} ok; onset error median {np.median(onset):5.1f} ms, "
               f"p95 {np.percentile(onset, 95):5.1f} ms; settling error median {np.median(settle):5.1f} ms, "
               f"p95 {np.percentile(settle, 95):5.1f} ms")  # fmt: skip
+    _untared(trials)
     work = Path(tempfile.mkdtemp(prefix="ftlog-bench-seg-"))
     try:
         many = []
@@ -81,6 +83,33 @@ def main() -> None:
                       f"{statistics.median(runs):.2f} s (median of {len(runs)})")  # fmt: skip
     finally:
         shutil.rmtree(work, ignore_errors=True)
+
+
+def _untared(trials: list) -> None:
+    """The same trials from an untared sensor (+10 N on Fz), and one that zeroes itself after 50 ms.
+
+    The automatic tare (the default) side by side with --tare off, the anchor that reads every
+    biased trial as contact-at-start.
+    """
+    biased = [t.with_columns(Fz=np.asarray(t["Fz"]) + 10.0) for t in trials]
+    zeroing = []
+    for t in trials:
+        fz = np.asarray(t["Fz"]).copy()
+        fz[:5] += 10.0
+        zeroing.append(t.with_columns(Fz=fz))
+    for name, group in (("+10 N bias", biased), ("zeroes at 50 ms", zeroing)):
+        for tare in ("auto", "off"):
+            errors, statuses = [], []
+            for trial in group:
+                found = segment(trial, tare=tare)
+                statuses.append(found.status)
+                truth = trial.meta.user["true_contact_time"]
+                if found.status == "ok" and truth is not None and found.contact is not None:
+                    errors.append(abs(found.contact - truth) * 1e3)
+            median = f"{np.median(errors):5.1f} ms" if errors else "    -"
+            pressed = statuses.count("contact-at-start")
+            print(f"threshold, {name:15s}, --tare {tare:4s}: {statuses.count('ok')}/{len(group)} ok, "
+                  f"{pressed} contact-at-start; onset error median {median}")  # fmt: skip
 
 
 if __name__ == "__main__":

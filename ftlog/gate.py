@@ -19,7 +19,7 @@ from ftlog.segment import BOUNDARIES
 from ftlog.vocab import LOW_CONFIDENCE, OK
 
 TABLE_SUFFIXES = (".csv", ".json", ".parquet")
-COLUMNS = ("trial", "method", "status", *BOUNDARIES, "confidence", "noise")
+COLUMNS = ("trial", "method", "status", *BOUNDARIES, "confidence", "noise", "tare")  # tare: N subtracted
 
 
 def write_table(rows: Sequence[Mapping[str, Any]], path: Path) -> Path:

@@ -10,6 +10,7 @@ import numpy as np
 
 from ftlog.errors import OptionsError
 from ftlog.schema import FORCE, PHASE, TIME, Trial
+from ftlog.tare import TARES, rest_of
 from ftlog.vocab import CONTACT_AT_START, NEVER_SETTLED, NO_CONTACT, OK, STATUSES
 
 Array = np.ndarray[Any, Any]
@@ -35,7 +36,8 @@ class Segmentation:
     confidence: float
     noise: float
     phase: Array = field(repr=False)
-    tare: list[float] | None = None
+    tare: list[float] | None = None  # N: the bias subtracted (Fx, Fy, Fz)
+    zeroed: float | None = None  # s: where a sensor that zeroed itself came to rest
 
     def boundaries(self) -> dict[str, float]:
         """Return the boundaries that were found, by name."""
@@ -51,6 +53,7 @@ class Segmentation:
             **{name: getattr(self, name) for name in BOUNDARIES},
             "confidence": round(self.confidence, 4),
             "noise": round(self.noise, 4),
+            "tare": round(float(np.linalg.norm(self.tare)), 3) if self.tare is not None else None,
         }
 
 
@@ -66,30 +69,6 @@ class Segmenter(Protocol):
     def predict(self) -> Segmentation:
         """Return the segmentation of the trial fitted."""
         ...
-
-
-def _deviation(
-    trial: Trial, baseline: float, start_force: float, tare: bool
-) -> tuple[Array, Array, Array, Array | None]:
-    """Return t, the force's distance from its pre-contact mean, the pre-contact rows, and the tare.
-
-    The pre-contact rows are the first `baseline` s, cut short 3 samples before the force first
-    moves `start_force` N away from its first samples (a trial may touch within the window).
-    """
-    t = np.asarray(trial[TIME])
-    forces = np.column_stack([np.asarray(trial[c]) for c in FORCE])
-    head = forces[: min(3, len(forces))].mean(axis=0)
-    moved = np.flatnonzero(np.linalg.norm(forces - head, axis=1) > start_force)
-    quiet = int(moved[0]) - 3 if len(moved) else len(t)
-    rows = np.flatnonzero((t < t[0] + baseline) & (np.arange(len(t)) < quiet))
-    rest = forces[rows].mean(axis=0) if len(rows) else np.zeros(3)  # contact is a change from rest
-    return t, np.linalg.norm(forces - rest, axis=1), rows, (rest if tare and len(rows) else None)
-
-
-def _head_force(trial: Trial) -> float:
-    """Return the magnitude of the mean force of the first 3 samples (the data taken as tared)."""
-    head = np.column_stack([np.asarray(trial[c])[:3] for c in FORCE]).mean(axis=0)
-    return float(np.linalg.norm(head))
 
 
 def _floor(dev: Array, rows: Array, default: float) -> tuple[float, float]:
@@ -131,9 +110,9 @@ def _rolling(values: Array, window: int) -> tuple[Array, Array]:
 class _Fitted:
     """What both segmenters share: the parameters of rest and noise, fit/predict/params.
 
-    `baseline`, `start_force`, `noise` and `tare` say how the rest level and the noise floor are
-    read (see `_deviation`); `k_on`, `min_force` and `settle_band` are the onset threshold and
-    the steady band, as each method's docstring tells.
+    `baseline`, `start_force`, `noise`, `tare`, `max_bias` and `min_bias` say how the rest level,
+    the noise floor and the bias are read (see ftlog.tare); `k_on`, `min_force` and
+    `settle_band` are the onset threshold and the steady band, as each method's docstring tells.
     """
 
     name: ClassVar[str] = ""
@@ -143,7 +122,15 @@ class _Fitted:
     settle_band: float = 1.0
     start_force: float = 5.0
     noise: float = 0.5
-    tare: bool = False
+    tare: str | bool = "auto"  # 'auto', 'on', 'off' (True and False: 'on' and 'off')
+    max_bias: float = 15.0  # N: a flat start further from zero is a press (half the paper's 30 N push)
+    min_bias: float = 0.5  # N: a flat start nearer to zero is left as it is (a tared sensor)
+
+    def __post_init__(self) -> None:
+        if isinstance(self.tare, bool):  # tare=True / False, as before 'auto'
+            self.tare = "on" if self.tare else "off"
+        if self.tare not in TARES:
+            raise OptionsError(f"tare {self.tare!r}: choose one of {', '.join(TARES)}")
 
     def fit(self, trial: Trial) -> Self:
         """Segment `trial`; `predict` returns the result."""
@@ -165,25 +152,35 @@ class _Fitted:
         raise NotImplementedError
 
     def _start(self, trial: Trial) -> tuple[Array, Array, float, float, dict[str, Any], Segmentation | None]:
-        """Return t, the deviation, its rest and noise, the result's fields, and a contact at the start."""
-        t, dev, rows, bias = _deviation(trial, self.baseline, self.start_force, self.tare)
-        rest, floor = _floor(dev, rows, self.noise)
-        phase = np.zeros(len(t), dtype=np.int8)
-        tared = None if bias is None else [float(b) for b in bias]
+        """Return t, the deviation, its rest and noise, the result's fields, and a contact at the start.
+
+        A start that pushes harder than `start_force` N is contact at the start, unless it is a
+        tared bias; a flat one (it could be a bias) never with full confidence.
+        """
+        rest = rest_of(trial, baseline=self.baseline, start_force=self.start_force, tare=str(self.tare),
+                       max_bias=self.max_bias, min_bias=max(self.min_bias, 0.0),
+                       still=max(1.0, 2 * self.noise))  # fmt: skip
+        level, floor = _floor(rest.dev, rest.rows, self.noise)
+        phase = np.zeros(len(rest.t), dtype=np.int8)
         common: dict[str, Any] = {
             "trial_id": trial.meta.id,
             "method": self.name,
             "noise": floor,
             "phase": phase,
-            "tare": tared,
+            "tare": None if rest.tare is None else [float(b) for b in rest.tare],
+            "zeroed": rest.zeroed,
         }
-        head = _head_force(trial)
-        if self.tare or head <= self.start_force:
-            return t, dev, rest, floor, common, None
+        if rest.tare is not None or self.tare == "on" or rest.head <= self.start_force:
+            return rest.t, rest.dev, level, floor, common, None
         phase[:] = 1
-        pressed = Segmentation(status=CONTACT_AT_START, contact=float(t[0]), settled=None, loss=None,
-                               confidence=min(1.0, head / (2 * self.start_force)), **common)  # fmt: skip
-        return t, dev, rest, floor, common, pressed
+        sure = (
+            min(0.95, rest.head / (2 * self.max_bias))
+            if rest.flat
+            else min(1.0, rest.head / (2 * self.start_force))
+        )
+        pressed = Segmentation(status=CONTACT_AT_START, contact=float(rest.t[0]), settled=None, loss=None,
+                               confidence=sure, **common)  # fmt: skip
+        return rest.t, rest.dev, level, floor, common, pressed
 
 
 @dataclass
@@ -200,7 +197,7 @@ class ThresholdSegmenter(_Fitted):
       steady level (a tenth of the contact force when that is less, but not under 2 x noise).
     - Loss: the deviation under `k_off` x noise (at least `min_force` / 2) for `loss_hold` s.
     - Contact at the start: the first `baseline` s already push harder than `start_force` N
-      (without `tare`, the data is taken as tared, as the paper's is).
+      (unless it is a bias: see `tare`).
     """
 
     k_off: float = 3.0

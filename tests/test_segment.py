@@ -84,14 +84,51 @@ def test_contact_loss_when_the_peg_lifts_off():
 
 def test_tare_removes_a_bias_and_is_recorded():
     biased = _trial(_push() + 12.0)  # an untared sensor: 12 N before contact
-    assert segment(biased).status == "contact-at-start"  # taken as tared: it seems to push at once
-    found = segment(biased, tare=True)
+    found = segment(biased)  # the flat start is taken as the sensor's bias (tare 'auto')
     assert found.status == "ok"
     assert found.contact == pytest.approx(2.0, abs=0.03)
+    assert found.tare[2] == pytest.approx(12.0, abs=0.2)
+    assert found.row()["tare"] == pytest.approx(12.0, abs=0.3)
     done = apply(biased, found)
     assert np.mean(done["Fz"][:150]) == pytest.approx(0.0, abs=0.2)
     assert done.meta.user["segmentation"]["tare"][2] == pytest.approx(12.0, abs=0.2)
     assert done.meta.phase_boundaries["contact"] == found.contact
+    untouched = segment(biased, tare="off")  # taken as tared: it seems to push at once
+    assert untouched.status == "contact-at-start"
+    assert untouched.confidence < 0.5  # a flat start: maybe a bias, never sure
+    assert segment(biased, tare=True).contact == found.contact  # 'on', as before
+
+
+def test_the_automatic_tare_changes_nothing_on_a_tared_recording():
+    tared = _trial(_push())
+    auto, off = segment(tared), segment(tared, tare="off")
+    assert auto.tare is None
+    assert (auto.status, auto.contact, auto.settled) == (off.status, off.contact, off.settled)
+    for method in ("threshold", "ruptures"):
+        assert segment(tared, method).tare is None
+
+
+def test_a_sensor_that_zeroes_itself_after_a_few_samples():
+    fz = _push()
+    fz[:6] += 10.0  # its bias for 60 ms, then it zeroes itself
+    found = segment(_trial(fz))
+    assert found.status == "ok"
+    assert found.contact == pytest.approx(2.0, abs=0.03)
+    assert found.zeroed == pytest.approx(0.06, abs=0.011)
+    assert found.tare is None
+    assert np.all(found.phase[:150] == 0)
+
+
+def test_a_press_from_the_start_is_contact_and_a_moving_one_is_sure():
+    flat = segment(_trial(np.full(500, -30.0)))  # past any sensor bias (max_bias 15 N)
+    assert flat.status == "contact-at-start"
+    assert flat.confidence <= 0.95
+    ramp = np.r_[np.linspace(-10, -30, 60), np.full(440, -30.0)]  # still pressing in at the start
+    moving = segment(_trial(ramp))
+    assert moving.status == "contact-at-start"
+    assert moving.confidence == 1.0
+    with pytest.raises(OptionsError, match="tare 'sometimes'"):
+        segment(_trial(ramp), tare="sometimes")
 
 
 def test_apply_and_align_put_the_phases_in_the_trial(tmp_path):

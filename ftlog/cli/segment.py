@@ -44,7 +44,16 @@ TABLE_LIMIT = 40  # rows printed before the table is cut to the trials with prob
     metavar="KEY=VALUE,…",
     help="A segmenter parameter, e.g. --param k_on=8,settle_band=0.5 (see the README).",
 )
-@click.option("--tare", is_flag=True, help="Subtract the pre-contact mean force (for untared data).")
+@click.option(
+    "--tare",
+    type=click.Choice(["auto", "on", "off"]),
+    default="auto",
+    show_default=True,
+    is_flag=False,
+    flag_value="on",
+    help="Subtract the pre-contact mean force: auto where the start is flat and 0.5-15 N from zero "
+    "(a sensor's bias), on always (--tare alone), off never.",
+)
 @click.option(
     "--out",
     "table",
@@ -105,7 +114,7 @@ def segment_command(
     inputs: tuple[Path, ...],
     method: str,
     param_pairs: tuple[str, ...],
-    tare: bool,
+    tare: str,
     table: Path | None,
     dataset_out: Path | None,
     rrd_dir: Path | None,
@@ -135,7 +144,7 @@ def segment_command(
     from ftlog.units import parse_quantity  # noqa: PLC0415
 
     spec = read_spec(kwargs)
-    params = {**parse_params(param_pairs), **({"tare": True} if tare else {})}
+    params = {"tare": tare, **parse_params(param_pairs)}
     try:
         tol = parse_quantity(tolerance, "time")
     except Exception as exc:  # noqa: BLE001 - any parse failure is a bad option value
@@ -199,14 +208,25 @@ def _print_summary(judged: Verdicts, *, verbose: bool) -> None:
 
     verdicts = judged.results
     shown = [v for v in verdicts if verbose or len(verdicts) <= TABLE_LIMIT or v[1]]
-    table = Table("trial", "status", "contact s", "settled s", "loss s", "confidence", "problems")
+    tared = [row for row, _ in verdicts if row.get("tare") is not None]
+    heads = ["trial", "status", "contact s", "settled s", "loss s", "confidence", *(["tare N"] * bool(tared))]
+    table = Table(*heads, "problems")
     for row, problems in shown:
         cells = [f"{row[k]:.3f}" if row[k] is not None else "-" for k in ("contact", "settled", "loss")]
+        tare = [f"{row['tare']:.2f}" if row.get("tare") is not None else "-"] if tared else []
         table.add_row(
-            str(row["trial"]), row["status"], *cells, f"{row['confidence']:.2f}", "; ".join(problems)
+            str(row["trial"]), row["status"], *cells, f"{row['confidence']:.2f}", *tare, "; ".join(problems)
         )
     if shown:
         console.print(table)
+    if tared:
+        sizes = [float(row["tare"]) for row in tared]
+        span = f"{min(sizes):.2f}" + (f"-{max(sizes):.2f}" if max(sizes) > min(sizes) else "")
+        console.print(
+            f"note: {len(tared)} trials tared: a flat start {span} N from zero, "
+            "taken as the sensor's bias, subtracted (and from the trials written); --tare off keeps it",
+            markup=False,
+        )
     counts = {s: sum(1 for row, _ in verdicts if row["status"] == s) for s in STATUSES}
     summary = ", ".join(f"{n} {s}" for s, n in counts.items() if n)
     console.print(f"{len(verdicts)} trials: {summary}; {judged.bad} with problems", markup=False)

@@ -104,3 +104,40 @@ def test_the_real_recordings_segment(cli, realdata, tmp_path):
     rows = json.loads((tmp_path / "real.json").read_text())
     assert [r["trial"] for r in rows] == ["Test_metal_1", "Test_st_1"]
     assert all(r["contact"] is not None for r in rows)
+
+
+def _biased_lab(folder, bias=10.0):
+    """Three pushes from an untared sensor (+bias N on Fz), onsets at 1.0, 1.5 and 2.0 s."""
+    folder.mkdir()
+    rng = np.random.default_rng(4)
+    for k, onset in enumerate((100, 150, 200)):
+        fz = np.zeros(600)
+        fz[onset : onset + 60] = np.linspace(0, -30, 60)
+        fz[onset + 60 :] = -30
+        fz += bias + rng.normal(0, 0.3, 600)
+        rows = "".join(f"{i / 100},{rng.normal(0, 0.3)},0.1,{v},0,0,0\n" for i, v in enumerate(fz))
+        (folder / f"push{k}.csv").write_text("t,Fx,Fy,Fz,Mx,My,Mz\n" + rows)
+    return folder
+
+
+def test_an_untared_sensor_is_tared_by_default_and_said(cli, tmp_path):
+    lab = _biased_lab(tmp_path / "lab")
+    run = cli("segment", lab, "--out", tmp_path / "phases.csv", "--dataset", tmp_path / "ds", "--check")
+    assert run.code == 0, run.out + run.err
+    table = pd.read_csv(tmp_path / "phases.csv")
+    assert list(table["status"]) == ["ok"] * 3
+    assert np.allclose(table["contact"], [1.0, 1.5, 2.0], atol=0.03)
+    assert np.allclose(table["tare"], 10.0, atol=0.3)
+    assert "3 trials tared" in run.out
+    assert "tare N" in run.out
+    stored = Dataset(tmp_path / "ds")["push0"]
+    assert abs(float(np.mean(stored["Fz"][:80]))) < 0.3  # written with the bias subtracted
+    off = cli("segment", lab, "--tare", "off", "--out", tmp_path / "off.csv", "--check")
+    assert off.code == 1  # contact at the start, at low confidence: what --check fails
+    kept = pd.read_csv(tmp_path / "off.csv")
+    assert list(kept["status"]) == ["contact-at-start"] * 3
+    assert (kept["confidence"] < 1.0).all()
+    assert kept["tare"].isna().all()
+    on = cli("segment", lab, "--tare", "--out", tmp_path / "on.csv")  # --tare alone: on
+    assert on.code == 0, on.err
+    assert np.allclose(pd.read_csv(tmp_path / "on.csv")["contact"], table["contact"])
