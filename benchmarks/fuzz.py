@@ -8,6 +8,8 @@ child under a time limit (20 s) and an address-space limit (2 GiB). Each case is
 - clean error: an FtlogError that is no BugError (a one-line message);
 - balanced: trials came out, every item read is written, merged or counted as dropped, and the
   samples are the original's;
+- recovered: a file cut off (or its index lost) gave the first samples of the original, with a
+  WARNING that says how much was read (a truncated MCAP scanned, a bag without its index walked);
 - changed values: balanced, but some values differ from the original's: the format has no
   checksum over those bytes (ROS 1 bags, sqlite3 blobs, CSV text), so no reader can tell;
 - silent loss: fewer samples than the original with nothing counted as dropped and no WARNING;
@@ -55,6 +57,7 @@ MEMORY_LIMIT = 2 << 30  # bytes of address space a case may map beyond what the 
 OUTCOMES = (
     "clean error",
     "balanced",
+    "recovered",
     "changed values",
     "silent loss",
     "other exception",
@@ -163,6 +166,10 @@ def classify(path: Path, original: dict[str, Any]) -> tuple[str, str]:
         a.shape == b.shape and np.array_equal(a, b, equal_nan=True)
         for a, b in zip(got["wrench"], original["wrench"], strict=True)
     )
+    if not same and got["warned"] and 0 < got["samples"] < original["samples"]:
+        read, whole = np.concatenate(got["wrench"]), np.concatenate(original["wrench"])
+        if np.array_equal(read, whole[: len(read)], equal_nan=True):
+            return "recovered", f"{got['samples']} of {original['samples']} samples, said"
     return ("balanced", "") if same else ("changed values", "")
 
 
