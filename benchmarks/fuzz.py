@@ -30,6 +30,7 @@ import signal
 import sys
 import tempfile
 import time
+import warnings
 from collections import Counter
 from collections.abc import Callable
 from pathlib import Path
@@ -148,7 +149,8 @@ def _summary(trials: list[Any]) -> dict[str, Any]:
 
 
 def classify(path: Path, original: dict[str, Any]) -> tuple[str, str]:
-    """Read one mutant in this process; return (outcome, detail)."""
+    """Read one mutant in this process; return (outcome, detail); its WARNINGs are in the notes."""
+    warnings.simplefilter("ignore", ftlog.FtlogWarning)
     try:
         trials = ftlog.load(path)
     except BugError as exc:

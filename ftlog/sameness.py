@@ -21,8 +21,11 @@ STAMP_NS = 1_000
 def signature(trial: Trial) -> Signature:
     """Return what tells a trial's samples: their count, first stamp, duration, each F/T channel's stats."""
     wrench = trial.wrench.astype(np.float64)
+    with np.errstate(over="ignore", invalid="ignore"):  # a damaged file's 1e300 N: told apart all the same
+        stats = np.concatenate(
+            [wrench.mean(axis=0), wrench.std(axis=0), wrench.min(axis=0), wrench.max(axis=0)]
+        )
     stamp = float(trial[STAMP][0]) if STAMP in trial.columns and len(trial) else float("nan")
-    stats = np.concatenate([wrench.mean(axis=0), wrench.std(axis=0), wrench.min(axis=0), wrench.max(axis=0)])
     return trial.meta.source.format, [float(len(trial)), stamp, float(trial.duration), *stats.tolist()]
 
 
