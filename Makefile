@@ -32,7 +32,7 @@ lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 
-# converters/ and blueprints/ are ftlog.converters and ftlog.blueprints through links in ftlog/.
+# ftlog/converters and ftlog/blueprints are real folders; converters/ and blueprints/ link to them.
 typecheck: $(STAMP)
 	$(BIN)/mypy -p ftlog
 

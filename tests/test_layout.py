@@ -1,4 +1,4 @@
-"""The tree as a newcomer reads it: converters/ and blueprints/ are ftlog's own, with no import cycle."""
+"""The tree as a newcomer reads it: ftlog/converters and ftlog/blueprints real folders, no import cycle."""
 
 from __future__ import annotations
 
@@ -11,11 +11,7 @@ from pathlib import Path
 
 from .conftest import ROOT
 
-PACKAGES = {
-    "ftlog": ROOT / "ftlog",
-    "ftlog.converters": ROOT / "converters",
-    "ftlog.blueprints": ROOT / "blueprints",
-}
+PACKAGES = {"ftlog": ROOT / "ftlog"}  # converters/ and blueprints/ at the top are links into it
 HEAVY = ("rerun", "mujoco", "sklearn", "ruptures", "scipy", "skops", "pyarrow", "pandas", "rosbags", "mcap")
 
 
@@ -44,8 +40,6 @@ def _modules() -> dict[str, Path]:
     for package, folder in PACKAGES.items():
         for path in sorted(folder.rglob("*.py")):
             parts = path.relative_to(folder).with_suffix("").parts
-            if package == "ftlog" and parts[0] in ("converters", "blueprints"):
-                continue  # the links: those are the other two packages
             found[".".join([package, *(p for p in parts if p != "__init__")])] = path
     return found
 
