@@ -20,6 +20,7 @@ from ftlog.names import safe_name
 from ftlog.recovery import STAGE, locked, remove_stale, stage_folder
 from ftlog.schema import POSE, WRENCH, Trial
 from ftlog.trialfile import (
+    INDEX,
     is_trial,
     open_checked,
     open_parquet,
@@ -29,7 +30,6 @@ from ftlog.trialfile import (
     write_trial,
 )
 
-INDEX = "index.parquet"
 SUFFIX = ".parquet"
 RRD = ".rrd"  # the trial files of the rrd sink (a convert into X.rrd goes through a dataset of them)
 

@@ -9,8 +9,8 @@ from typing import Any
 import numpy as np
 
 from ftlog.errors import FtlogError, OptionsError
+from ftlog.geometry import ROUND_FROM
 from ftlog.schema import Trial
-from ftlog.sim.scene import ROUND_FROM
 from ftlog.vocab import T1_CLASSES, T2_CLASSES, TASKS
 
 # The classes and their axis conventions are declared in ftlog.vocab.

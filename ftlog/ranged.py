@@ -129,7 +129,7 @@ def sparse_ros1(fs: Any, key: str, local: Path) -> Sparse | None:  # noqa: ANN40
     point clouds and laser scans whole, and of the others only their record header and the
     index records after them (which the reader counts on opening).
     """
-    from ftlog.converters.ros1bulk import MAGIC, OP_CHUNK_INFO, OP_CONNECTION, _fields  # noqa: PLC0415
+    from ftlog.converters.ros1bulk import MAGIC, OP_CHUNK_INFO, OP_CONNECTION, record_fields  # noqa: PLC0415
 
     size = int(fs.size(key))
     head = fs.cat_file(key, start=0, end=min(size, HEAD))
@@ -137,7 +137,7 @@ def sparse_ros1(fs: Any, key: str, local: Path) -> Sparse | None:  # noqa: ANN40
         return None
     try:
         (header_len,) = struct.unpack_from("<I", head, len(MAGIC))
-        header = _fields(head[len(MAGIC) + 4 : len(MAGIC) + 4 + header_len])
+        header = record_fields(head[len(MAGIC) + 4 : len(MAGIC) + 4 + header_len])
         index_pos = struct.unpack("<Q", header["index_pos"])[0]
         conns, chunks = (struct.unpack("<I", header[k])[0] for k in ("conn_count", "chunk_count"))
         if not 0 < index_pos < size:
@@ -146,11 +146,11 @@ def sparse_ros1(fs: Any, key: str, local: Path) -> Sparse | None:  # noqa: ANN40
         heavy, positions, pos = set(), [], 0
         for _ in range(conns + chunks):
             (length,) = struct.unpack_from("<I", index, pos)
-            fields = _fields(index[pos + 4 : pos + 4 + length])
+            fields = record_fields(index[pos + 4 : pos + 4 + length])
             (data_len,) = struct.unpack_from("<I", index, pos + 4 + length)
             data = index[pos + 8 + length : pos + 8 + length + data_len]
             if fields.get("op") == bytes([OP_CONNECTION]):
-                kind = _fields(data).get("type", b"").decode()
+                kind = record_fields(data).get("type", b"").decode()
                 if kind in HEAVY:
                     heavy.add(struct.unpack("<I", fields["conn"])[0])
             elif fields.get("op") == bytes([OP_CHUNK_INFO]):

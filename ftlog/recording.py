@@ -36,9 +36,9 @@ from ftlog.entities import (
     WRENCH_ARROW,
 )
 from ftlog.errors import OptionsError
+from ftlog.geometry import SceneParams, peg_outline, wall_boxes
 from ftlog.recovery import remove_stale, scratch_folder, temp_prefix
 from ftlog.schema import PHASE, PHASES, POSE, STAMP, TIME, Offset, Trial
-from ftlog.sim.scene import SceneParams, peg_outline, wall_boxes
 from ftlog.viewer import rerun_binary
 from ftlog.vocab import MIN_CONFIDENCE
 

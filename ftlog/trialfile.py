@@ -23,6 +23,7 @@ from ftlog.names import is_utf8
 from ftlog.recovery import temp_prefix
 from ftlog.schema import Trial, TrialMeta
 
+INDEX = "index.parquet"  # a dataset's index, beside its trial files
 META_KEY = b"ftlog"
 CHECK_KEY = b"ftlog.check"  # the footer's digest (see `_digest`)
 _UMASK = os.umask(0o22)

@@ -78,7 +78,7 @@ def test_no_stage_imports_what_it_never_should() -> None:
 def test_the_library_never_imports_the_command_line() -> None:
     imports = _imports()
     broken = [
-        f"{m} imports {t}" for m, ts in imports.items() if not _under(m, ("ftlog.cli",))
+        f"{m} imports {t}" for m, ts in imports.items() if not _under(m, ("ftlog.cli", "ftlog.__main__"))
         for t in sorted(ts) if _under(t, ("ftlog.cli", "click"))
     ]  # fmt: skip
     assert broken == []

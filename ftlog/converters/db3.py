@@ -18,7 +18,7 @@ from ftlog.progress import report
 
 from .bagstreams import Connection
 from .msglayout import Messages, spans_in_order
-from .recordings import NO_TIME, _OneEncoding
+from .recordings import NO_TIME, OneEncoding
 from .ros1bulk import BulkUnavailable
 from .sqlitepages import MessageTable, PagesUnavailable, Rows, TopicStats, topic_stats
 from .typebook import TypeBook
@@ -93,7 +93,7 @@ def _with_overflow(db: sqlite3.Connection, rows: Rows, picked: Array) -> Message
     return Messages.from_list(raws, rows.log_ns[picked])
 
 
-class Db3Recording(_OneEncoding):
+class Db3Recording(OneEncoding):
     """ROS 2 .db3 files (a bag folder's, or a bare one) read from their own tables, without rosbags.
 
     Topics and types come from each file's `topics` table, definitions from `message_definitions`

@@ -72,7 +72,7 @@ class Recording(Protocol):
         ...
 
 
-class _OneEncoding:
+class OneEncoding:
     """What the recordings whose messages share one encoding have in common: a type book per file."""
 
     encoding: str
@@ -107,7 +107,7 @@ class _OneEncoding:
         return self.encoding
 
 
-class Ros1BulkRecording(_OneEncoding):
+class Ros1BulkRecording(OneEncoding):
     """An indexed ROS 1 bag read chunk by chunk with numpy (see ros1bulk)."""
 
     encoding = "ros1"

@@ -37,7 +37,7 @@ class BagConnection:
     msgdef: str
 
 
-def _fields(raw: bytes) -> dict[str, bytes]:
+def record_fields(raw: bytes) -> dict[str, bytes]:
     """Parse a record header: a sequence of length-prefixed 'name=value' fields."""
     fields: dict[str, bytes] = {}
     pos = 0
@@ -112,7 +112,7 @@ class Bag1:
         conn = struct.unpack("<I", fields["conn"])[0]
         if conn in self.connections:
             return
-        info = _fields(data)
+        info = record_fields(data)
         msgtype = normalize_msgtype(info["type"].decode())
         self.connections[conn] = BagConnection(
             conn, fields["topic"].decode(), msgtype, info.get("message_definition", b"").decode()
@@ -179,7 +179,7 @@ class Bag1:
         pos = 0
         while pos + 8 <= len(records):
             (header_len,) = struct.unpack_from("<I", records, pos)
-            fields = _fields(bytes(records[pos + 4 : pos + 4 + header_len]))
+            fields = record_fields(bytes(records[pos + 4 : pos + 4 + header_len]))
             (data_len,) = struct.unpack_from("<I", records, pos + 4 + header_len)
             start = pos + 8 + header_len
             if fields.get("op") == bytes([OP_CONNECTION]):
@@ -208,7 +208,7 @@ class Bag1:
     def _record(self, pos: int) -> tuple[dict[str, bytes], bytes, int]:
         """Return (header fields, data, next position) of the record at `pos`."""
         (header_len,) = struct.unpack_from("<I", self._map, pos)
-        header = _fields(self._map[pos + 4 : pos + 4 + header_len])
+        header = record_fields(self._map[pos + 4 : pos + 4 + header_len])
         (data_len,) = struct.unpack_from("<I", self._map, pos + 4 + header_len)
         start = pos + 8 + header_len
         if start + data_len > len(self._map):
@@ -221,7 +221,7 @@ class Bag1:
     def _header(self, pos: int) -> tuple[dict[str, bytes], int]:
         """Return (header fields, next position) of the record at `pos`, skipping its data."""
         (header_len,) = struct.unpack_from("<I", self._map, pos)
-        header = _fields(self._map[pos + 4 : pos + 4 + header_len])
+        header = record_fields(self._map[pos + 4 : pos + 4 + header_len])
         (data_len,) = struct.unpack_from("<I", self._map, pos + 4 + header_len)
         end = pos + 8 + header_len + data_len
         if end > len(self._map):

@@ -15,7 +15,7 @@ from ftlog.progress import report
 
 from .bagstreams import Connection
 from .msglayout import Messages
-from .recordings import NO_TIME, _OneEncoding
+from .recordings import NO_TIME, OneEncoding
 from .typebook import TypeBook
 
 REPORT_EVERY = 10_000  # messages between progress reports of the message-by-message reader
@@ -37,7 +37,7 @@ class _FileTypesReader(AnyReader):
         self.typestore = get_typestore(Stores.EMPTY)
 
 
-class RosbagsRecording(_OneEncoding):
+class RosbagsRecording(OneEncoding):
     """Any file rosbags' AnyReader opens: ROS 1 bags, ROS 2 bags, ROS MCAP files."""
 
     def __init__(self, path: Path) -> None:
