@@ -14,7 +14,7 @@ import zstandard
 
 import ftlog
 from ftlog.converters.inflate import inflate
-from ftlog.converters.ros1bulk import _fields
+from ftlog.converters.ros1bulk import record_fields
 from ftlog.errors import FormatError
 
 from .bags import push, ros2_schema, signal, typestore, wrench, write_mcap, write_ros1, write_ros2
@@ -47,7 +47,7 @@ def _records(data: bytes, pos: int):
     """Yield (position, header fields, data start, data length) of ROS 1 records from `pos`."""
     while pos < len(data):
         (header_len,) = struct.unpack_from("<I", data, pos)
-        fields = _fields(data[pos + 4 : pos + 4 + header_len])
+        fields = record_fields(data[pos + 4 : pos + 4 + header_len])
         (data_len,) = struct.unpack_from("<I", data, pos + 4 + header_len)
         yield pos, fields, pos + 8 + header_len, data_len
         pos += 8 + header_len + data_len
