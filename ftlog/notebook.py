@@ -48,12 +48,13 @@ def show(
         import rerun_notebook  # noqa: F401, PLC0415 - only to say what is missing, in one line
     except ImportError:
         raise OptionsError('ftlog.show needs the notebook extra: pip install "ftlog[notebook]"') from None
-    if blueprint not in ("trial", "overview"):
-        raise OptionsError(f"show: blueprint {blueprint!r}; choose trial or overview")
+    from ftlog.views import view_of  # noqa: PLC0415
+
+    view = view_of(blueprint)
     trials = _trials(what)
     if not trials:
         raise OptionsError("show: no trials to show")
-    if blueprint == "trial" and len(trials) > MOST_SHOWN:
+    if not view.whole and len(trials) > MOST_SHOWN:
         raise OptionsError(
             f"show: {len(trials)} trials would make {len(trials)} viewers; pass a few, or "
             'blueprint="overview" to compare them in one'
@@ -61,24 +62,12 @@ def show(
     import rerun as rr  # noqa: PLC0415
     from rerun.notebook import Viewer  # noqa: PLC0415
 
-    from ftlog.blueprints import get  # noqa: PLC0415
-    from ftlog.compare import log_overview  # noqa: PLC0415
-    from ftlog.entities import APPLICATION, OVERVIEW_APPLICATION  # noqa: PLC0415
-    from ftlog.recording import log_trial  # noqa: PLC0415
-
     shown = []
-    groups = [trials] if blueprint == "overview" else [[t] for t in trials]
-    for group in groups:
-        if blueprint == "overview":
-            rec = rr.RecordingStream(OVERVIEW_APPLICATION, recording_id="overview")
-        else:
-            rec = rr.RecordingStream(APPLICATION, recording_id=group[0].meta.id)
-        viewer = Viewer(width=width, height=height, recording=rec, blueprint=get(blueprint, group))  # type: ignore[arg-type]
+    for group in view.groups(trials):
+        rec = rr.RecordingStream(view.application, recording_id=view.name if view.whole else group[0].meta.id)
+        viewer = Viewer(width=width, height=height, recording=rec, blueprint=view.layout(group))  # type: ignore[arg-type]
         viewer.display()  # the layout first, then the data once the viewer is up
-        if blueprint == "overview":
-            log_overview(group, rec)
-        else:
-            log_trial(group[0], rec, blueprint=None)
+        view.log_into(group, rec)
         rec.flush()
         shown.append(viewer)
     return shown

@@ -322,6 +322,12 @@ def recording_file(
         tmp.unlink(missing_ok=True)
 
 
+def log_one(trials: Sequence[Trial], rec: rr.RecordingStream) -> None:
+    """Log the one trial of a recording of a per-trial view (ftlog.views), its layout sent apart."""
+    (trial,) = trials
+    log_trial(trial, rec, blueprint=None)
+
+
 def save_rrd(trial: Trial, path: Path | str, *, blueprint: str = "trial") -> Path:
     """Write one trial as an .rrd recording with its default blueprint, atomically."""
     path = Path(path)

@@ -26,11 +26,8 @@ STATUSES = (OK, LOW_CONFIDENCE, NO_CONTACT, CONTACT_AT_START, NEVER_SETTLED)
 LOCAL_VIEWER = "rerun+http://127.0.0.1:9876/proxy"  # where a viewer started with `rerun` listens
 MIN_CONFIDENCE = 0.5  # the default threshold under which a segmentation is low-confidence
 EXPORT_FORMATS = ("csv", "rosbag1", "rosbag2", "rosbag2-sqlite3", "mcap", "rrd")
-BLUEPRINTS = ("trial", "overview", "sim", "policy")
-VIEW_BLUEPRINTS = ("trial", "overview", "sim")  # the layouts `ftlog view --blueprint` takes
 
 __all__ = [
-    "BLUEPRINTS",
     "CONTACT_AT_START",
     "DEFAULT_CHANNELS",
     "EXPORT_FORMATS",
@@ -46,5 +43,4 @@ __all__ = [
     "T1_CLASSES",
     "T2_CLASSES",
     "TASKS",
-    "VIEW_BLUEPRINTS",
 ]

@@ -10,7 +10,8 @@ import click
 
 from ftlog.cli.common import Location, console, err, read_spec, reader_options, storage_options
 from ftlog.errors import OptionsError
-from ftlog.vocab import LOCAL_VIEWER, VIEW_BLUEPRINTS
+from ftlog.views import OFFERED, VIEWS, view_of
+from ftlog.vocab import LOCAL_VIEWER
 
 
 @click.command("view")
@@ -26,10 +27,9 @@ from ftlog.vocab import LOCAL_VIEWER, VIEW_BLUEPRINTS
 @click.option("--connect", "connect", is_flag=False, flag_value=LOCAL_VIEWER, default=None, metavar="[URL]",
               help=f"Send the recordings to a Rerun viewer already running at URL (default {LOCAL_VIEWER}, "
               "where `rerun` listens) instead of starting one.")  # fmt: skip
-@click.option("--blueprint", type=click.Choice(list(VIEW_BLUEPRINTS)), default=None,
-              help="The layout: trial (the default; one recording per trial), overview (one recording "
-              "comparing them all), sim (recorded against simulated F/T, as replay writes). Given with "
-              ".rrd files, it replaces their own layout.")  # fmt: skip
+@click.option("--blueprint", type=click.Choice(list(OFFERED)), default=None,
+              help="The view (trial unless given): " + "; ".join(f"{n}, {VIEWS[n].help}" for n in OFFERED)
+              + ". Given with .rrd files, its layout replaces their own.")  # fmt: skip
 @storage_options
 @reader_options
 def view_command(
@@ -49,11 +49,7 @@ def view_command(
     viewer on --bind (127.0.0.1 unless told) and prints its address. With --connect the
     recordings go to a viewer that is already running.
     """
-    from ftlog.blueprints import get  # noqa: PLC0415 - rerun loads only here
-    from ftlog.compare import save_overview  # noqa: PLC0415
-    from ftlog.entities import APPLICATION, OVERVIEW_APPLICATION  # noqa: PLC0415
     from ftlog.inputs import read_all  # noqa: PLC0415
-    from ftlog.recording import save_rrd, save_rrds  # noqa: PLC0415
     from ftlog.viewer import (  # noqa: PLC0415
         has_display,
         is_loopback,
@@ -67,21 +63,17 @@ def view_command(
     recordings = [p for p in paths if isinstance(p, Path) and p.suffix == ".rrd"]
     others = [p for p in paths if p not in recordings]  # datasets and inputs, local or at a URL
     trials = read_all(others, read_spec(kwargs)) if others else []
-    layout = blueprint or "trial"
+    view = view_of(blueprint or "trial")
     if save_blueprint is not None:
-        application = OVERVIEW_APPLICATION if layout == "overview" else APPLICATION
-        get(layout, trials).save(application, save_blueprint)
-        console.print(f"the {layout} layout written to {save_blueprint}", markup=False)
+        view.layout(trials).save(view.application, save_blueprint)
+        console.print(f"the {view.name} layout written to {save_blueprint}", markup=False)
         return 0
-    if layout == "overview" and not trials:
-        raise OptionsError("--blueprint overview compares the trials of inputs that are not .rrd files")
+    if view.whole and not trials:
+        raise OptionsError(f"--blueprint {view.name} compares the trials of inputs that are not .rrd files")
     if save is not None:
         if recordings or not trials:
             raise OptionsError("--save writes the trials of inputs that are not .rrd files")
-        if layout == "overview":
-            save_overview(trials, save)
-        else:
-            save_rrds(trials, save, blueprint=layout)
+        view.save_all(trials, save)
         console.print(f"{len(trials)} trials written to {save}", markup=False)
         return 0
     if connect is not None:
@@ -89,22 +81,17 @@ def view_command(
     with tempfile.TemporaryDirectory(prefix="ftlog-view-") as scratch:  # removed on exit, Ctrl-C too
         folder = Path(scratch)
         given = list(recordings)
-        if layout == "overview":
-            recordings.append(save_overview(trials, folder / "overview.rrd"))
-        else:
-            recordings += [
-                save_rrd(t, folder / f"{i:04d}.rrd", blueprint=layout) for i, t in enumerate(trials)
-            ]
+        groups = view.groups(trials)
+        recordings += [view.save(group, folder / f"{i:04d}.rrd") for i, group in enumerate(groups)]
         if connect is not None:
-            chosen = get(layout, trials) if blueprint is not None else None
-            made = [get("overview", trials)] if layout == "overview" else [get(layout, [t]) for t in trials]
+            chosen = view.layout(trials) if blueprint is not None else None
+            made = [view.layout(group) for group in groups]
             pairs = [(p, chosen) for p in given] + list(zip(recordings[len(given) :], made, strict=True))
             sent = send_to_viewer(pairs, connect)
             console.print(f"{sent} recordings sent to the viewer at {connect}", markup=False)
             return 0
         if blueprint is not None and given:  # the .rrd files given take the chosen layout
-            application = OVERVIEW_APPLICATION if layout == "overview" else APPLICATION
-            get(layout, trials).save(application, folder / "layout.rbl")
+            view.layout(trials).save(view.application, folder / "layout.rbl")
             recordings.append(folder / "layout.rbl")
         if not web and has_display():
             return run_viewer(native_command(recordings))
