@@ -14,7 +14,6 @@ from ftlog.entities import (
     LABEL_COLORS,
     OFFSETS,
     OVERVIEW,
-    OVERVIEW_APPLICATION,
     OVERVIEW_CHANNELS,
     SIM_DIFF_FORCE,
     SIM_DIFF_TORQUE,
@@ -34,15 +33,6 @@ def _t1(trial: Trial) -> str:
         return str(trial.meta.labels["t1"])
     offset = trial.meta.offset
     return t1_label(offset.x, offset.y) if offset is not None else ""
-
-
-def save_overview(trials: Sequence[Trial], path: Path | str, *, name: str = "overview") -> Path:
-    """Write one recording that compares trials: per shape, its channels overlaid and its offsets mapped."""
-    from ftlog.blueprints import get  # noqa: PLC0415 - rerun's layouts load with the recording
-
-    with recording_file(path, name, get("overview", trials), OVERVIEW_APPLICATION) as rec:
-        log_overview(trials, rec)
-    return Path(path)
 
 
 def log_overview(trials: Sequence[Trial], rec: rr.RecordingStream) -> None:
@@ -124,4 +114,4 @@ def save_replay(recorded: Trial, simulated: Trial, path: Path | str) -> Path:
     return Path(path)
 
 
-__all__ = ["log_overview", "save_overview", "save_replay"]
+__all__ = ["log_overview", "save_replay"]
