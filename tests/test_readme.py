@@ -1,4 +1,4 @@
-"""The README matches the code: every command and option of --help is documented, the two commands exist."""
+"""The README and docs/ match the code: every command and option of --help is documented, links resolve."""
 
 import re
 
@@ -8,7 +8,8 @@ from ftlog.cli import app
 
 from .conftest import ROOT
 
-README = (ROOT / "README.md").read_text()
+PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+README = "\n".join(p.read_text() for p in PAGES)  # the README and its pages, read as one document
 
 
 def test_every_command_and_option_is_documented():
@@ -25,7 +26,7 @@ def test_every_command_and_option_is_documented():
 
 def test_the_two_commands_are_make_targets():
     makefile = (ROOT / "Makefile").read_text()
-    commands = re.findall(r"^make (\w+)", README, flags=re.MULTILINE)
+    commands = re.findall(r"^make (\w+)", (ROOT / "README.md").read_text(), flags=re.MULTILINE)
     assert commands[:2] == ["demo", "test"]
     for target in commands:
         assert re.search(rf"^{target}:", makefile, flags=re.MULTILINE), target
@@ -44,3 +45,24 @@ def test_the_reader_options_table_is_the_declarations():
     start = README.index("Options that say how to read an input")
     table = README[start : README.index("\n\n", README.index("| option |", start))]
     assert re.findall(r"^\| `(--[\w-]+)", table, flags=re.MULTILINE) == declared
+
+
+def _slug(heading: str) -> str:
+    """Return GitHub's anchor of a heading."""
+    return re.sub(r"[^\w\- ]", "", heading.lstrip("#").strip().lower()).replace(" ", "-")
+
+
+def test_every_page_is_linked_and_every_link_resolves():
+    readme = (ROOT / "README.md").read_text()
+    for page in PAGES[1:]:
+        assert f"docs/{page.name}" in readme, page.name  # reachable from the README
+    assert len(readme.splitlines()) <= 260  # what it is, the two commands, a tour, the guarantees, links
+    for page in PAGES:
+        for target, anchor in re.findall(r"\]\(([^)#\s]*)(?:#([\w\-]+))?\)", page.read_text()):
+            if target.startswith(("http://", "https://")):
+                continue
+            linked = (page.parent / target).resolve() if target else page
+            assert linked.exists(), f"{page.name}: {target}"
+            if anchor and linked.suffix == ".md":
+                headings = [_slug(h) for h in re.findall(r"^#+ .*$", linked.read_text(), flags=re.MULTILINE)]
+                assert anchor in headings, f"{page.name}: {target}#{anchor}"
