@@ -13,7 +13,7 @@ import nbformat
 import pytest
 
 from .conftest import SAMPLES
-from .webviewer import ARTIFACTS, free_port, wait_http
+from .webviewer import ARTIFACTS, free_port, shot_when_drawn, wait_http
 
 pytestmark = pytest.mark.slow  # JupyterLab, a kernel and the viewer's Wasm in software WebGL: ~1 min
 
@@ -59,8 +59,7 @@ def test_show_in_jupyterlab_brings_up_the_viewer(browser, tmp_path: Path) -> Non
         answer.first.wait_for(timeout=180_000)
         said = answer.first.inner_text()
         time.sleep(10)  # let the viewer draw the trial before the screenshot
-        ARTIFACTS.mkdir(parents=True, exist_ok=True)
-        shot = page.screenshot(path=str(ARTIFACTS / "notebook-jupyterlab.png"))
+        shot = shot_when_drawn(page, ARTIFACTS / "notebook-jupyterlab.png", least=80_000)
     finally:
         os.killpg(lab.pid, signal.SIGTERM)
         lab.wait(timeout=30)

@@ -73,6 +73,23 @@ STATE = """() => {
 }"""
 
 
+DRAWN = 50_000  # bytes: a PNG of a drawn viewer is past this; the empty page or a loading one is not
+
+
+def shot_when_drawn(page, png: Path, *, least: int = DRAWN, within: float = 90.0) -> bytes:
+    """Screenshot `page` to `png` once it is drawn (its PNG past `least` bytes), trying until `within` s.
+
+    A loaded machine draws the viewer's first frames late: the shot waits for them, not a fixed time.
+    """
+    png.parent.mkdir(parents=True, exist_ok=True)
+    deadline = time.monotonic() + within
+    while True:
+        shot = page.screenshot(path=str(png))
+        if len(shot) > least or time.monotonic() > deadline:
+            return shot
+        time.sleep(1.0)
+
+
 def shoot(browser, path: Path, recording_id: str, png: Path, *, settle: float = 3.0) -> tuple[str, bytes]:
     """Serve `path` (an .rrd or any input) with `ftlog view --web`, wait until the viewer has the
     recording open (its own state names it), screenshot it to `png`; return (viewer state, PNG)."""
@@ -92,8 +109,7 @@ def shoot(browser, path: Path, recording_id: str, png: Path, *, settle: float = 
                                timeout=150_000, polling=500)  # fmt: skip
         state = page.evaluate(STATE)
         time.sleep(settle)  # let the first frames draw before the screenshot
-        png.parent.mkdir(parents=True, exist_ok=True)
-        shot = page.screenshot(path=str(png))
+        shot = shot_when_drawn(page, png)
         page.close()
     finally:
         os.killpg(server.pid, signal.SIGTERM)
