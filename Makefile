@@ -47,9 +47,9 @@ pytest: $(STAMP) browser
 
 test: lint typecheck pytest
 
-# The edit loop: everything but the tests marked slow (browser, training commands, wheel), under a minute.
+# The edit loop: everything but the tests marked slow (browser, training commands, wheel), on every core.
 test-fast: $(STAMP)
-	$(BIN)/pytest -m "not slow" -q
+	$(BIN)/pytest -m "not slow" -q -n auto
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_csv.py
