@@ -69,17 +69,31 @@ def scan(data: bytes | bytearray | mmap.mmap, chunk_of: Inflate) -> Scanned:
     """Walk the records of an MCAP file from its start; `chunk_of` inflates a chunk (CRC-checked).
 
     Each whole chunk gets the index a summary would have given it, with the message index records
-    written right after it; schemas and channels are taken from inside the chunks too.
+    written right after it (which count its messages); a chunk is inflated only to take the schemas
+    and channels inside it that are not known yet, or to count a chunk that has no message indexes.
     """
     size = len(data)
     summary = Summary()
     counts: dict[int, int] = {}
+    indexed: dict[int, dict[int, int]] = {}  # chunk offset -> messages per channel, by its message indexes
     times: list[int] = []
+    events: list[ChunkIndex | tuple[int, bytes]] = []  # chunks and schema or channel records, in file order
     view = memoryview(data)
     try:
-        at, loose, closed = _walk(view, chunk_of, summary, counts, times)
+        at, loose, closed = _walk(view, events, indexed, times)
     finally:
         view.release()  # (a mapping cannot be closed while a view of it is held)
+    for event in events:  # in file order, so that the first record of each id wins, as a reader's does
+        if isinstance(event, tuple):
+            _record(*event, summary)
+            continue
+        summary.chunk_indexes.append(event)
+        listed = indexed.get(event.chunk_start_offset, {})
+        unknown = not set(listed) <= set(summary.channels)
+        if not listed or unknown:  # inflated only for the channels inside it, or to count it
+            _inside(chunk_of(event), summary, counts if not listed else {})
+        for channel, n in listed.items():
+            counts[channel] = counts.get(channel, 0) + n
     summary.statistics = Statistics(
         message_count=sum(counts.values()), schema_count=len(summary.schemas),
         channel_count=len(summary.channels), attachment_count=0, metadata_count=0,
@@ -92,9 +106,8 @@ def scan(data: bytes | bytearray | mmap.mmap, chunk_of: Inflate) -> Scanned:
 
 def _walk(
     view: memoryview,
-    chunk_of: Inflate,
-    summary: Summary,
-    counts: dict[int, int],
+    events: list[ChunkIndex | tuple[int, bytes]],
+    indexed: dict[int, dict[int, int]],
     times: list[int],
 ) -> tuple[int, int, bool]:
     """Walk the records; return the byte after the last whole one, the loose messages, and if closed."""
@@ -109,17 +122,18 @@ def _walk(
         with view[at + 9 : at + 9 + length] as body:
             if op == OP_CHUNK:
                 index = _chunk_index(at, body)
-                summary.chunk_indexes.append(index)
-                _inside(chunk_of(index), summary, counts)
+                events.append(index)
                 times += [index.message_start_time, index.message_end_time]
             elif op == OP_MESSAGE_INDEX and index is not None:
-                (channel,) = struct.unpack_from("<H", body, 0)
+                channel, entries = struct.unpack_from("<HI", body, 0)
                 index.message_index_offsets.setdefault(channel, at)
+                listed = indexed.setdefault(index.chunk_start_offset, {})
+                listed[channel] = listed.get(channel, 0) + entries // 16  # (log time, offset) per message
                 index.message_index_length = at + 9 + length - (index.chunk_start_offset + index.chunk_length)
             else:
                 index = None
                 if op in (OP_SCHEMA, OP_CHANNEL):
-                    _record(op, body, summary)
+                    events.append((op, bytes(body)))
                 loose += op == OP_MESSAGE
         at += 9 + length
         if op == OP_FOOTER:

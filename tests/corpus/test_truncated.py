@@ -142,3 +142,26 @@ def test_a_ros1_bag_cut_inside_a_chunk_keeps_the_whole_chunks_before(tmp_path: P
     assert 0 < n < len(stamps)
     assert np.array_equal(trial["stamp_ns"], stamps[:n])
     assert np.array_equal(trial.wrench, values[:n])
+
+
+def test_a_scan_inflates_only_the_chunks_whose_channels_it_does_not_know(tmp_path: Path, monkeypatch) -> None:
+    """Each whole chunk is inflated once, by the reader: the scan counts from the message indexes."""
+    from ftlog.converters.mcapfile import McapFile
+
+    path, stamps, _ = _mcap(tmp_path / "crash.mcap")
+    cut, last = _cut(path, 0.6)
+    inflated: list[int] = []
+    chunk = McapFile.chunk
+
+    def counted(self, index):
+        inflated.append(int(index.chunk_start_offset))
+        return chunk(self, index)
+
+    monkeypatch.setattr(McapFile, "chunk", counted)
+    with pytest.warns(ftlog.TrialWarning, match="truncated"):
+        (trial,) = ftlog.load(cut)
+    assert len(trial) == int(np.sum(stamps <= last))
+    whole = len(set(inflated))
+    assert whole > 3
+    assert len(inflated) == whole + 1  # the reader's once each, and the scan's of the first (its channel)
+    assert trial.meta.counts.read == {"/ft": len(trial)}  # counted from the message indexes
