@@ -28,7 +28,7 @@ from ftlog.pool import pool_of
 from ftlog.recovery import STAGE as LOCAL_STAGE
 from ftlog.recovery import remove_if_empty, remove_own
 from ftlog.remote import STAGE, RemoteDataset, StoreError, filesystem, is_url, run_host
-from ftlog.sameness import Signature, copy_of, signature
+from ftlog.sameness import Seen, Signature, signature
 from ftlog.schema import Trial
 
 COMMIT_EVERY = 1.0  # s: finished inputs are committed together (an index rewrite each), this often
@@ -148,7 +148,7 @@ def convert(
         on_start(len(todo))
     made: dict[str, str] = {}
     pending: list[tuple[Job, InputResult]] = []
-    held: list[tuple[str, Signature]] = []  # each trial taken so far: its input, its samples
+    held = Seen()  # each trial taken so far: its input, its samples
 
     def commit() -> (
         None
@@ -185,13 +185,13 @@ def convert(
     return report
 
 
-def _copy_of_earlier(result: InputResult, held: list[tuple[str, Signature]], report: ConvertReport) -> bool:
+def _copy_of_earlier(result: InputResult, held: Seen, report: ConvertReport) -> bool:
     """Return True (and say so once) when an earlier input of the run holds every sample of this one."""
     if not result.ok:
         return False
-    earlier = copy_of(result.signatures, held)
+    earlier = held.copy_of(result.signatures)
     if earlier is None:
-        held.extend((result.path, sig) for sig in result.signatures)
+        held.add(result.path, result.signatures)
         return False
     samples = sum(int(numbers[0]) for _, numbers in result.signatures)
     report.notes.append(

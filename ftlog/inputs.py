@@ -32,7 +32,7 @@ from ftlog.options import ReadSpec
 from ftlog.plausible import checked
 from ftlog.pose import relative_to_hole
 from ftlog.remote import RemoteDataset, download, filesystem, is_url, list_inputs, read_trial_bytes
-from ftlog.sameness import Signature, copy_of, signature
+from ftlog.sameness import Seen, signature
 from ftlog.schema import Trial
 from ftlog.trialfile import read_trial
 
@@ -280,12 +280,12 @@ def read_all(paths: Iterable[Path | str], spec: ReadSpec | None = None) -> list[
             )
         by_input[path] = (redo, again)
     trials: list[Trial] = []
-    held: list[tuple[str, Signature]] = []
+    held = Seen()
     for path, (source, got) in by_input.items():
         mine = [] if source.in_dataset else [signature(t) for t in got]  # a dataset's trials are all its own
-        earlier = copy_of(mine, held)
+        earlier = held.copy_of(mine)
         if earlier is None:
-            held.extend((path, sig) for sig in mine)
+            held.add(path, mine)
             trials.extend(got)
             continue
         warnings.warn(

@@ -43,14 +43,27 @@ def same_samples(first: Signature, second: Signature) -> bool:
     return bool(np.all(np.abs(stats_a - stats_b) <= RANGE_SHARE * scale + 1e-9))
 
 
-def copy_of(mine: Sequence[Signature], earlier: Sequence[tuple[str, Signature]]) -> str | None:
-    """Return the earlier input whose trials hold every trial of `mine` (None when some trial is new)."""
-    if not mine:
-        return None
-    found = []
-    for sig in mine:
-        match = next((name for name, other in earlier if same_samples(sig, other)), None)
-        if match is None:
-            return None
-        found.append(match)
-    return found[0]
+class Seen:
+    """The trials taken so far in a run, by input, filed by their sample count (a copy has as many)."""
+
+    def __init__(self) -> None:
+        self._by_count: dict[float, list[tuple[str, Signature]]] = {}
+
+    def add(self, source: str, signatures: Sequence[Signature]) -> None:
+        """File the trials of one input."""
+        for sig in signatures:
+            self._by_count.setdefault(sig[1][0], []).append((source, sig))
+
+    def copy_of(self, mine: Sequence[Signature]) -> str | None:
+        """Return the input taken earlier that holds every trial of `mine` (None when one is new)."""
+        first: str | None = None
+        for sig in mine:
+            alike = self._by_count.get(sig[1][0], [])
+            match = next((source for source, other in alike if same_samples(sig, other)), None)
+            if match is None:
+                return None
+            first = first or match
+        return first
+
+
+__all__ = ["Seen", "Signature", "same_samples", "signature"]
