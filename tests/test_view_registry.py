@@ -18,8 +18,9 @@ from .conftest import ROOT
 def test_the_command_line_offers_what_the_registry_does(cli) -> None:
     shown = cli("view", "--help")
     assert f"[{'|'.join(OFFERED)}]" in shown.out.replace("\n", "").replace(" ", "")
+    said = " ".join(shown.out.split())  # --help wraps its lines
     for name in OFFERED:
-        assert VIEWS[name].help.split(":")[0].split()[0] in shown.out
+        assert f"{name}, {VIEWS[name].help}" in said, name
     with pytest.raises(OptionsError, match="unknown view 'policy'"):
         view_of("policy")  # a layout of episodes, not a view of trials
 
