@@ -142,10 +142,11 @@ def ftlog_convert(path: Path, warmup: Path, out: Path) -> tuple[float, float, fl
     Peak memory is the process's VmHWM (ru_maxrss would count the parent's pages from before exec).
     """
     script = (
-        "import sys, time; import ftlog.batch, ftlog.converters.rosbag, pyarrow.parquet; "
-        "t = time.perf_counter(); r = ftlog.batch.convert([sys.argv[1]], sys.argv[3] + '-cold', jobs=1); "
+        "import sys, time; import ftlog.converters.bags.reader, pyarrow.parquet; "
+        "from ftlog.batch.conversion import convert; "
+        "t = time.perf_counter(); r = convert([sys.argv[1]], sys.argv[3] + '-cold', jobs=1); "
         "cold = time.perf_counter() - t; assert r.ok, r.failed[0].error; "
-        "t = time.perf_counter(); r = ftlog.batch.convert([sys.argv[1]], sys.argv[3] + '-warm', jobs=1); "
+        "t = time.perf_counter(); r = convert([sys.argv[1]], sys.argv[3] + '-warm', jobs=1); "
         "warm = time.perf_counter() - t; "
         "hwm = [l for l in open('/proc/self/status') if l.startswith('VmHWM')][0].split()[1]; "
         "print(cold, warm, int(hwm) / 1024)"

@@ -19,7 +19,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_stream import BIN, median_of
 
-from ftlog.cluster import packs
+from ftlog.batch.cluster import packs
 
 HEADER = "t,Fx,Fy,Fz,Mx,My,Mz\n"
 

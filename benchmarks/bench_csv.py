@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ftlog.batch import convert
-from ftlog.dataset import Dataset
+from ftlog.batch.conversion import convert
+from ftlog.store.dataset import Dataset
 
 COLUMNS = ["Fx", "Fy", "Fz", "Mx", "My", "Mz", "Px", "Py", "Pz", "Az", "t", "cont"]
 

@@ -19,9 +19,9 @@ import pyarrow.parquet as pq
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_stream import BIN, median_of
 
-from ftlog.arrow import table_from_rows
-from ftlog.dataset import INDEX, INDEX_SCHEMA, Dataset
-from ftlog.synthetic import make_trial
+from ftlog.core.arrow import table_from_rows
+from ftlog.sim.synthetic import make_trial
+from ftlog.store.dataset import INDEX, INDEX_SCHEMA, Dataset
 
 DUCKDB = """
 import sys, duckdb

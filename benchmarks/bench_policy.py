@@ -21,12 +21,12 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-from ftlog.classify import train
-from ftlog.dataset import Dataset
-from ftlog.features import FeatureParams
-from ftlog.labels import label_trial
+from ftlog.analysis.classify import train
+from ftlog.analysis.features import FeatureParams
+from ftlog.analysis.labels import label_trial
+from ftlog.core.vocab import DEFAULT_CHANNELS
 from ftlog.sim.policy import PolicyParams, run_episode, summary
-from ftlog.vocab import DEFAULT_CHANNELS
+from ftlog.store.dataset import Dataset
 
 
 def main() -> None:

@@ -17,9 +17,9 @@ from pathlib import Path
 import numpy as np
 import rerun as rr
 
-from ftlog.recording import FORCE, PEG, TORQUE, save_rrd
-from ftlog.schema import Trial
-from ftlog.synthetic import make_trial
+from ftlog.core.schema import Trial
+from ftlog.sim.synthetic import make_trial
+from ftlog.view.trial import FORCE, PEG, TORQUE, save_rrd
 
 
 def per_row(trial: Trial, path: Path) -> None:

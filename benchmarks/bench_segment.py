@@ -21,11 +21,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ftlog.dataset import Dataset
-from ftlog.segment import segment
-from ftlog.segment_batch import Settings, run, units_of
+from ftlog.analysis.segment import segment
+from ftlog.batch.segmentation import Settings, run, units_of
 from ftlog.sim import SHAPES, Protocol, SceneParams, simulate
-from ftlog.synthetic import ft150
+from ftlog.sim.synthetic import ft150
+from ftlog.store.dataset import Dataset
 
 
 def main() -> None:

@@ -34,13 +34,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ftlog.dataset import Dataset
-from ftlog.experiment import PAPER_SHAPE, PAPER_T2, PAPER_T4, Cell, Experiment, prepare
-from ftlog.features import FeatureParams
-from ftlog.labels import label_trial
+from ftlog.analysis.experiment import PAPER_SHAPE, PAPER_T2, PAPER_T4, Cell, Experiment, prepare
+from ftlog.analysis.features import FeatureParams
+from ftlog.analysis.labels import label_trial
 from ftlog.sim import SHAPES, Protocol, SceneParams
 from ftlog.sim.grid import grid, run_grid
 from ftlog.sim.scene import ROUND
+from ftlog.store.dataset import Dataset
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from sim_params import ON_AXIS, steady_moment

@@ -31,9 +31,9 @@ FLOATS = (float("nan"), float("inf"), -float("inf"), 1e308, -1e308, 0.0)
 WORKER = r"""
 import sys, warnings
 warnings.simplefilter("ignore")
-from ftlog.classify import load_model
+from ftlog.analysis.classify import load_model
 from ftlog.errors import FtlogError
-from ftlog.synthetic import make_trial
+from ftlog.sim.synthetic import make_trial
 trials = [make_trial(seed=s, duration=2.0) for s in range(3)]
 for line in sys.stdin:
     path = line.strip()
@@ -179,8 +179,8 @@ def run_cases(cases: list[Path], *, timeout: float = 20.0) -> tuple[Counter[str]
 
 def genuine_models(folder: Path) -> dict[str, Path]:
     """Train and save one small model of every kind ftlog trains (10-sample frames, four labels)."""
-    from ftlog.classify import MODELS, Model, pipeline, save_model
-    from ftlog.features import FeatureParams
+    from ftlog.analysis.classify import MODELS, Model, pipeline, save_model
+    from ftlog.analysis.features import FeatureParams
 
     params = FeatureParams(d=10, l=20, u=119)
     labels = ("move down", "move left", "move right", "move up")

@@ -10,10 +10,14 @@ from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
 
+from ftlog import moved
+
+moved.install()
+
 if TYPE_CHECKING:
     from ftlog.api import load, save
-    from ftlog.batch import ConvertReport, convert
-    from ftlog.dataset import Dataset
+    from ftlog.batch.conversion import ConvertReport, convert
+    from ftlog.core.schema import Counts, Offset, Source, Trial, TrialMeta
     from ftlog.errors import (
         DatasetError,
         DuplicateInputWarning,
@@ -24,18 +28,18 @@ if TYPE_CHECKING:
         SchemaError,
         TrialWarning,
     )
-    from ftlog.inputs import read_trials
-    from ftlog.meta import MetaSpec
-    from ftlog.notebook import show
-    from ftlog.recording import log_trial, save_rrd
-    from ftlog.schema import Counts, Offset, Source, Trial, TrialMeta
+    from ftlog.inputs.meta import MetaSpec
+    from ftlog.inputs.read import read_trials
+    from ftlog.store.dataset import Dataset
+    from ftlog.view.notebook import show
+    from ftlog.view.trial import log_trial, save_rrd
 
 # Public name -> the module that defines it.
 _WHERE = {
-    "ConvertReport": "ftlog.batch",
-    "convert": "ftlog.batch",
-    "read_trials": "ftlog.inputs",
-    "Dataset": "ftlog.dataset",
+    "ConvertReport": "ftlog.batch.conversion",
+    "convert": "ftlog.batch.conversion",
+    "read_trials": "ftlog.inputs.read",
+    "Dataset": "ftlog.store.dataset",
     "DatasetError": "ftlog.errors",
     "DuplicateInputWarning": "ftlog.errors",
     "FormatError": "ftlog.errors",
@@ -44,17 +48,17 @@ _WHERE = {
     "TrialWarning": "ftlog.errors",
     "OptionsError": "ftlog.errors",
     "SchemaError": "ftlog.errors",
-    "MetaSpec": "ftlog.meta",
-    "Counts": "ftlog.schema",
-    "Offset": "ftlog.schema",
-    "Source": "ftlog.schema",
-    "Trial": "ftlog.schema",
-    "TrialMeta": "ftlog.schema",
+    "MetaSpec": "ftlog.inputs.meta",
+    "Counts": "ftlog.core.schema",
+    "Offset": "ftlog.core.schema",
+    "Source": "ftlog.core.schema",
+    "Trial": "ftlog.core.schema",
+    "TrialMeta": "ftlog.core.schema",
     "load": "ftlog.api",
     "save": "ftlog.api",
-    "log_trial": "ftlog.recording",
-    "save_rrd": "ftlog.recording",
-    "show": "ftlog.notebook",
+    "log_trial": "ftlog.view.trial",
+    "save_rrd": "ftlog.view.trial",
+    "show": "ftlog.view.notebook",
 }
 
 

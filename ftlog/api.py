@@ -7,12 +7,12 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from ftlog.dataset import Dataset
+from ftlog.core.schema import Trial
 from ftlog.errors import TrialWarning
-from ftlog.inputs import read_all
-from ftlog.meta import MetaSpec
-from ftlog.options import ReadSpec
-from ftlog.schema import Trial
+from ftlog.inputs.meta import MetaSpec
+from ftlog.inputs.read import read_all
+from ftlog.inputs.spec import ReadSpec
+from ftlog.store.dataset import Dataset
 
 
 def load(

@@ -1,7 +1,7 @@
 """Write the bundled sample recordings: synthetic trials in three CSV layouts and three bag formats.
 
 These are SYNTHETIC, not real measurements: the CSVs come from an analytic model of the paper's
-protocol (ftlog.synthetic), the bags from the MuJoCo simulation (ftlog.sim).
+protocol (ftlog.sim.synthetic), the bags from the MuJoCo simulation (ftlog.sim).
 Run `python samples/make_samples.py` to write them again (the output is deterministic).
 """
 
@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ftlog.export import export
+from ftlog.export.writers import export
 from ftlog.sim import Protocol, SceneParams, simulate
-from ftlog.synthetic import make_trial
+from ftlog.sim.synthetic import make_trial
 
 HERE = Path(__file__).resolve().parent
 # (shape sides, x mm, y mm, angle deg, seed) of the paper-layout samples.

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from ftlog.cli import main
-from ftlog.synthetic import make_trial
+from ftlog.sim.synthetic import make_trial
 
 from .s3server import s3  # noqa: F401 - the SeaweedFS fixture of the object storage tests
 from .webviewer import browser  # noqa: F401 - the headless Chromium fixture of the browser tests

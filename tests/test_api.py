@@ -10,8 +10,8 @@ import rerun as rr
 from rerun.chunk import RrdReader
 
 import ftlog
-from ftlog.export import export
-from ftlog.synthetic import make_trial
+from ftlog.export.writers import export
+from ftlog.sim.synthetic import make_trial
 
 from .conftest import SAMPLES
 
@@ -68,7 +68,13 @@ def test_every_public_name_is_in_all_and_resolves() -> None:
         assert getattr(ftlog, name) is not None, name
     for name in ("log_trial", "save_rrd", "load", "save", "convert", "Dataset", "Trial"):
         assert name in ftlog.__all__
-    for module in ("ftlog.inputs", "ftlog.options", "ftlog.recording", "ftlog.compare", "ftlog.viewer"):
+    for module in (
+        "ftlog.inputs.read",
+        "ftlog.converters.options",
+        "ftlog.view.trial",
+        "ftlog.view.compare",
+        "ftlog.view.viewer",
+    ):
         loaded = importlib.import_module(module)
         for name in loaded.__all__:
             assert hasattr(loaded, name), f"{module}.{name}"

@@ -18,10 +18,10 @@ import pyarrow.parquet as pq
 import pytest
 
 import ftlog
-from ftlog.batch import convert
-from ftlog.cluster import results_in_order
-from ftlog.dataset import INDEX
-from ftlog.segment_batch import Settings, run, units_of
+from ftlog.batch.cluster import results_in_order
+from ftlog.batch.conversion import convert
+from ftlog.batch.segmentation import Settings, run, units_of
+from ftlog.store.dataset import INDEX
 
 from .bags import push, write_ros1
 
@@ -92,10 +92,10 @@ def test_segment_on_a_local_cluster_gives_the_pools_rows(tmp_path: Path, client:
 def test_the_experiments_features_made_on_workers_are_the_features(tmp_path: Path, client: object) -> None:
     from functools import partial
 
-    from ftlog.experiment import feature_params, featured_input
-    from ftlog.features import features
-    from ftlog.inputs import find_inputs
-    from ftlog.options import ReadSpec
+    from ftlog.analysis.experiment import feature_params, featured_input
+    from ftlog.analysis.features import features
+    from ftlog.inputs.read import find_inputs
+    from ftlog.inputs.spec import ReadSpec
     from ftlog.sim import Protocol
     from ftlog.sim.grid import grid, run_grid
 
@@ -254,7 +254,7 @@ def test_engine_options_fail_in_one_line(tmp_path: Path) -> None:
 
 def test_a_local_cluster_speaks_only_tls_and_serves_no_dashboard() -> None:
     """`--cluster local:N` on a shared machine: nobody without this run's certificates can join it."""
-    from ftlog.cluster import engine
+    from ftlog.batch.cluster import engine
 
     with engine(cluster="local:1") as client:
         address = client.scheduler.address  # type: ignore[attr-defined]

@@ -5,10 +5,10 @@ from concurrent.futures import ThreadPoolExecutor
 import pytest
 
 import ftlog
-from ftlog.batch import convert
-from ftlog.dataset import INDEX, Dataset, file_name
-from ftlog.folders import pair_pose_files, trial_ids
-from ftlog.recovery import STAGE as STAGE_PREFIX
+from ftlog.batch.conversion import convert
+from ftlog.inputs.folders import pair_pose_files, trial_ids
+from ftlog.store.dataset import INDEX, Dataset, file_name
+from ftlog.store.recovery import STAGE as STAGE_PREFIX
 
 from .conftest import write_csv
 

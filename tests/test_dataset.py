@@ -8,12 +8,12 @@ import pyarrow.parquet as pq
 import pytest
 
 import ftlog
-from ftlog import trialfile
-from ftlog.dataset import INDEX, Dataset, file_name, read_meta, read_trial, write_trial
+from ftlog.core.schema import Offset, Trial, TrialMeta
 from ftlog.errors import DatasetError
-from ftlog.repair import repair
-from ftlog.schema import Offset, Trial, TrialMeta
-from ftlog.synthetic import make_trial
+from ftlog.sim.synthetic import make_trial
+from ftlog.store import trialfile
+from ftlog.store.dataset import INDEX, Dataset, file_name, read_meta, read_trial, write_trial
+from ftlog.store.repair import repair
 
 
 def awkward_trial() -> Trial:
@@ -159,7 +159,7 @@ def test_a_trial_reads_back_without_pandas(tmp_path):
     trial = make_trial()
     write_trial(trial, tmp_path / "t.parquet")
     code = (
-        "import sys; from ftlog.dataset import read_trial; t = read_trial(sys.argv[1]); "
+        "import sys; from ftlog.store.dataset import read_trial; t = read_trial(sys.argv[1]); "
         "assert 'pandas' not in sys.modules; print(len(t), float(t['Fz'].sum()))"
     )
     done = subprocess.run([sys.executable, "-c", code, str(tmp_path / "t.parquet")],
@@ -172,7 +172,7 @@ def test_a_trial_reads_back_without_pandas(tmp_path):
 def test_columns_of_several_chunks_and_with_nulls_come_back_whole():
     import pyarrow as pa
 
-    from ftlog.arrow import to_numpy
+    from ftlog.core.arrow import to_numpy
 
     chunked = pa.chunked_array([pa.array([1.0, 2.0]), pa.array([3.0]).slice(0)])
     assert to_numpy(chunked).tolist() == [1.0, 2.0, 3.0]
@@ -184,7 +184,7 @@ def test_columns_of_several_chunks_and_with_nulls_come_back_whole():
 
 
 def test_a_trial_reads_from_its_bytes_and_a_damaged_one_is_named_by_its_url(tmp_path):
-    from ftlog.remote import read_trial_bytes
+    from ftlog.store.remote import read_trial_bytes
 
     trial = make_trial()
     write_trial(trial, tmp_path / "t.parquet")
@@ -194,9 +194,9 @@ def test_a_trial_reads_from_its_bytes_and_a_damaged_one_is_named_by_its_url(tmp_
 
 
 def test_metadata_given_applies_to_a_datasets_trials_and_no_sidecar_is_looked_for(tmp_path):
-    from ftlog.inputs import read_all
-    from ftlog.meta import REPLACED, MetaSpec
-    from ftlog.options import ReadSpec
+    from ftlog.inputs.meta import REPLACED, MetaSpec
+    from ftlog.inputs.read import read_all
+    from ftlog.inputs.spec import ReadSpec
 
     (tmp_path / "ds").mkdir()
     ds = Dataset(tmp_path / "ds")

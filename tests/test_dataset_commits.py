@@ -9,9 +9,9 @@ import shutil
 from pathlib import Path
 
 import ftlog
-from ftlog.dataset import INDEX, Dataset
-from ftlog.repair import repair
-from ftlog.synthetic import make_trial
+from ftlog.sim.synthetic import make_trial
+from ftlog.store.dataset import INDEX, Dataset
+from ftlog.store.repair import repair
 
 HEADER = "t,Fx,Fy,Fz,Mx,My,Mz\n"
 

@@ -14,7 +14,7 @@ import pyarrow.parquet as pq
 import pytest
 
 import ftlog
-from ftlog.dataset import INDEX
+from ftlog.store.dataset import INDEX
 
 pytestmark = pytest.mark.slow  # whole processes, killed and raced: run by make test and .ci/run
 

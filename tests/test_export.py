@@ -6,8 +6,8 @@ import pytest
 import ftlog
 from ftlog.converters import detect
 from ftlog.errors import OptionsError
-from ftlog.export import FORMATS, export
-from ftlog.synthetic import make_trial
+from ftlog.export.writers import FORMATS, export
+from ftlog.sim.synthetic import make_trial
 
 
 @pytest.mark.parametrize("fmt", [f for f in FORMATS if f != "rrd"])  # .rrd: read back in test_recording

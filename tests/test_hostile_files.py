@@ -13,8 +13,8 @@ import pytest
 import zstandard
 
 import ftlog
-from ftlog.converters.inflate import inflate
-from ftlog.converters.ros1bulk import record_fields
+from ftlog.converters.bags.backends.inflate import inflate
+from ftlog.converters.bags.backends.ros1 import record_fields
 from ftlog.errors import FormatError
 
 from .bags import push, ros2_schema, signal, typestore, wrench, write_mcap, write_ros1, write_ros2

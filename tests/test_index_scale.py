@@ -11,9 +11,9 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from ftlog.dataset import INDEX, Dataset
-from ftlog.info import describe
-from ftlog.synthetic import make_trial
+from ftlog.inputs.describe import describe
+from ftlog.sim.synthetic import make_trial
+from ftlog.store.dataset import INDEX, Dataset
 
 SHAPES = (3, 4, 5, 6, 200)
 

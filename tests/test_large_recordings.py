@@ -19,8 +19,8 @@ pytestmark = pytest.mark.slow  # 20 s to write the bag with rosbags, 5 s to conv
 
 N = 4_000_000
 MEASURE = (
-    "import sys, json, ftlog.batch; "
-    "r = ftlog.batch.convert([sys.argv[1]], sys.argv[2], jobs=1, options=json.loads(sys.argv[3])); "
+    "import sys, json; from ftlog.batch.conversion import convert; "
+    "r = convert([sys.argv[1]], sys.argv[2], jobs=1, options=json.loads(sys.argv[3])); "
     "assert r.ok, r.failed[0].error; "
     "print([l for l in open('/proc/self/status') if l.startswith('VmHWM')][0].split()[1])"
 )

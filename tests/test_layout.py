@@ -121,3 +121,11 @@ def test_importing_the_cli_loads_no_heavy_package() -> None:
 def test_no_module_is_past_the_size_guide() -> None:
     sizes = {name: len(path.read_text().splitlines()) for name, path in _modules().items()}
     assert max(sizes.values()) <= 420, sorted(sizes.items(), key=lambda kv: -kv[1])[:3]
+
+
+def test_the_package_root_keeps_a_handful_of_modules() -> None:
+    root = sorted(p.name for p in (ROOT / "ftlog").glob("*.py"))
+    assert len(root) <= 8, root
+    stages = {p.name for p in (ROOT / "ftlog").iterdir() if (p / "__init__.py").is_file()}
+    expected = {"core", "converters", "inputs", "store", "batch", "analysis", "sim", "view", "export", "cli"}
+    assert expected <= stages

@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 import skops.io as sio
 
-from ftlog.classify import MODELS, load_model, pipeline, predict, save_model, train
+from ftlog.analysis.classify import MODELS, load_model, pipeline, predict, save_model, train
+from ftlog.analysis.features import FeatureParams, feature_matrix, features
+from ftlog.analysis.labels import label_trial, symmetric_angle, t1_label, t2_label, theta_limit
+from ftlog.analysis.scaling import ChannelMaxAbs
+from ftlog.core.schema import Offset
 from ftlog.errors import OptionsError
-from ftlog.features import FeatureParams, feature_matrix, features
-from ftlog.labels import label_trial, symmetric_angle, t1_label, t2_label, theta_limit
-from ftlog.scaling import ChannelMaxAbs
-from ftlog.schema import Offset
 from ftlog.sim import Protocol, SceneParams, simulate
-from ftlog.synthetic import make_trial
+from ftlog.sim.synthetic import make_trial
 
 SMALL = FeatureParams(d=10, l=20, u=119)  # 2 s trials: samples 20..119 in 10 frames
 

@@ -16,10 +16,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ftlog.classify import MODELS, Model, load_model, pipeline, save_model
+from ftlog.analysis.classify import MODELS, Model, load_model, pipeline, save_model
+from ftlog.analysis.features import FeatureParams
+from ftlog.analysis.modelfile import ALLOWED_TYPES, refused_types, schema_types
 from ftlog.errors import OptionsError
-from ftlog.features import FeatureParams
-from ftlog.modelfile import ALLOWED_TYPES, refused_types, schema_types
 
 from .conftest import ROOT
 
@@ -250,7 +250,7 @@ def test_the_file_is_read_once_so_a_swap_after_the_check_loads_nothing_else(
     genuine: Path, tmp_path: Path, monkeypatch
 ):
     """What is checked is what is loaded: a file replaced between the check and the load changes nothing."""
-    from ftlog import modelfile
+    from ftlog.analysis import modelfile
 
     victim = tmp_path / "swapped.skops"
     victim.write_bytes(genuine.read_bytes())

@@ -7,9 +7,9 @@ from pathlib import Path
 import pytest
 
 import ftlog
-from ftlog.export import FORMATS, export
-from ftlog.names import MAX_STEM, NameBook, safe_name
-from ftlog.synthetic import make_trial
+from ftlog.core.names import MAX_STEM, NameBook, safe_name
+from ftlog.export.writers import FORMATS, export
+from ftlog.sim.synthetic import make_trial
 
 HOSTILE = [".", "..", "../../x", "/etc/passwd", "a/b", "a_b", "a\x1b[31mb", "x" * 500, "index", "INDEX",
            "", " ", "é", "a\x00b", ".hidden", "-", "con"]  # fmt: skip

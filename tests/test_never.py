@@ -6,37 +6,42 @@ import ast
 
 from .test_layout import _modules
 
-CORE = ("ftlog.schema", "ftlog.units", "ftlog.timebase", "ftlog.pose", "ftlog.geometry", "ftlog.errors",
-        "ftlog.vocab", "ftlog.names")  # fmt: skip
-ABOVE_CORE = ("ftlog.converters", "ftlog.inputs", "ftlog.folders", "ftlog.dataset", "ftlog.batch",
-              "ftlog.sim", "ftlog.recording", "ftlog.cli", "rerun", "mujoco")  # fmt: skip
+CORE = ("ftlog.core", "ftlog.errors")
 # (who, what it never imports, why)
 NEVER: list[tuple[tuple[str, ...], tuple[str, ...], str]] = [
     (
-        ("ftlog.sim",),
-        ("rerun", "ftlog.recording", "ftlog.viewer", "ftlog.blueprints", "ftlog.notebook"),
-        "the simulator draws nothing: its trials are logged by the view",
-    ),
-    (
-        ("ftlog.labels", "ftlog.recording", "ftlog.segment", "ftlog.features", "ftlog.classify"),
-        ("ftlog.sim",),
-        "peg geometry is core (ftlog.geometry): reading and viewing a trial needs no simulator",
+        CORE,
+        ("ftlog.converters", "ftlog.inputs", "ftlog.store", "ftlog.batch", "ftlog.analysis", "ftlog.sim",
+         "ftlog.view", "ftlog.blueprints", "ftlog.export", "ftlog.cli", "ftlog.api", "rerun", "mujoco"),
+        "the core (schema, units, time, pose, geometry) stands on nothing above it",
     ),
     (
         ("ftlog.converters",),
-        (
-            "ftlog.cli",
-            "ftlog.sim",
-            "ftlog.recording",
-            "ftlog.batch",
-            "ftlog.inputs",
-            "ftlog.dataset",
-            "rerun",
-        ),
+        ("ftlog.inputs", "ftlog.store", "ftlog.batch", "ftlog.analysis", "ftlog.sim", "ftlog.view",
+         "ftlog.blueprints", "ftlog.export", "ftlog.cli", "rerun", "mujoco"),
         "a converter reads one file into trials, nothing more",
     ),
-    (CORE, ABOVE_CORE, "the core (schema, units, time, pose, geometry) stands on nothing above it"),
-]
+    (
+        ("ftlog.sim",),
+        ("rerun", "ftlog.view", "ftlog.blueprints"),
+        "the simulator draws nothing: its trials and episodes are logged by the view",
+    ),
+    (
+        ("ftlog.analysis", "ftlog.store", "ftlog.inputs"),
+        ("ftlog.view", "ftlog.blueprints", "ftlog.sim", "rerun", "mujoco"),
+        "reading, storing and analysing a trial needs no viewer and no simulator (peg geometry is core)",
+    ),
+    (
+        ("ftlog.blueprints",),
+        ("ftlog.converters", "ftlog.inputs", "ftlog.store", "ftlog.batch", "ftlog.analysis", "ftlog.sim"),
+        "a layout names entity paths; it reads nothing",
+    ),
+]  # fmt: skip
+# (module, what it may import although its stage never does): why
+ALLOWED = {
+    ("ftlog.converters.parquet", "ftlog.store.trialfile"): "ftlog's own trial files, read back verified"
+}
+MUJOCO_MAY = ("ftlog.sim", "ftlog.batch", "ftlog.cli", "ftlog.view.compare")  # replay recordings step it
 
 
 def _imports() -> dict[str, set[str]]:
@@ -71,8 +76,24 @@ def test_no_stage_imports_what_it_never_should() -> None:
         if _under(module, who)
         for target in sorted(targets)
         if _under(target, never) and not _under(target, who)
-    ]
+        and not any(module == m and _under(target, (t,)) for m, t in ALLOWED)
+    ]  # fmt: skip
     assert broken == []
+
+
+def test_only_the_simulator_and_its_callers_import_mujoco() -> None:
+    imports = _imports()
+    broken = [m for m, ts in imports.items() if "mujoco" in ts and not _under(m, MUJOCO_MAY)]
+    assert broken == []
+    assert any(
+        "mujoco" in ts for m, ts in imports.items() if _under(m, ("ftlog.sim",))
+    )  # the rule sees imports
+
+
+def test_the_never_list_names_stages_that_exist() -> None:
+    modules = _modules()
+    named = {p for _, never, _ in NEVER for p in never if p.startswith("ftlog")} | set(CORE)
+    assert all(any(_under(m, (p,)) for m in modules) for p in named), sorted(named)
 
 
 def test_the_library_never_imports_the_command_line() -> None:

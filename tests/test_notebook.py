@@ -42,13 +42,13 @@ def test_the_tour_runs_and_shows_its_viewers_offline(tmp_path: Path) -> None:
 def test_show_refuses_what_it_cannot_show_in_one_line() -> None:
     import ftlog
     from ftlog.errors import OptionsError
-    from ftlog.notebook import MOST_SHOWN
-    from ftlog.synthetic import make_trial
+    from ftlog.sim.synthetic import make_trial
+    from ftlog.view.notebook import MOST_SHOWN
 
     many = [make_trial(seed=k, duration=0.5) for k in range(MOST_SHOWN + 1)]
     with pytest.raises(OptionsError, match='blueprint="overview"'):
         ftlog.show(many)
     with pytest.raises(OptionsError, match="unknown view 'side-by-side'; choose one of trial, overview, sim"):
-        ftlog.show(many[0], blueprint="side-by-side")  # the views of ftlog.views, as ftlog view offers
+        ftlog.show(many[0], blueprint="side-by-side")  # the views of ftlog.view.views, as ftlog view offers
     with pytest.raises(OptionsError, match="not int"):
         ftlog.show(3)

@@ -17,9 +17,9 @@ import pyarrow.parquet as pq
 import pytest
 
 import ftlog
-from ftlog.dataset import INDEX
-from ftlog.ranged import sparse_mcap, sparse_ros1
-from ftlog.remote import FRAGMENTS, RemoteDataset
+from ftlog.converters.bags.backends.ranged import sparse_mcap, sparse_ros1
+from ftlog.store.dataset import INDEX
+from ftlog.store.remote import FRAGMENTS, RemoteDataset
 
 from . import bags
 from .s3server import seaweed
@@ -391,7 +391,7 @@ def test_keys_given_by_option_or_environment_are_stored_and_printed_nowhere(tmp_
 
 @pytest.mark.usefixtures("s3")
 def test_a_killed_runs_stage_on_s3_is_removed_by_the_next_run_of_this_machine(tmp_path: Path) -> None:
-    from ftlog.remote import run_host
+    from ftlog.store.remote import run_host
 
     url = _bucket()
     assert _ftlog("convert", _lab(tmp_path / "lab", 1), "-o", url, "-q").returncode == 0

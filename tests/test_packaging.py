@@ -24,7 +24,7 @@ def test_wheel_installs_subpackages_under_ftlog(tmp_path):
     names = zipfile.ZipFile(wheel).namelist()
     tops = {n.split("/")[0] for n in names}
     assert tops == {"ftlog", f"{wheel.name.split('-')[0]}-{wheel.name.split('-')[1]}.dist-info"}
-    assert "ftlog/converters/csv.py" in names
+    assert "ftlog/converters/csv/reader.py" in names
     assert "ftlog/converters/registry.py" in names
     assert "ftlog/blueprints/__init__.py" in names
     assert "ftlog/py.typed" in names
@@ -34,7 +34,7 @@ def test_wheel_installs_subpackages_under_ftlog(tmp_path):
     # -S: no .pth files, so the editable install of the checkout is out of the way.
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(unpacked), sysconfig.get_paths()["purelib"]])}
     script = (
-        "import ftlog, ftlog.converters.csv, sys, json; "
+        "import ftlog, ftlog.converters.csv.reader, sys, json; "
         "from ftlog.cli import main; "
         "assert ftlog.__file__.startswith(sys.argv[1]), ftlog.__file__; "
         "sys.exit(main(['info', sys.argv[2], '--json']))"
@@ -70,7 +70,7 @@ def _has_both_packages_once(names):
     for package in ("converters", "blueprints"):
         inits = [n for n in names if n.endswith(f"/{package}/__init__.py")]
         assert inits == [f"ftlog/{package}/__init__.py"], inits
-    assert "ftlog/converters/csv.py" in names
+    assert "ftlog/converters/csv/reader.py" in names
     assert {n.split("/")[0] for n in names if not n.split("/")[0].endswith(".dist-info")} == {"ftlog"}
 
 

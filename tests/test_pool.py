@@ -7,7 +7,7 @@ import sys
 
 WORKER_SIGINT = """
 import os, signal, time
-from ftlog.pool import process_pool
+from ftlog.batch.pool import process_pool
 
 def slow(seconds):
     time.sleep(seconds)
@@ -34,7 +34,7 @@ pool.shutdown(wait=True)
 
 PARENT_SIGINT = """
 import os, signal, threading, time
-from ftlog.pool import pool_of
+from ftlog.batch.pool import pool_of
 
 def slow(seconds):
     time.sleep(seconds)

@@ -37,7 +37,7 @@ def test_ci_runs_the_readme_test_command():
 
 
 def test_the_reader_options_table_is_the_declarations():
-    from ftlog.options import READER_OPTIONS
+    from ftlog.converters.options import READER_OPTIONS
 
     rows = re.findall(r"^\| `(--[\w-]+)", README, flags=re.MULTILINE)
     declared = [o.flag for o in READER_OPTIONS]

@@ -12,8 +12,8 @@ import pytest
 from rerun.chunk import RrdReader
 
 import ftlog
-from ftlog.recording import save_rrd
-from ftlog.synthetic import make_trial
+from ftlog.sim.synthetic import make_trial
+from ftlog.view.trial import save_rrd
 
 from .conftest import SAMPLES
 from .webviewer import free_port

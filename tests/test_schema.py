@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
+from ftlog.core.schema import WRENCH, Counts, Offset, Trial, TrialMeta
 from ftlog.errors import SchemaError
-from ftlog.schema import WRENCH, Counts, Offset, Trial, TrialMeta
 
 
 def columns(n=5):

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from rerun.chunk import RrdReader
 
+from ftlog.analysis.segment import align, apply, segment, segmenter
+from ftlog.core.schema import Trial, TrialMeta
 from ftlog.errors import OptionsError
-from ftlog.schema import Trial, TrialMeta
-from ftlog.segment import align, apply, segment, segmenter
 from ftlog.sim import Protocol, SceneParams, simulate
 
 RATE = 100.0
@@ -132,7 +132,7 @@ def test_a_press_from_the_start_is_contact_and_a_moving_one_is_sure():
 
 
 def test_apply_and_align_put_the_phases_in_the_trial(tmp_path):
-    from ftlog.recording import save_rrd
+    from ftlog.view.trial import save_rrd
 
     trial = _trial(_push())
     done = apply(trial, segment(trial))

@@ -12,10 +12,10 @@ import pyarrow.parquet as pq
 import pytest
 
 import ftlog
-from ftlog.dataset import INDEX, Dataset
 from ftlog.errors import DatasetError
-from ftlog.synthetic import make_trial
-from ftlog.trialfile import CHECK_KEY, read_trial
+from ftlog.sim.synthetic import make_trial
+from ftlog.store.dataset import INDEX, Dataset
+from ftlog.store.trialfile import CHECK_KEY, read_trial
 
 
 def _same(a: ftlog.Trial, b: ftlog.Trial) -> bool:

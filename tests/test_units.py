@@ -2,8 +2,8 @@ import math
 
 import pytest
 
+from ftlog.core.units import factor, parse_quantity, parse_unit_map, quantity_of_unit
 from ftlog.errors import SchemaError
-from ftlog.units import factor, parse_quantity, parse_unit_map, quantity_of_unit
 
 
 @pytest.mark.parametrize(

@@ -1,4 +1,4 @@
-"""The view registry (ftlog.views): the choices of `ftlog view` and `ftlog.show`, and their recordings."""
+"""The view registry (view.views): the choices of `ftlog view` and `ftlog.show`, and their recordings."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ from rerun.chunk import RrdReader
 
 from ftlog.cli import main
 from ftlog.errors import OptionsError
-from ftlog.synthetic import make_trial
-from ftlog.views import OFFERED, VIEWS, view_of
+from ftlog.sim.synthetic import make_trial
+from ftlog.view.views import OFFERED, VIEWS, view_of
 
 from .conftest import ROOT
 
@@ -47,4 +47,4 @@ def test_each_view_makes_its_recordings(tmp_path: Path, name: str) -> None:
 def test_the_readme_says_how_to_add_a_view() -> None:
     readme = (ROOT / "README.md").read_text()
     assert "## Adding a view" in readme
-    assert "ftlog/views.py" in readme
+    assert "ftlog/view/views.py" in readme

@@ -15,9 +15,9 @@ from typing import Any
 import pytest
 from rerun.chunk import RrdReader
 
-from ftlog.recording import save_rrd
-from ftlog.segment import apply, segment
-from ftlog.synthetic import make_trial
+from ftlog.analysis.segment import apply, segment
+from ftlog.sim.synthetic import make_trial
+from ftlog.view.trial import save_rrd
 
 from .conftest import SAMPLES
 from .webviewer import ARTIFACTS, shoot

@@ -6,8 +6,8 @@ from collections.abc import Callable, Sequence
 
 import rerun.blueprint as rrb
 
+from ftlog.core.schema import Trial
 from ftlog.errors import OptionsError
-from ftlog.schema import Trial
 
 from .overview import extent_of, overview_blueprint, shapes_of, span_of
 from .policy import policy_blueprint

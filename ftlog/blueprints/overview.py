@@ -7,8 +7,8 @@ from collections.abc import Sequence
 import numpy as np
 import rerun.blueprint as rrb
 
-from ftlog.entities import OFFSETS, OVERVIEW, OVERVIEW_CHANNELS
-from ftlog.schema import PHASE, TIME, Trial
+from ftlog.core.schema import PHASE, TIME, Trial
+from ftlog.view.entities import OFFSETS, OVERVIEW, OVERVIEW_CHANNELS
 
 from .axes import time_axis
 

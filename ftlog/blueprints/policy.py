@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 import rerun.blueprint as rrb
 
-from ftlog.entities import CONFIDENCE, FORCE, WORLD
+from ftlog.view.entities import CONFIDENCE, FORCE, WORLD
 
 from .axes import legend_room, time_axis
 

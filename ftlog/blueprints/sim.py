@@ -4,7 +4,16 @@ from __future__ import annotations
 
 import rerun.blueprint as rrb
 
-from ftlog.entities import FORCE, META, SIM_DIFF_FORCE, SIM_DIFF_TORQUE, SIM_FORCE, SIM_TORQUE, TORQUE, WORLD
+from ftlog.view.entities import (
+    FORCE,
+    META,
+    SIM_DIFF_FORCE,
+    SIM_DIFF_TORQUE,
+    SIM_FORCE,
+    SIM_TORQUE,
+    TORQUE,
+    WORLD,
+)
 
 from .axes import time_axis
 

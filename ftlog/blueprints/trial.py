@@ -7,8 +7,8 @@ from typing import Any
 import numpy as np
 import rerun.blueprint as rrb
 
-from ftlog.entities import CONFIDENCE, FORCE, LABELS, META, PHASE_LANE, PREDICTIONS, TORQUE, WORLD
-from ftlog.schema import PHASE, Trial
+from ftlog.core.schema import PHASE, Trial
+from ftlog.view.entities import CONFIDENCE, FORCE, LABELS, META, PHASE_LANE, PREDICTIONS, TORQUE, WORLD
 
 from .axes import legend_room, time_axis
 

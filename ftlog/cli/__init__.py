@@ -82,7 +82,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _storage_errors() -> tuple[type[Exception], ...]:
     """Return an object store's exceptions when one was used in this run (nothing loaded: none)."""
-    remote = sys.modules.get("ftlog.remote")
+    remote = sys.modules.get("ftlog.store.remote")
     if remote is None:
         return ()
     found = remote.storage_errors()

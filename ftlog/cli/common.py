@@ -1,4 +1,4 @@
-"""What every command shares: the consoles, the reader options (from ftlog.options), the progress bar."""
+"""What every command shares: the consoles, the reader options (converters.options), the progress bar."""
 
 from __future__ import annotations
 
@@ -10,9 +10,10 @@ from typing import TYPE_CHECKING, Any, TypeVar
 import click
 from rich.console import Console
 
+from ftlog.converters.options import READER_OPTIONS, ReaderOption
+from ftlog.core.names import without_userinfo
 from ftlog.errors import FtlogError, OptionsError
-from ftlog.names import without_userinfo
-from ftlog.options import READER_OPTIONS, ReaderOption, ReadSpec
+from ftlog.inputs.spec import ReadSpec
 
 if TYPE_CHECKING:
     from rich.progress import Progress
@@ -82,7 +83,7 @@ class Location(click.ParamType):  # type: ignore[type-arg]
 
     def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Any:  # noqa: ANN401
         """Return a URL as it is, a path as click.Path returns it."""
-        from ftlog.remote import is_url  # noqa: PLC0415
+        from ftlog.store.remote import is_url  # noqa: PLC0415
 
         if isinstance(value, str) and is_url(value):
             return value
@@ -90,7 +91,7 @@ class Location(click.ParamType):  # type: ignore[type-arg]
 
 
 def _set_storage(_ctx: click.Context, _param: click.Parameter, values: tuple[str, ...]) -> None:
-    from ftlog.remote import set_storage_options  # noqa: PLC0415
+    from ftlog.store.remote import set_storage_options  # noqa: PLC0415
 
     options = {}
     for value in values:
@@ -143,7 +144,7 @@ def storage_options(command: F) -> F:
 def _tls_option(name: str, what: str) -> Callable[[F], F]:
     def keep(ctx: click.Context, _param: click.Parameter, value: str | None) -> None:
         ctx.meta[f"tls_{name}"] = value
-        from ftlog.cluster import set_tls  # noqa: PLC0415 - light: distributed loads only when used
+        from ftlog.batch.cluster import set_tls  # noqa: PLC0415 - light: distributed loads only when used
 
         set_tls(**{k.removeprefix("tls_"): v for k, v in ctx.meta.items() if k.startswith("tls_")})
 

@@ -30,8 +30,8 @@ from ftlog.cli.common import (
 if TYPE_CHECKING:
     from rich.table import Table
 
-    from ftlog.batch import ConvertReport, InputResult
-    from ftlog.options import ReadSpec
+    from ftlog.batch.conversion import ConvertReport, InputResult
+    from ftlog.inputs.spec import ReadSpec
 
 # Notes printed without --verbose: choices among candidates and guesses the user may correct.
 SKIPPED_SHOWN = 5  # files passed over listed without -v
@@ -81,7 +81,7 @@ def convert_command(
     reported and the exit code is 1). With -o X.rrd the trials go into one Rerun file instead,
     one recording each.
     """
-    from ftlog.cluster import engine  # noqa: PLC0415
+    from ftlog.batch.cluster import engine  # noqa: PLC0415
 
     spec = read_spec(kwargs)
     state["quiet"] = quiet
@@ -103,16 +103,16 @@ def _convert_command(
     if (
         isinstance(out, Path) and out.suffix == ".rrd"
     ):  # the same conversion, into a dataset of its own that becomes the .rrd
-        from ftlog.atomic import writable_file  # noqa: PLC0415
+        from ftlog.store.atomic import writable_file  # noqa: PLC0415
 
         writable_file(out)
-        from ftlog.recovery import scratch_folder  # noqa: PLC0415
+        from ftlog.store.recovery import scratch_folder  # noqa: PLC0415
 
         with scratch_folder("convert", out.parent) as scratch:  # what a killed run left there removed first
             report = _convert(inputs, Path(scratch) / "dataset", spec, work, sink="rrd")
             _print_report(report, verbose=verbose, target=out)
             if report.rows():
-                from ftlog.recording import merge_rrds  # noqa: PLC0415 - rerun loads only when needed
+                from ftlog.view.trial import merge_rrds  # noqa: PLC0415 - rerun loads only when needed
 
                 merge_rrds([Path(report.out) / str(row["file"]) for row in report.rows()], out)
                 console.print(
@@ -122,9 +122,9 @@ def _convert_command(
     report = _convert(inputs, out, spec, work)
     _print_report(report, verbose=verbose)
     if rrd_dir is not None:
-        from ftlog.dataset import Dataset  # noqa: PLC0415
-        from ftlog.recording import save_rrd_dir  # noqa: PLC0415 - rerun loads only when needed
-        from ftlog.remote import RemoteDataset, is_url  # noqa: PLC0415
+        from ftlog.store.dataset import Dataset  # noqa: PLC0415
+        from ftlog.store.remote import RemoteDataset, is_url  # noqa: PLC0415
+        from ftlog.view.trial import save_rrd_dir  # noqa: PLC0415 - rerun loads only when needed
 
         dataset = RemoteDataset(str(report.out)) if is_url(report.out) else Dataset(report.out)
         save_rrd_dir(dataset.read_rows(report.rows()), rrd_dir)
@@ -136,8 +136,8 @@ def _convert(
     inputs: tuple[Path, ...], out: Path, spec: ReadSpec, work: Work, sink: str = "parquet"
 ) -> ConvertReport:
     """Run the batch conversion with the progress bar."""
-    from ftlog.batch import convert  # noqa: PLC0415
-    from ftlog.progress import reporting  # noqa: PLC0415
+    from ftlog.batch.conversion import convert  # noqa: PLC0415
+    from ftlog.core.progress import reporting  # noqa: PLC0415
 
     progress = progress_bar()
     began = time.monotonic()
@@ -245,7 +245,7 @@ def info_command(path: Path, as_json: bool, verbose: bool, **kwargs: Any) -> int
 
     A dataset's sums and ranges cover every trial; its table lists the first 40 (-v: all).
     """
-    from ftlog.info import describe  # noqa: PLC0415
+    from ftlog.inputs.describe import describe  # noqa: PLC0415
 
     info = describe(path, read_spec(kwargs), listed=None if as_json or verbose else LISTED)
     unlisted = info.get("unlisted", [])
@@ -301,7 +301,7 @@ def info_command(path: Path, as_json: bool, verbose: bool, **kwargs: Any) -> int
 def _ranges_table(ranges: dict[str, list[float] | None], title: str | None = None) -> Table:
     from rich.table import Table  # noqa: PLC0415
 
-    from ftlog.schema import UNITS  # noqa: PLC0415
+    from ftlog.core.schema import UNITS  # noqa: PLC0415
 
     table = Table("channel", "unit", "min", "max", title=title, title_justify="left")
     for name, span in ranges.items():

@@ -20,14 +20,14 @@ from ftlog.cli.common import (
     say,
     storage_options,
 )
+from ftlog.core.vocab import DEFAULT_CHANNELS, MODELS, TASKS
 from ftlog.errors import OptionsError
-from ftlog.vocab import DEFAULT_CHANNELS, MODELS, TASKS
 
 if TYPE_CHECKING:
     from collections.abc import Iterable
 
-    from ftlog.features import Featured, FeatureParams
-    from ftlog.schema import Trial, TrialMeta
+    from ftlog.analysis.features import Featured, FeatureParams
+    from ftlog.core.schema import Trial, TrialMeta
 
 CHANNELS_HELP = f"F/T channels of the features, comma-separated (default {','.join(DEFAULT_CHANNELS)})."
 
@@ -77,7 +77,7 @@ def _feature_options(command: Any) -> Any:  # noqa: ANN401 - a click command
 
 
 def _features(frame: int, lower: int, upper: int, channels: str, relative_to: str) -> FeatureParams:
-    from ftlog.features import FeatureParams  # noqa: PLC0415
+    from ftlog.analysis.features import FeatureParams  # noqa: PLC0415
 
     names = tuple(c.strip() for c in channels.split(",") if c.strip())
     return FeatureParams(d=frame, l=lower, u=upper, channels=names, relative_to=relative_to)
@@ -103,10 +103,10 @@ def label_command(dataset: Path, theta_l: float | None, scheduler: str | None, c
     One task per trial: in this process, or on a Dask cluster (--scheduler, --cluster) whose
     workers see the dataset folder.
     """
-    from ftlog.cluster import engine, results_in_order  # noqa: PLC0415
-    from ftlog.dataset import Dataset  # noqa: PLC0415 - the library loads with the command
-    from ftlog.labels import label_file  # noqa: PLC0415
-    from ftlog.remote import RemoteDataset, is_url  # noqa: PLC0415
+    from ftlog.analysis.labels import label_file  # noqa: PLC0415
+    from ftlog.batch.cluster import engine, results_in_order  # noqa: PLC0415
+    from ftlog.store.dataset import Dataset  # noqa: PLC0415 - the library loads with the command
+    from ftlog.store.remote import RemoteDataset, is_url  # noqa: PLC0415
 
     remote = is_url(dataset)
     if not (RemoteDataset.is_dataset(str(dataset)) if remote else Dataset.is_dataset(dataset)):
@@ -176,8 +176,8 @@ def train_command(
     **kwargs: Any,  # noqa: ANN401
 ) -> int:
     """Train a classifier on every trial of a dataset or input (labelled from the pose if need be)."""
-    from ftlog.classify import save_model, train  # noqa: PLC0415 - scikit-learn loads only here
-    from ftlog.inputs import read_all  # noqa: PLC0415
+    from ftlog.analysis.classify import save_model, train  # noqa: PLC0415 - scikit-learn loads only here
+    from ftlog.inputs.read import read_all  # noqa: PLC0415
 
     params = _features(frame, lower, upper, channels, relative_to)
     trials = read_all(paths, read_spec(kwargs))
@@ -197,7 +197,7 @@ def _warn_about(metas: Iterable[TrialMeta]) -> None:
 
     `--meta shape_sides=5` on a dataset is no filter: it relabels every trial of another shape.
     """
-    from ftlog.meta import REPLACED  # noqa: PLC0415
+    from ftlog.inputs.meta import REPLACED  # noqa: PLC0415
     from ftlog.sim.version import mixed  # noqa: PLC0415
 
     metas = list(metas)
@@ -235,9 +235,9 @@ def predict_command(
     **kwargs: Any,  # noqa: ANN401
 ) -> int:
     """Apply a model to trials: print each prediction with its confidence (and store them)."""
-    from ftlog.classify import load_model, predict  # noqa: PLC0415 - scikit-learn loads only here
-    from ftlog.dataset import Dataset  # noqa: PLC0415
-    from ftlog.inputs import read_all  # noqa: PLC0415
+    from ftlog.analysis.classify import load_model, predict  # noqa: PLC0415 - scikit-learn loads only here
+    from ftlog.inputs.read import read_all  # noqa: PLC0415
+    from ftlog.store.dataset import Dataset  # noqa: PLC0415
 
     model = load_model(model_file)
     trials = predict(model, read_all(paths, read_spec(kwargs)))
@@ -255,7 +255,7 @@ def predict_command(
     if dataset_out is not None:
         Dataset.create(dataset_out).write(trials)
     if rrd_dir is not None:
-        from ftlog.recording import save_rrd_dir  # noqa: PLC0415 - rerun loads only here
+        from ftlog.view.trial import save_rrd_dir  # noqa: PLC0415 - rerun loads only here
 
         save_rrd_dir(trials, rrd_dir)
     return 0
@@ -303,9 +303,9 @@ def experiment_paper(
     paper's number; the report says which of the paper's findings hold on this data. On a Dask
     cluster (--scheduler, --cluster) each input is read and reduced to its features by a worker.
     """
-    from ftlog.cluster import engine, results_in_order  # noqa: PLC0415
-    from ftlog.experiment import Experiment, featured_input, plan, prepare, report  # noqa: PLC0415 - sklearn
-    from ftlog.inputs import find_inputs, read_all  # noqa: PLC0415
+    from ftlog.analysis.experiment import Experiment, featured_input, plan, prepare, report  # noqa: PLC0415 - sklearn
+    from ftlog.batch.cluster import engine, results_in_order  # noqa: PLC0415
+    from ftlog.inputs.read import find_inputs, read_all  # noqa: PLC0415
 
     spec = read_spec(kwargs)
     trials: list[Trial | Featured] = []

@@ -66,9 +66,9 @@ def policy_command(
     The wrist's yaw stays under admittance while it pushes, so a turned peg over the hole yields
     to the torque of its edges (--held-yaw: not). Without MODEL the moves are random: the anchor.
     """
-    from ftlog.classify import load_model  # noqa: PLC0415 - scikit-learn and mujoco load only here
-    from ftlog.episodes import save_episode  # noqa: PLC0415
+    from ftlog.analysis.classify import load_model  # noqa: PLC0415 - scikit-learn and mujoco load only here
     from ftlog.sim.policy import PolicyParams, run_episode, summary  # noqa: PLC0415
+    from ftlog.view.episode import save_episode  # noqa: PLC0415
 
     t1 = load_model(model_file) if model_file is not None else None
     t2 = load_model(t2_file) if t2_file is not None else None

@@ -19,11 +19,11 @@ from ftlog.cli.common import (
     say_error,
     storage_options,
 )
+from ftlog.core.vocab import MIN_CONFIDENCE, SEGMENT_METHODS, STATUSES
 from ftlog.errors import OptionsError
-from ftlog.vocab import MIN_CONFIDENCE, SEGMENT_METHODS, STATUSES
 
 if TYPE_CHECKING:
-    from ftlog.gate import Verdicts
+    from ftlog.analysis.gate import Verdicts
 
 TABLE_LIMIT = 40  # rows printed before the table is cut to the trials with problems
 
@@ -136,12 +136,12 @@ def segment_command(
     this machine's processes, or one task per trial on a Dask cluster: --scheduler, --cluster)
     and reported in input order. --check, --baseline and --junit make it a CI gate.
     """
-    from ftlog.cluster import engine  # noqa: PLC0415
-    from ftlog.dataset import Dataset  # noqa: PLC0415 - the library loads with the command
-    from ftlog.gate import judge, parse_params, read_table, write_junit, write_table  # noqa: PLC0415
-    from ftlog.segment import segmenter  # noqa: PLC0415
-    from ftlog.segment_batch import Settings, UnitResult, run, units_of  # noqa: PLC0415
-    from ftlog.units import parse_quantity  # noqa: PLC0415
+    from ftlog.analysis.gate import judge, parse_params, read_table, write_junit, write_table  # noqa: PLC0415
+    from ftlog.analysis.segment import segmenter  # noqa: PLC0415
+    from ftlog.batch.cluster import engine  # noqa: PLC0415
+    from ftlog.batch.segmentation import Settings, UnitResult, run, units_of  # noqa: PLC0415
+    from ftlog.core.units import parse_quantity  # noqa: PLC0415
+    from ftlog.store.dataset import Dataset  # noqa: PLC0415 - the library loads with the command
 
     spec = read_spec(kwargs)
     params = {"tare": tare, **parse_params(param_pairs)}
@@ -180,7 +180,7 @@ def segment_command(
     if dataset_out is not None:
         Dataset.create(dataset_out).write(trials)
     if rrd_dir is not None:
-        from ftlog.recording import save_rrd_dir  # noqa: PLC0415 - rerun loads only when needed
+        from ftlog.view.trial import save_rrd_dir  # noqa: PLC0415 - rerun loads only when needed
 
         save_rrd_dir(trials, rrd_dir)
     if junit is not None:

@@ -21,8 +21,8 @@ def repair_command(dataset: Path, dry_run: bool) -> int:
     when no other file claims its id; scratch of dead processes is removed. Read commands (info,
     view, segment, load) never do any of this.
     """
-    from ftlog.dataset import Dataset  # noqa: PLC0415 - the library loads with the command
-    from ftlog.repair import repair  # noqa: PLC0415
+    from ftlog.store.dataset import Dataset  # noqa: PLC0415 - the library loads with the command
+    from ftlog.store.repair import repair  # noqa: PLC0415
 
     if not (Dataset.is_dataset(dataset) or Dataset.is_interrupted(dataset)):
         raise OptionsError(f"{dataset} is not an ftlog dataset (no index.parquet, no trial files)")

@@ -17,8 +17,8 @@ from ftlog.cli.common import (
     reader_options,
     storage_options,
 )
+from ftlog.core.vocab import EXPORT_FORMATS
 from ftlog.errors import OptionsError
-from ftlog.vocab import EXPORT_FORMATS
 
 Work = tuple[int | None, object | None]  # who simulates: -j local processes, or a Dask cluster's Client
 
@@ -42,8 +42,8 @@ def export_command(paths: tuple[Path, ...], out: Path, fmt: str, **kwargs: Any) 
     Topics: /ft_sensor/wrench (WrenchStamped), /peg_pose (PoseStamped, relative to the hole) and
     /tf (child frame 'peg'); one file or bag per trial.
     """
-    from ftlog.export import export  # noqa: PLC0415 - the library loads with the command
-    from ftlog.inputs import read_all  # noqa: PLC0415
+    from ftlog.export.writers import export  # noqa: PLC0415 - the library loads with the command
+    from ftlog.inputs.read import read_all  # noqa: PLC0415
 
     written = export(read_all(paths, read_spec(kwargs)), out, fmt)
     names = ", ".join(p.name for p in written[:5]) + (" …" if len(written) > 5 else "")
@@ -126,12 +126,12 @@ def simulate_command(
     --scheduler, --cluster), resumable: trials already in OUT are skipped.
     Ground truth (true contact and settling times, whether the peg entered) is in meta.user.
     """
-    from ftlog.cluster import engine  # noqa: PLC0415
-    from ftlog.dataset import Dataset  # noqa: PLC0415
-    from ftlog.export import export  # noqa: PLC0415
+    from ftlog.batch.cluster import engine  # noqa: PLC0415
+    from ftlog.export.writers import export  # noqa: PLC0415
     from ftlog.sim import Protocol, SceneParams  # noqa: PLC0415 - mujoco loads only here
     from ftlog.sim.grid import GridPoint, angles_of, parse_offset  # noqa: PLC0415
     from ftlog.sim.grid import grid as make_grid  # noqa: PLC0415
+    from ftlog.store.dataset import Dataset  # noqa: PLC0415
 
     try:
         x, y = parse_offset(offset)
@@ -197,10 +197,10 @@ def _simulate(points: list[Any], out: Path, scene: Any, protocol: Any, work: Wor
 
 def _simulate_to_rrd(out: Path, points: list[Any], scene: Any, protocol: Any, work: Work) -> int:  # noqa: ANN401
     """Simulate into a scratch dataset beside `out`, then write its trials as one .rrd, atomically."""
-    from ftlog.atomic import writable_file  # noqa: PLC0415
-    from ftlog.dataset import Dataset  # noqa: PLC0415
-    from ftlog.recording import save_rrds  # noqa: PLC0415
-    from ftlog.recovery import scratch_folder  # noqa: PLC0415
+    from ftlog.store.atomic import writable_file  # noqa: PLC0415
+    from ftlog.store.dataset import Dataset  # noqa: PLC0415
+    from ftlog.store.recovery import scratch_folder  # noqa: PLC0415
+    from ftlog.view.trial import save_rrds  # noqa: PLC0415
 
     writable_file(out)
     with scratch_folder("simulate", out.parent) as scratch:
@@ -223,10 +223,10 @@ def replay_command(path: Path, out: Path, **kwargs: Any) -> int:  # noqa: ANN401
     The recording shows the recorded trial (pose, peg and hole in 3D) with the simulated F/T
     beside the recorded F/T, and their difference as series. The pose must be relative to the hole.
     """
-    from ftlog.compare import save_replay  # noqa: PLC0415 - rerun and mujoco load only here
-    from ftlog.inputs import read_all  # noqa: PLC0415
-    from ftlog.names import NameBook  # noqa: PLC0415
+    from ftlog.core.names import NameBook  # noqa: PLC0415
+    from ftlog.inputs.read import read_all  # noqa: PLC0415
     from ftlog.sim.replay import replay  # noqa: PLC0415
+    from ftlog.view.compare import save_replay  # noqa: PLC0415 - rerun and mujoco load only here
 
     trials = read_all([path], read_spec(kwargs))
     if out.suffix != ".rrd":

@@ -9,9 +9,9 @@ from typing import Any
 import click
 
 from ftlog.cli.common import Location, console, err, read_spec, reader_options, storage_options
+from ftlog.core.vocab import LOCAL_VIEWER
 from ftlog.errors import OptionsError
-from ftlog.views import OFFERED, VIEWS, view_of
-from ftlog.vocab import LOCAL_VIEWER
+from ftlog.view.views import OFFERED, VIEWS, view_of
 
 
 @click.command("view")
@@ -49,8 +49,8 @@ def view_command(
     viewer on --bind (127.0.0.1 unless told) and prints its address. With --connect the
     recordings go to a viewer that is already running.
     """
-    from ftlog.inputs import read_all  # noqa: PLC0415
-    from ftlog.viewer import (  # noqa: PLC0415
+    from ftlog.inputs.read import read_all  # noqa: PLC0415
+    from ftlog.view.viewer import (  # noqa: PLC0415
         has_display,
         is_loopback,
         listening,

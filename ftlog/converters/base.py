@@ -6,7 +6,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Protocol, runtime_checkable
 
-from ftlog.schema import Trial
+from ftlog.core.schema import Trial
 
 
 @runtime_checkable

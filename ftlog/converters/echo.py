@@ -15,12 +15,11 @@ from typing import Any
 
 import numpy as np
 
+from ftlog.converters.bags.layout import Decoded, Leaf
+from ftlog.converters.bags.streams import Connection, Read, no_wrench_error, pick, streams_of
+from ftlog.converters.bags.trials import TrialParts, iter_trials
+from ftlog.core.schema import Trial
 from ftlog.errors import FormatError
-from ftlog.schema import Trial
-
-from .bagstreams import Connection, Read, no_wrench_error, pick, streams_of
-from .bagtrials import TrialParts, iter_trials
-from .msglayout import Decoded, Leaf
 
 Array = np.ndarray[Any, Any]
 SEPARATOR = "---"

@@ -5,9 +5,9 @@ from __future__ import annotations
 from collections.abc import Iterator
 from pathlib import Path
 
+from ftlog.core.schema import Trial
 from ftlog.errors import FtlogError
-from ftlog.schema import Trial
-from ftlog.trialfile import INDEX, read_meta, read_trial
+from ftlog.store.trialfile import INDEX, read_meta, read_trial
 
 
 class ParquetConverter:

@@ -9,9 +9,9 @@ from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Any
 
+from ftlog.converters.options import FLAGS
+from ftlog.core.schema import Trial
 from ftlog.errors import FormatError, OptionsError
-from ftlog.options import FLAGS
-from ftlog.schema import Trial
 
 from .base import Converter
 
@@ -19,10 +19,11 @@ ENTRY_POINT_GROUP = "ftlog.converters"
 
 
 def _builtin() -> list[Converter]:
-    from .csv import converter as csv_converter  # noqa: PLC0415 - import cycles stay out
+    from ftlog.converters.bags.reader import mcap_converter, rosbag1_converter, rosbag2_converter  # noqa: PLC0415
+    from ftlog.converters.csv.reader import converter as csv_converter  # noqa: PLC0415 - import cycles stay out
+
     from .echo import converter as echo_converter  # noqa: PLC0415
     from .parquet import converter as parquet_converter  # noqa: PLC0415
-    from .rosbag import mcap_converter, rosbag1_converter, rosbag2_converter  # noqa: PLC0415
 
     # The echo dumps before CSV: both claim .txt, and a dump is the stricter probe.
     return [

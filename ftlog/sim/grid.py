@@ -15,13 +15,13 @@ from typing import Any
 
 import numpy as np
 
-from ftlog.cluster import engine_of, results_in_order
-from ftlog.dataset import Dataset
+from ftlog.batch.cluster import engine_of, results_in_order
+from ftlog.batch.pool import pool_of
 from ftlog.errors import FtlogError
-from ftlog.pool import pool_of
-from ftlog.recovery import remove_if_empty, stage_folder
 from ftlog.sim.protocol import Protocol, simulate, trial_name
 from ftlog.sim.scene import SHAPES, SceneParams
+from ftlog.store.dataset import Dataset
+from ftlog.store.recovery import remove_if_empty, stage_folder
 
 STEP = 0.0015  # the paper's offset increment, m
 LIMIT = 0.0085  # the paper's offsets stay within this distance of the hole centre, m

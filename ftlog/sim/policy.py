@@ -8,10 +8,10 @@ from typing import Any
 
 import numpy as np
 
-from ftlog.classify import Model
+from ftlog.analysis.classify import Model
+from ftlog.analysis.labels import T1_CLASSES, T2_CLASSES
+from ftlog.core.schema import Trial
 from ftlog.errors import OptionsError
-from ftlog.labels import T1_CLASSES, T2_CLASSES
-from ftlog.schema import Trial
 from ftlog.sim.protocol import Protocol, simulate
 from ftlog.sim.scene import SceneParams
 

@@ -11,11 +11,11 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from ftlog.core.schema import Counts, Offset, Source, Trial, TrialMeta
 from ftlog.errors import OptionsError, SimulationError
-from ftlog.schema import Counts, Offset, Source, Trial, TrialMeta
 from ftlog.sim.scene import SceneParams, build_xml, peg_bottom
+from ftlog.sim.synthetic import START_NS, ft150
 from ftlog.sim.version import SIM_VERSION, SIMULATED, stamp
-from ftlog.synthetic import START_NS, ft150
 
 Array = np.ndarray[Any, Any]
 MAX_POSITION_ERROR = 0.005  # m: a larger spread puts pegs off the hole's block, the pose meaningless

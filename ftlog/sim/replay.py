@@ -7,8 +7,8 @@ from typing import Any
 
 import numpy as np
 
+from ftlog.core.schema import Trial
 from ftlog.errors import OptionsError
-from ftlog.schema import Trial
 from ftlog.sim.protocol import Protocol, simulate
 from ftlog.sim.scene import SceneParams
 

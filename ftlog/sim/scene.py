@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from ftlog.geometry import (
+from ftlog.core.geometry import (
     FT_HEIGHT,
     FT_THICKNESS,
     ROUND,

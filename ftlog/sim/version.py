@@ -6,7 +6,7 @@ from collections import Counter
 from collections.abc import Iterable
 from typing import Any
 
-from ftlog.schema import TrialMeta
+from ftlog.core.schema import TrialMeta
 
 # Raised whenever a change to the scene, the contact model or the protocol changes what a
 # simulated trial reads; trials of different versions do not measure the same thing.

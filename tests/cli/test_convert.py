@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import ftlog
-from ftlog.dataset import Dataset
+from ftlog.store.dataset import Dataset
 
 from ..conftest import SAMPLES, write_csv
 
@@ -156,8 +156,8 @@ def test_meta_options_and_name_pattern(cli, tmp_path):
 
 
 def test_progress_counts_every_message_and_quiet_silences_the_notes(cli, tmp_path):
-    from ftlog.batch import convert
-    from ftlog.progress import reporting
+    from ftlog.batch.conversion import convert
+    from ftlog.core.progress import reporting
 
     from ..bags import push, write_ros1
 

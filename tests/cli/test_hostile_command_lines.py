@@ -12,8 +12,8 @@ import pyarrow.parquet as pq
 import pytest
 
 import ftlog
-from ftlog.dataset import INDEX
-from ftlog.synthetic import make_trial
+from ftlog.sim.synthetic import make_trial
+from ftlog.store.dataset import INDEX
 
 from ..conftest import SAMPLES
 

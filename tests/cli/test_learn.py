@@ -8,10 +8,10 @@ import pandas as pd
 import pytest
 from rerun.chunk import RrdReader
 
-from ftlog.dataset import Dataset
-from ftlog.labels import T1_CLASSES
+from ftlog.analysis.labels import T1_CLASSES
 from ftlog.sim import Protocol
 from ftlog.sim.grid import grid, run_grid
+from ftlog.store.dataset import Dataset
 
 pytestmark = pytest.mark.slow  # the training commands: run by make test and .ci/run, not make test-fast
 

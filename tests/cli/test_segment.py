@@ -9,8 +9,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from ftlog.dataset import Dataset
-from ftlog.gate import write_table
+from ftlog.analysis.gate import write_table
+from ftlog.store.dataset import Dataset
 
 from ..conftest import SAMPLES
 
@@ -72,8 +72,8 @@ def test_baseline_drift_fails_and_junit_lists_every_trial(cli, tmp_path):
 
 
 def test_check_fails_trials_without_contact(cli, tmp_path):
-    from ftlog.export import write_csv
-    from ftlog.synthetic import make_trial
+    from ftlog.export.writers import write_csv
+    from ftlog.sim.synthetic import make_trial
 
     idle = make_trial(duration=3.0, contact_time=5.0, seed=2)  # the push never comes
     write_csv(idle, tmp_path / "idle.csv")

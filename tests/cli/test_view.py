@@ -14,7 +14,7 @@ from rerun.chunk import RrdReader
 
 import ftlog
 from ftlog.blueprints import get
-from ftlog.viewer import rerun_binary
+from ftlog.view.viewer import rerun_binary
 
 from ..conftest import SAMPLES
 from ..test_views import blueprint_of
@@ -93,7 +93,7 @@ def test_view_rrd_with_blueprint_hands_the_chosen_layout_to_the_viewer(cli, tmp_
     The layout was built only on the --connect path (after its return), so the viewer opened the
     file with its own layout and the option did nothing.
     """
-    import ftlog.viewer
+    import ftlog.view.viewer
 
     saved = tmp_path / "one.rrd"
     assert cli("view", min((SAMPLES / "paper").glob("*.csv")), "--save", saved).code == 0
@@ -109,8 +109,8 @@ def test_view_rrd_with_blueprint_hands_the_chosen_layout_to_the_viewer(cli, tmp_
         )
         return 0
 
-    monkeypatch.setattr(ftlog.viewer, "has_display", lambda: True)
-    monkeypatch.setattr(ftlog.viewer, "run_viewer", fake_run)
+    monkeypatch.setattr(ftlog.view.viewer, "has_display", lambda: True)
+    monkeypatch.setattr(ftlog.view.viewer, "run_viewer", fake_run)
     run = cli("view", saved, "--blueprint", "sim")
     assert run.code == 0, run.err
     assert str(saved) in seen["command"]

@@ -221,7 +221,7 @@ def test_probe_and_detect(tmp_path):
 
 
 def test_options_that_do_not_apply_are_refused(tmp_path, trial):
-    from ftlog.dataset import write_trial
+    from ftlog.store.dataset import write_trial
 
     write_trial(trial, tmp_path / "t.parquet")
     with pytest.raises(OptionsError, match=r"--map does not apply to parquet input"):

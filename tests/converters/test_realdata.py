@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from ftlog.batch import convert
+from ftlog.batch.conversion import convert
 from ftlog.converters import read
-from ftlog.dataset import Dataset
 from ftlog.errors import FormatError
+from ftlog.store.dataset import Dataset
 
 
 def test_sarafun_lab_recording(realdata):

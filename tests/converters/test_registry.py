@@ -65,7 +65,7 @@ def test_builtins_are_registered():
 
 def test_every_converter_keyword_is_declared_once():
     from ftlog.converters import converters
-    from ftlog.options import CONVERTER_KEYWORDS, FLAGS
+    from ftlog.converters.options import CONVERTER_KEYWORDS, FLAGS
 
     taken: set[str] = set()
     from ftlog.converters.registry import _keywords

@@ -359,7 +359,7 @@ def test_pose_relative_to_a_hole_frame_and_a_hole_pose(tmp_path):
     with pytest.raises(OptionsError, match="--hole-frame 'cup' is not a /tf child frame; frames: hole"):
         one(path, hole_frame="cup")
 
-    from ftlog.inputs import read_trials
+    from ftlog.inputs.read import read_trials
 
     (same,) = read_trials(path, options={"hole_pose": (0.5, 0.2, 0.01, np.pi / 2)})
     assert np.allclose(same["Px"], relative["Px"], equal_nan=True)
@@ -370,7 +370,7 @@ def test_split_mcap_bag_reads_every_file(realdata):
     """wbag_mcap is split over 5 files: every message the metadata counts is read, equal to rosbags."""
     import yaml
 
-    from ftlog.converters.mcapbulk import McapBulkRecording
+    from ftlog.converters.bags.backends.mcapbulk import McapBulkRecording
 
     folder = realdata / "ros2" / "wbag_mcap"
     info = yaml.safe_load((folder / "metadata.yaml").read_text())["rosbag2_bagfile_information"]

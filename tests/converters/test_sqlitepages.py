@@ -8,9 +8,10 @@ import sqlite3
 import numpy as np
 import pytest
 
-from ftlog.converters import read, sqlitepages
-from ftlog.converters.db3 import Db3Recording
-from ftlog.converters.msglayout import Messages
+from ftlog.converters import read
+from ftlog.converters.bags.backends import sqlitepages
+from ftlog.converters.bags.backends.db3 import Db3Recording
+from ftlog.converters.bags.layout import Messages
 from ftlog.errors import FtlogError
 
 from ..bags import push, write_ros2

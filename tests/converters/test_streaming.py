@@ -5,9 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ftlog.converters import bagsession, read, sqlitepages
-from ftlog.converters import db3 as db3_files
-from ftlog.schema import COLUMNS
+from ftlog.converters import read
+from ftlog.converters.bags import session as bagsession
+from ftlog.converters.bags.backends import db3 as db3_files
+from ftlog.converters.bags.backends import sqlitepages
+from ftlog.core.schema import COLUMNS
 
 from ..bags import START, pose, ros2_schema, signal, typestore, wrench, write_mcap, write_ros1, write_ros2
 

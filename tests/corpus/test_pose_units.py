@@ -11,8 +11,8 @@ from rosbags.rosbag1 import Writer
 from rosbags.typesys import get_types_from_msg
 
 import ftlog
-from ftlog.plausible import warnings_of
-from ftlog.synthetic import make_trial
+from ftlog.core.plausible import warnings_of
+from ftlog.sim.synthetic import make_trial
 
 from ..bags import push, typestore
 

@@ -146,7 +146,7 @@ def test_a_ros1_bag_cut_inside_a_chunk_keeps_the_whole_chunks_before(tmp_path: P
 
 def test_a_scan_inflates_only_the_chunks_whose_channels_it_does_not_know(tmp_path: Path, monkeypatch) -> None:
     """Each whole chunk is inflated once, by the reader: the scan counts from the message indexes."""
-    from ftlog.converters.mcapfile import McapFile
+    from ftlog.converters.bags.backends.mcapfile import McapFile
 
     path, stamps, _ = _mcap(tmp_path / "crash.mcap")
     cut, last = _cut(path, 0.6)

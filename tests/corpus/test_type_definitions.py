@@ -110,7 +110,7 @@ def test_an_unexpected_exception_is_called_a_bug_not_damage(
     def broken(*_args, **_kwargs):
         raise ZeroDivisionError("boom")
 
-    monkeypatch.setattr("ftlog.converters.bagsession.iter_trials", broken)
+    monkeypatch.setattr("ftlog.converters.bags.session.iter_trials", broken)
     with pytest.raises(FormatError) as caught:
         ftlog.load(path)
     assert "damaged" not in str(caught.value)

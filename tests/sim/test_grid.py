@@ -5,9 +5,9 @@ import pytest
 from rerun.chunk import RrdReader
 
 from ftlog.converters import read
-from ftlog.dataset import Dataset
 from ftlog.sim import Protocol
 from ftlog.sim.grid import grid, offsets, run_grid
+from ftlog.store.dataset import Dataset
 
 
 def test_offsets_are_the_papers_grid():

@@ -4,8 +4,8 @@ import math
 
 import pytest
 
+from ftlog.analysis.labels import T2_CLASSES
 from ftlog.errors import OptionsError
-from ftlog.labels import T2_CLASSES
 from ftlog.sim import Protocol, SceneParams, simulate
 from ftlog.sim.policy import TURNS, PolicyParams, run_episode
 

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from ftlog.converters import read
-from ftlog.dataset import Dataset
 from ftlog.errors import OptionsError
-from ftlog.export import export
+from ftlog.export.writers import export
 from ftlog.sim import SHAPES, Protocol, SceneParams, simulate
 from ftlog.sim.scene import SIMULATOR_1, bed_points, peg_outline
 from ftlog.sim.version import SIM_VERSION, UNVERSIONED, mixed
+from ftlog.store.dataset import Dataset
 
 SHORT = Protocol(duration=1.5, noise=False)
 

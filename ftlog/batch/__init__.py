@@ -1,0 +1,8 @@
+"""Where batch work runs (serial, a process pool, Dask) and the batch conversion and segmentation."""
+
+from typing import TYPE_CHECKING
+
+if not TYPE_CHECKING:  # the names of the module this package was, deprecated (ftlog.moved)
+    from ftlog.moved import old_names
+
+    __getattr__ = old_names(__name__)

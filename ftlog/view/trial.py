@@ -1,0 +1,400 @@
+"""Trials logged to Rerun column-wise: F/T series, the peg and hole in 3D, phases, labels, metadata."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+from collections.abc import Iterable, Iterator, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import rerun as rr
+
+from ftlog.core.geometry import SceneParams, peg_outline, wall_boxes
+from ftlog.core.schema import PHASE, PHASES, POSE, STAMP, TIME, Offset, Trial
+from ftlog.core.vocab import MIN_CONFIDENCE
+from ftlog.errors import OptionsError
+from ftlog.store.atomic import writable_file
+from ftlog.store.recovery import remove_stale, scratch_folder, temp_prefix
+from ftlog.view.entities import (
+    APPLICATION,
+    ARROW_SCALE,
+    CONFIDENCE,
+    FORCE,
+    FORCE_COLORS,
+    HOLE,
+    LABELS,
+    META,
+    PATH,
+    PEG,
+    PEG_HEIGHT,
+    PEG_SHAPE,
+    PHASE_COLORS,
+    PHASE_LANE,
+    PREDICTIONS,
+    TORQUE,
+    TORQUE_COLORS,
+    WORLD,
+    WRENCH_ARROW,
+)
+from ftlog.view.viewer import rerun_binary
+
+
+def time_columns(trial: Trial, rows: np.ndarray[Any, Any] | None = None) -> list[rr.TimeColumn]:
+    """Return the timelines of some rows (all when None).
+
+    `time` from the start, `sample`, and `stamp` when absolute time is known; times go in as
+    int64 ns (float seconds would round).
+    """
+
+    def pick(name: str) -> np.ndarray[Any, Any]:
+        values = np.asarray(trial[name])
+        return values if rows is None else values[rows]
+
+    ns = np.round(pick(TIME) * 1e9).astype(np.int64)
+    columns = [
+        rr.TimeColumn("time", duration=ns.astype("timedelta64[ns]")),
+        rr.TimeColumn("sample", sequence=pick("cont")),
+    ]
+    if STAMP in trial:
+        columns.append(rr.TimeColumn("stamp", timestamp=pick(STAMP).astype("datetime64[ns]")))
+    return columns
+
+
+def _scene(trial: Trial) -> SceneParams:
+    """Return the geometry to draw: the trial's shape and clearance, else a square peg."""
+    params: dict[str, Any] = {}
+    scene = trial.meta.user.get("scene")
+    if isinstance(scene, dict):
+        params.update({k: v for k, v in scene.items() if k in SceneParams.__dataclass_fields__})
+    if trial.meta.shape_sides is not None:
+        params["shape_sides"] = trial.meta.shape_sides
+    if trial.meta.clearance is not None:
+        params["clearance"] = trial.meta.clearance
+    return SceneParams(**params)
+
+
+def _prism(outline: Sequence[tuple[float, float]], height: float) -> rr.Mesh3D:
+    """Return a closed prism over an outline, bottom face at z = 0."""
+    n = len(outline)
+    vertices = [(x, y, 0.0) for x, y in outline] + [(x, y, height) for x, y in outline]
+    triangles = [(0, k + 1, k) for k in range(1, n - 1)] + [(n, n + k, n + k + 1) for k in range(1, n - 1)]
+    for k in range(n):
+        j = (k + 1) % n
+        triangles += [(k, j, n + j), (k, n + j, n + k)]
+    return rr.Mesh3D(vertex_positions=vertices, triangle_indices=triangles, albedo_factor=(220, 90, 50, 200))
+
+
+def log_geometry(rec: rr.RecordingStream, trial: Trial) -> None:
+    """Log the peg and the hole where the shape is known (the pose is then hole-relative), else axes."""
+    if trial.meta.shape_sides is None:  # a tracked pose, no known peg: its axes, and no hole to guess at
+        axes = np.eye(3) * 0.02
+        colors = [(230, 80, 80), (90, 200, 90), (80, 140, 240)]  # x, y, z: red, green, blue
+        rec.log(PEG_SHAPE, rr.Arrows3D(vectors=axes, colors=colors, radii=0.0008), static=True)
+        return
+    scene = _scene(trial)
+    boxes = wall_boxes(scene)
+    rec.log(
+        HOLE,
+        rr.Boxes3D(
+            centers=[b.center for b in boxes],
+            half_sizes=[b.half_size for b in boxes],
+            quaternions=[rr.Quaternion(xyzw=(b.quat[1], b.quat[2], b.quat[3], b.quat[0])) for b in boxes],
+            colors=(150, 160, 170, 255),
+            fill_mode="solid",
+        ),
+        static=True,
+    )
+    rec.log(PEG_SHAPE, _prism(peg_outline(scene), PEG_HEIGHT), static=True)
+
+
+def _log_pose(rec: rr.RecordingStream, trial: Trial) -> None:
+    known = np.ones(len(trial), dtype=bool)
+    for name in POSE:  # channel by channel: no N x 4 copy
+        known &= np.isfinite(trial[name])
+    if not known.any():
+        return
+    rows = None if known.all() else np.flatnonzero(known)  # None: every row, no fancy indexing
+
+    def pick(name: str) -> np.ndarray[Any, Any]:
+        values = np.asarray(trial[name])
+        return values if rows is None else values[rows]
+
+    index = time_columns(trial, rows)
+    n = len(trial) if rows is None else len(rows)
+    half = pick("Az") / 2
+    quats = np.zeros((n, 4))
+    quats[:, 2], quats[:, 3] = np.sin(half), np.cos(half)
+    translation = np.empty((n, 3))
+    for k, name in enumerate(("Px", "Py", "Pz")):
+        translation[:, k] = pick(name)
+    rec.send_columns(
+        PEG, indexes=index, columns=rr.Transform3D.columns(translation=translation, quaternion=quats)
+    )
+    span = float(np.ptp(translation, axis=0).max()) if n else 0.0
+    radius = max(0.0004, span / 400)  # a path of 30 cm drawn as thick as one of 3 mm reads
+    rec.log(PATH, rr.LineStrips3D([translation], colors=(240, 200, 80, 255), radii=radius), static=True)
+    # The force on the peg (the opposite of the sensor's reading), drawn from the peg's top.
+    vectors = np.empty((n, 3))
+    for k, name in enumerate(("Fx", "Fy", "Fz")):
+        vectors[:, k] = pick(name) * -ARROW_SCALE
+    rec.log(
+        WRENCH_ARROW,
+        rr.Arrows3D.from_fields(origins=[(0.0, 0.0, PEG_HEIGHT)], colors=(250, 220, 60, 255), radii=0.0015),
+        static=True,
+    )
+    rec.send_columns(WRENCH_ARROW, indexes=index, columns=rr.Arrows3D.columns(vectors=vectors))
+
+
+def _segmentation_confidence(trial: Trial) -> float | None:
+    """Return the confidence of the segmentation that made the trial's phases, when it says."""
+    report = trial.meta.user.get("segmentation")
+    value = report.get("confidence") if isinstance(report, dict) else None
+    return float(value) if isinstance(value, int | float) else None
+
+
+def _pale(color: Any) -> tuple[int, int, int, int]:  # noqa: ANN401 - an RGB(A) tuple
+    """Return a colour mixed two thirds with white."""
+    r, g, b = (int(c) for c in tuple(color)[:3])
+    return (255 - (255 - r) // 3, 255 - (255 - g) // 3, 255 - (255 - b) // 3, 255)
+
+
+def _prediction_text(label: str, confidence: float, number: int | None) -> str:
+    """Return a prediction's lane text: '2: move +x (0.81)', and 'low confidence' below MIN_CONFIDENCE."""
+    text = f"{label} ({confidence:.2f})" if np.isfinite(confidence) else label
+    if np.isfinite(confidence) and confidence < MIN_CONFIDENCE:
+        text += ", low confidence"
+    return text if number is None else f"{number + 1}: {text}"
+
+
+def _log_states(rec: rr.RecordingStream, trial: Trial) -> None:
+    """Log the phase lane (at each change) and the labels (at the start)."""
+    if PHASE in trial:
+        phase = np.asarray(trial[PHASE])
+        changes = np.flatnonzero(np.r_[True, phase[1:] != phase[:-1]])
+        labels: list[str] = list(PHASES.values())
+        colors: list[tuple[int, ...]] = list(PHASE_COLORS)
+        sure = _segmentation_confidence(trial)
+        if sure is not None and sure < MIN_CONFIDENCE:  # a guess: pale, and it says so
+            labels = [f"{name}? (confidence {sure:.2f})" for name in labels]
+            colors = [_pale(c) for c in colors]
+        rec.log(
+            PHASE_LANE,
+            rr.StateConfiguration(values=[str(k) for k in PHASES], labels=labels, colors=colors),
+            static=True,
+        )
+        rec.send_columns(
+            PHASE_LANE,
+            indexes=time_columns(trial, changes),
+            columns=rr.StateChange.columns(state=[str(int(phase[i])) for i in changes]),
+        )
+    first = np.array([0])
+    for name, value in sorted(trial.meta.labels.items()):
+        rec.send_columns(
+            f"{LABELS}/{name}",
+            indexes=time_columns(trial, first),
+            columns=rr.StateChange.columns(state=[str(value)]),
+        )
+    for task, predictions in sorted(trial.meta.predictions.items()):
+        if not predictions:
+            continue
+        # Each prediction's bar starts where the window it was made from starts (at its time, the
+        # window's end, for predictions that do not say), so one made at the trial's last sample
+        # still shows; it says its label, its confidence, and which one it is when there are several.
+        when = np.array([float(p.get("start", p.get("time", trial[TIME][0]))) for p in predictions])
+        rows = np.minimum(np.searchsorted(np.asarray(trial[TIME]), when), len(trial) - 1)
+        index = time_columns(trial, rows)
+        confidence = np.array([float(p.get("confidence", np.nan)) for p in predictions])
+        states = [
+            _prediction_text(str(p["label"]), c, k if len(predictions) > 1 else None)
+            for k, (p, c) in enumerate(zip(predictions, confidence, strict=True))
+        ]
+        rec.send_columns(f"{PREDICTIONS}/{task}", indexes=index, columns=rr.StateChange.columns(state=states))
+        # The confidence holds until the next prediction (or the trial's end): a staircase.
+        ends = np.maximum(np.r_[rows[1:] - 1, len(trial) - 1], rows)
+        steps = np.column_stack([rows, ends]).ravel()
+        rec.log(f"{CONFIDENCE}/{task}", rr.SeriesLines(names=[task], widths=2.0), static=True)
+        scalars = rr.Scalars.columns(scalars=np.repeat(confidence, 2))
+        rec.send_columns(f"{CONFIDENCE}/{task}", indexes=time_columns(trial, steps), columns=scalars)
+
+
+def _offset_text(offset: Offset | None) -> str:
+    if offset is None:
+        return "unknown"
+    return f"x {offset.x * 1e3:.2f} mm, y {offset.y * 1e3:.2f} mm, angle {math.degrees(offset.angle):.1f}°"
+
+
+def _markdown(trial: Trial) -> str:
+    meta = trial.meta
+    lines = [f"# {meta.id}", ""]
+    facts = {
+        "samples": len(trial),
+        "duration": f"{trial.duration:.3f} s",
+        "sample rate": f"{meta.sample_rate:g} Hz" if meta.sample_rate else "unknown",
+        "shape": f"{meta.shape_sides}-gon" if meta.shape_sides else "unknown",
+        "offset": _offset_text(meta.offset),
+        "clearance": f"{meta.clearance * 1e3:.2f} mm" if meta.clearance is not None else "unknown",
+        "sensor frame": meta.sensor_frame or "unknown",
+        "source": f"{meta.source.file or '-'} ({meta.source.format})",
+    }
+    report = meta.user.get("segmentation")
+    if isinstance(report, dict):
+        confidence = _segmentation_confidence(trial)
+        shown = "unknown" if confidence is None else f"{confidence:.2f}"
+        low = confidence is not None and confidence < MIN_CONFIDENCE
+        facts["phases"] = (f"{report.get('method', '?')}, {report.get('status', '?')}, confidence {shown}"
+                           + (" (low: the phase boundaries are a guess)" if low else ""))  # fmt: skip
+    lines += [f"- **{k}**: {v}" for k, v in facts.items()]
+    if meta.labels:
+        lines += ["", "## Labels", *[f"- **{k}**: {v}" for k, v in meta.labels.items()]]
+    if meta.predictions:
+        lines += ["", "## Predictions"]
+        for task, made in meta.predictions.items():
+            last = made[-1] if made else {}
+            confidence = float(last.get("confidence", float("nan")))
+            model = last.get("model", "model")
+            label = last.get("label", "-")
+            lines.append(f"- **{task}**: {label} ({confidence:.2f}, {model}; {len(made)} made)")
+    counts = meta.counts
+    lines += ["", "## Counts", f"- read: {counts.read}"]
+    lines += [f"- written: {counts.written}, merged: {counts.merged}", f"- dropped: {counts.dropped or 0}"]
+    if meta.source.notes:
+        lines += ["", "## Notes", *[f"- {note}" for note in meta.source.notes]]
+    if meta.user:
+        lines += ["", "## User fields", "```json", json.dumps(meta.user, indent=1, default=str), "```"]
+    return "\n".join(lines)
+
+
+def log_trial(
+    trial: Trial, recording: rr.RecordingStream | None = None, *, blueprint: str | None = "trial"
+) -> rr.RecordingStream:
+    """Log one trial into `recording`, else the active one (as `rr.log` does), else a new one; return it.
+
+    The layout `blueprint` (from ftlog.blueprints) is sent first, unless None.
+    """
+    rec = recording or rr.get_data_recording() or rr.RecordingStream(APPLICATION, recording_id=trial.meta.id)
+    if blueprint is not None:
+        from ftlog.blueprints import get  # noqa: PLC0415 - the layouts need this module's entities
+
+        rec.send_blueprint(get(blueprint, [trial]))
+    times = time_columns(trial)
+    rec.log(FORCE, rr.SeriesLines(names=["Fx", "Fy", "Fz"], colors=FORCE_COLORS, widths=1.5), static=True)
+    rec.log(TORQUE, rr.SeriesLines(names=["Mx", "My", "Mz"], colors=TORQUE_COLORS, widths=1.5), static=True)
+    wrench = trial.wrench
+    rec.send_columns(FORCE, indexes=times, columns=rr.Scalars.columns(scalars=wrench[:, :3]))
+    rec.send_columns(TORQUE, indexes=times, columns=rr.Scalars.columns(scalars=wrench[:, 3:]))
+    if trial.has_pose:
+        rec.log(WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        log_geometry(rec, trial)
+        _log_pose(rec, trial)
+    _log_states(rec, trial)
+    rec.log(META, rr.TextDocument(_markdown(trial), media_type=rr.MediaType.MARKDOWN), static=True)
+    return rec
+
+
+@contextmanager
+def recording_file(
+    path: Path | str,
+    recording_id: str,
+    blueprint: Any,  # noqa: ANN401 - a rerun Blueprint
+    application: str = APPLICATION,
+) -> Iterator[rr.RecordingStream]:
+    """Yield a recording that streams to a temporary sibling of `path`, renamed to it when done.
+
+    Rerun keeps one layout per application: recordings with another layout (the overview) go
+    under an application of their own, so that one file can hold them beside the trials.
+    """
+    path = writable_file(Path(path))
+    if path.suffix != ".rrd":
+        raise OptionsError(f"{path}: a Rerun recording must end in .rrd")
+    rec = rr.RecordingStream(application, recording_id=recording_id)
+    remove_stale(path.parent, ours_alone=True)  # the part files of runs killed while writing here
+    tmp = path.with_name(f"{temp_prefix(path.name)}part.tmp")
+    rec.save(tmp, default_blueprint=blueprint)
+    try:
+        yield rec
+        rec.disconnect()
+        tmp.replace(path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def log_one(trials: Sequence[Trial], rec: rr.RecordingStream) -> None:
+    """Log the one trial of a recording of a per-trial view (ftlog.view.views), its layout sent apart."""
+    (trial,) = trials
+    log_trial(trial, rec, blueprint=None)
+
+
+def save_rrd(trial: Trial, path: Path | str, *, blueprint: str = "trial") -> Path:
+    """Write one trial as an .rrd recording with its default blueprint, atomically."""
+    path = Path(path)
+    from ftlog.blueprints import get  # noqa: PLC0415 - blueprints import this module's constants
+
+    with recording_file(path, trial.meta.id, get(blueprint, [trial])) as rec:
+        log_trial(trial, rec, blueprint=None)
+    return path
+
+
+def save_rrd_dir(trials: Iterable[Trial], folder: Path | str) -> list[Path]:
+    """Write each trial as `folder/ID.rrd` (the folder is made); return the paths."""
+    folder = Path(folder)
+    from ftlog.core.names import NameBook  # noqa: PLC0415
+
+    folder.mkdir(parents=True, exist_ok=True)
+    names = NameBook()
+    return [save_rrd(t, folder / f"{names.name(t.meta.id)}.rrd") for t in trials]
+
+
+def save_rrds(trials: Sequence[Trial], path: Path | str, *, blueprint: str = "trial") -> Path:
+    """Write several trials into one .rrd, one recording each (merged with `rerun rrd merge`)."""
+    path = Path(path)
+    if len(trials) == 1:
+        return save_rrd(trials[0], path, blueprint=blueprint)
+    if path.suffix != ".rrd":
+        raise OptionsError(f"{path}: a Rerun recording must end in .rrd")
+    with scratch_folder("rrd", path.parent) as folder:
+        parts = [
+            save_rrd(t, Path(folder) / f"{i:05d}.rrd", blueprint=blueprint) for i, t in enumerate(trials)
+        ]
+        merge_rrds(parts, path)
+    return path
+
+
+def merge_rrds(parts: Sequence[Path], path: Path | str) -> Path:
+    """Join .rrd files into one at `path` (one file is moved there), atomically; the parts are used up."""
+    path = writable_file(Path(path))
+    if path.suffix != ".rrd":
+        raise OptionsError(f"{path}: a Rerun recording must end in .rrd")
+    if len(parts) == 1:
+        Path(parts[0]).replace(path)
+        return path
+    merged = path.with_name(f"{temp_prefix(path.name)}merge.rrd")
+    try:
+        result = subprocess.run(  # noqa: S603 - the rerun CLI of the installed rerun-sdk
+            [rerun_binary(), "rrd", "merge", *map(str, parts), "-o", str(merged)],
+            capture_output=True,
+            text=True,
+            check=False,
+        )
+        if result.returncode != 0:
+            tail = result.stderr.strip().splitlines()[-1:] or ["no message"]
+            raise OptionsError(f"rerun rrd merge failed: {tail[0]}")
+        merged.replace(path)
+    finally:
+        merged.unlink(missing_ok=True)
+    return path
+
+
+__all__ = [
+    "log_geometry",
+    "log_trial",
+    "merge_rrds",
+    "recording_file",
+    "save_rrd",
+    "save_rrd_dir",
+    "save_rrds",
+    "time_columns",
+]
