@@ -7,6 +7,7 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+from ftlog.converters.options import ReadOptions
 from ftlog.core.schema import Trial
 from ftlog.errors import TrialWarning
 from ftlog.inputs.meta import MetaSpec
@@ -27,7 +28,7 @@ def load(
     It reads exactly what `ftlog convert` reads, the same way (pose files paired, folders walked).
     """
     paths = [path] if isinstance(path, str | Path) else list(path)
-    trials = read_all(paths, ReadSpec(format=format, options=options, meta=meta))
+    trials = read_all(paths, ReadSpec(format=format, options=ReadOptions.of(options), meta=meta))
     for trial in trials:  # what the command line prints, Python says: once per trial
         said = [note for note in trial.meta.source.notes if "WARNING" in note]
         if said:

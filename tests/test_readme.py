@@ -36,15 +36,15 @@ def test_ci_runs_the_readme_test_command():
     assert "make test" in (ROOT / ".ci" / "run").read_text()
 
 
-def test_the_reader_options_table_is_the_declarations():
-    from ftlog.converters.options import READER_OPTIONS
+def test_the_reader_options_table_is_made_from_the_declarations():
+    from ftlog.converters.options import READER_OPTIONS, table
+    from ftlog.converters.registry import applies_to
 
-    rows = re.findall(r"^\| `(--[\w-]+)", README, flags=re.MULTILINE)
-    declared = [o.flag for o in READER_OPTIONS]
-    assert [r for r in rows if r in declared] == declared  # every one, in the declared order
-    start = README.index("Options that say how to read an input")
-    table = README[start : README.index("\n\n", README.index("| option |", start))]
-    assert re.findall(r"^\| `(--[\w-]+)", table, flags=re.MULTILINE) == declared
+    start = README.index("| option | applies to |", README.index("Options that say how to read an input"))
+    shown = README[start : README.index("\n\n", start)]
+    assert shown == table(applies_to())  # flags, where each applies and meanings: regenerate with table()
+    assert re.findall(r"^\| `(--[\w-]+)", shown, flags=re.MULTILINE) == [o.flag for o in READER_OPTIONS]
+    assert "| `--split-gap SECONDS` | bags and MCAP, echo dumps |" in shown
 
 
 def _slug(heading: str) -> str:

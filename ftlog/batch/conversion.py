@@ -19,6 +19,7 @@ from typing import Any
 from ftlog.batch.cluster import engine_of, results_in_order
 from ftlog.batch.pool import pool_of
 from ftlog.converters import registry
+from ftlog.converters.options import ReadOptions
 from ftlog.core.sameness import Seen, Signature, signature
 from ftlog.core.schema import Trial
 from ftlog.errors import FormatError, FtlogError
@@ -98,7 +99,7 @@ def convert(
     out: Path | str,
     *,
     format: str | None = None,  # noqa: A002 - the option is called --format
-    options: Mapping[str, Any] | None = None,
+    options: ReadOptions | Mapping[str, Any] | None = None,
     meta: metadata.MetaSpec | None = None,
     executor: Executor | object | None = None,  # or a distributed.Client
     jobs: int | None = None,
@@ -120,7 +121,7 @@ def convert(
     """
     if format is not None:
         registry.get(format)  # an unknown format is a usage error, before any work
-    spec = ReadSpec(format=format, options=dict(options or {}), meta=meta or metadata.MetaSpec())
+    spec = ReadSpec(format=format, options=ReadOptions.of(options), meta=meta or metadata.MetaSpec())
     found, skipped = find_inputs(paths, spec)
     remote = is_url(out)
     if not remote:
@@ -213,7 +214,7 @@ def _same_topic_per_folder(
     jobs = {str(job.path): job for job in todo}
     chosen = {}
     for r in report.results:
-        if r.ok and r.rows and jobs[str(r.path)].source.options.get("wrench_topic") is None:
+        if r.ok and r.rows and jobs[str(r.path)].source.options.wrench_topic is None:
             topic = json.loads(r.rows[0]["meta"])["user"].get("wrench_topic")
             if topic is not None:  # a bag's choice (a CSV has none)
                 chosen[str(r.path)] = str(topic)
@@ -223,7 +224,7 @@ def _same_topic_per_folder(
         if topic is None:
             continue
         job = jobs[result.path]
-        options = {**job.source.options, "wrench_topic": topic}
+        options = job.source.options.but(wrench_topic=topic)
         redo = replace(job, source=replace(job.source, options=options),
                        stage=job.stage.with_name(job.stage.name + "-topic"))  # fmt: skip
         again = convert_one(redo)

@@ -9,7 +9,7 @@ line parser, not a YAML library: tens of MB read in about a second.
 from __future__ import annotations
 
 import re
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -18,6 +18,7 @@ import numpy as np
 from ftlog.converters.bags.layout import Decoded, Leaf
 from ftlog.converters.bags.streams import Connection, Read, no_wrench_error, pick, streams_of
 from ftlog.converters.bags.trials import TrialParts, iter_trials
+from ftlog.converters.options import ReadOptions
 from ftlog.core.schema import Trial
 from ftlog.errors import FormatError
 
@@ -77,6 +78,7 @@ class EchoConverter:
 
     name: str = "rostopic-echo"
     suffixes: tuple[str, ...] = (".txt", ".log", ".echo")
+    accepts: frozenset[str] = frozenset({"units", "split_gap", "reorder"})
 
     def probe(self, path: Path) -> bool:
         """Return True for text whose first lines are YAML keys and that holds a `---` separator."""
@@ -94,14 +96,7 @@ class EchoConverter:
             1 for h in lines if _KEY.match(h)
         ) >= 0.8 * len([h for h in lines if h.strip() != SEPARATOR])
 
-    def read(
-        self,
-        path: Path,
-        *,
-        units: Mapping[str, str] | None = None,
-        split_gap: float | None = None,
-        reorder: bool = False,
-    ) -> Iterator[Trial]:
+    def read(self, path: Path, options: ReadOptions) -> Iterator[Trial]:
         """Yield the trials of a dump: F/T (and pose) from the fields, stamps from the header."""
         messages, odd = parse_messages(path)
         if not messages:
@@ -131,7 +126,7 @@ class EchoConverter:
         )
         frame = first.get("header.frame_id") or None
         parts = TrialParts(path, self.name, read, pose, [connection], frame, notes)
-        yield from iter_trials(parts, time_source="header", split_gap=split_gap, units=units, reorder=reorder)
+        yield from iter_trials(parts, options.but(time_source="header"))
 
 
 def _columns(messages: list[dict[str, str]], paths: list[str]) -> Decoded:

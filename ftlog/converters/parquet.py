@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 from pathlib import Path
 
+from ftlog.converters.options import ReadOptions
 from ftlog.core.schema import Trial
 from ftlog.errors import FtlogError
 from ftlog.store.trialfile import INDEX, read_meta, read_trial
@@ -15,6 +16,7 @@ class ParquetConverter:
 
     name: str = "parquet"
     suffixes: tuple[str, ...] = (".parquet",)
+    accepts: frozenset[str] = frozenset()
 
     def probe(self, path: Path) -> bool:
         """Return True for a Parquet file that carries ftlog trial metadata."""
@@ -26,7 +28,7 @@ class ParquetConverter:
             return False
         return True
 
-    def read(self, path: Path) -> Iterator[Trial]:
+    def read(self, path: Path, options: ReadOptions) -> Iterator[Trial]:  # noqa: ARG002 - it takes none
         """Yield the trial stored in the file."""
         yield read_trial(path)
 

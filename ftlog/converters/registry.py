@@ -9,7 +9,7 @@ from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Any
 
-from ftlog.converters.options import FLAGS
+from ftlog.converters.options import CONVERTER_KEYWORDS, FLAGS, META_OPTIONS, READER_OPTIONS, ReadOptions
 from ftlog.core.schema import Trial
 from ftlog.errors import FormatError, OptionsError
 
@@ -85,19 +85,57 @@ def claims(path: Path) -> bool:
     return any(suffix in c.suffixes for c in converters().values())
 
 
-def read(path: Path, format: str | None = None, **options: Any) -> Iterator[Trial]:  # noqa: A002, ANN401
-    """Yield the trials of `path` through its converter, refusing options it does not take."""
+def read(
+    path: Path,
+    format: str | None = None,  # noqa: A002 - the --format option
+    options: ReadOptions | None = None,
+    **keywords: Any,  # noqa: ANN401 - a plugin's own options (and ReadOptions fields, as keywords)
+) -> Iterator[Trial]:
+    """Yield the trials of `path` through its converter, refusing options it does not take.
+
+    A converter that declares `accepts` is given the options whole (`read(path, options)`), as
+    it sees them: the fields it does not accept unset. One without (a plugin's) takes keywords.
+    """
     converter = get(format) if format else detect(path)
-    accepted = _keywords(converter)
-    given = {k: v for k, v in options.items() if v is not None}
+    ours = {k: v for k, v in keywords.items() if k in CONVERTER_KEYWORDS}
+    options = (options or ReadOptions()).but(**ours) if ours else options or ReadOptions()
+    given = {**options.given(), **{k: v for k, v in keywords.items() if k not in ours and v is not None}}
+    accepted = accepts(converter)
     refused = sorted(k for k in given if k not in accepted)
     if refused:
         flags = ", ".join(FLAGS.get(k, k) for k in refused)
-        raise OptionsError(f"{flags} does not apply to {converter.name} input ({path})")
+        where = "; ".join(f"{FLAGS[k]} applies to {applies_to()[k]}" for k in refused if k in FLAGS)
+        said = f"{flags} does not apply to {converter.name} input ({path})"
+        raise OptionsError(said + (f": {where}" if where else ""))
+    if isinstance(getattr(converter, "accepts", None), frozenset):
+        return converter.read(path, options.only(accepted))
     return converter.read(path, **given)
 
 
-def _keywords(converter: Converter) -> set[str]:
-    """Return the keyword-only options `read` takes."""
+def accepts(converter: Converter) -> frozenset[str]:
+    """Return the options a converter takes: its `accepts`, or (a plugin's) the keywords its `read` names."""
+    declared = getattr(converter, "accepts", None)
+    if isinstance(declared, frozenset):
+        return declared
     params = inspect.signature(converter.read).parameters.values()
-    return {p.name for p in params if p.kind is inspect.Parameter.KEYWORD_ONLY}
+    return frozenset(p.name for p in params if p.kind is inspect.Parameter.KEYWORD_ONLY)
+
+
+# The built-in converters by the family the docs name them with.
+FAMILIES = {"csv": "CSV", "rosbag1": "bags and MCAP", "rosbag2": "bags and MCAP", "mcap": "bags and MCAP",
+            "rostopic-echo": "echo dumps", "parquet": "datasets"}  # fmt: skip
+
+
+@cache
+def applies_to() -> dict[str, str]:
+    """Return where each reader option applies, by keyword, from what the built-in converters accept."""
+    found: dict[str, str] = {}
+    for option in READER_OPTIONS:
+        if option in META_OPTIONS:
+            found[option.keyword] = "metadata"
+        elif not option.converter:
+            found[option.keyword] = "any input"
+        else:
+            takers = {FAMILIES[c.name] for c in _builtin() if option.keyword in accepts(c)}
+            found[option.keyword] = ", ".join(f for f in dict.fromkeys(FAMILIES.values()) if f in takers)
+    return found

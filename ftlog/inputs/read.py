@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from ftlog.converters import registry
+from ftlog.converters.options import ReadOptions
 from ftlog.core.names import printable, without_userinfo
 from ftlog.core.plausible import checked
 from ftlog.core.pose import relative_to_hole
@@ -41,7 +42,7 @@ def read_trials(
     path: Path,
     *,
     format: str | None = None,  # noqa: A002 - the option is called --format
-    options: Mapping[str, Any] | None = None,
+    options: ReadOptions | Mapping[str, Any] | None = None,
     meta: metadata.MetaSpec | None = None,
     id_base: str | None = None,
 ) -> list[Trial]:
@@ -53,18 +54,18 @@ def stream_trials(
     path: Path,
     *,
     format: str | None = None,  # noqa: A002 - the option is called --format
-    options: Mapping[str, Any] | None = None,
+    options: ReadOptions | Mapping[str, Any] | None = None,
     meta: metadata.MetaSpec | None = None,
     id_base: str | None = None,
 ) -> Iterator[Trial]:
     """Yield the trials of one input as the converter makes them, with ids and user metadata applied."""
     fields = (meta or metadata.MetaSpec()).fields_for(path)
-    given = dict(options or {})
-    hole = given.pop("hole_pose", None)
+    given = ReadOptions.of(options)
+    hole = given.hole_pose  # the input layer's own: applied below, to every format
     source_units = fields.pop("units", None)
-    if isinstance(source_units, dict) and not given.get("units"):
-        given["units"] = metadata.unit_map(source_units)
-    raw = registry.read(path, format, **given)
+    if isinstance(source_units, dict) and not given.units:
+        given = given.but(units=metadata.unit_map(source_units))
+    raw = registry.read(path, format, given)
     stem = path.stem if path.is_file() else path.name
     base = str(fields.pop("id", id_base or stem))
     for trial in raw:
@@ -89,7 +90,7 @@ class Input:
     path: Path
     in_dataset: bool = False
     id_base: str | None = None
-    options: Mapping[str, Any] = field(default_factory=dict)  # the spec's, plus a paired pose file
+    options: ReadOptions = field(default_factory=ReadOptions)  # the spec's, plus a paired pose file
     # Found in a folder with an ending prose and tables share (.txt, .dat): when it turns out to be no
     # recording, it is passed over and counted; a file named on the command line fails the run.
     optional: bool = False
@@ -101,7 +102,7 @@ class Input:
 def find_inputs(paths: Iterable[Path | str], spec: ReadSpec | None = None) -> tuple[list[Input], list[str]]:
     """Return what to read of some paths, in order, and the files passed over in their folders."""
     spec = spec or ReadSpec()
-    given = dict(spec.options or {})
+    given = spec.options
     found: list[Input] = []
     skipped: list[str] = []
     plain: list[Path] = []
@@ -110,10 +111,10 @@ def find_inputs(paths: Iterable[Path | str], spec: ReadSpec | None = None) -> tu
     def flush() -> None:
         inputs = list(plain)
         pairs: dict[Path, Path] = {}
-        if given.get("pose_file") is None and spec.format in (None, "csv"):
+        if given.pose_file is None and spec.format in (None, "csv"):
             inputs, pairs = pair_pose_files(inputs)
         for path, base in zip(inputs, trial_ids(inputs), strict=True):
-            options = {**given, "pose_file": pairs[path]} if path in pairs else given
+            options = given.but(pose_file=pairs[path]) if path in pairs else given
             weak = path.suffix.lower() in WEAK_SUFFIXES and path not in named
             found.append(Input(path, id_base=base, options=options, optional=weak))
         plain.clear()
@@ -139,7 +140,7 @@ def find_inputs(paths: Iterable[Path | str], spec: ReadSpec | None = None) -> tu
     return found, skipped
 
 
-def _remote_inputs(url: str, options: dict[str, Any]) -> list[Input]:
+def _remote_inputs(url: str, options: ReadOptions) -> list[Input]:
     """Return the inputs at a URL: a dataset's trials, or the recordings under it."""
     if RemoteDataset.is_dataset(url):
         dataset = RemoteDataset(url)
@@ -152,7 +153,7 @@ def _remote_inputs(url: str, options: dict[str, Any]) -> list[Input]:
     by_path = {Path(without_userinfo(u).split("://", 1)[1]): u for u in urls}  # ids and names: no password
     paths = list(by_path)
     pairs: dict[Path, Path] = {}
-    if options.get("pose_file") is None:  # as in a local folder: 'x_wrench.csv' takes 'x_pose.csv'
+    if options.pose_file is None:  # as in a local folder: 'x_wrench.csv' takes 'x_pose.csv'
         paths, pairs = pair_pose_files(paths, is_file=registry.claims)
     bases = trial_ids(paths, is_file=registry.claims)  # a key a converter claims is a file; else a bag folder
     found = []
@@ -208,7 +209,7 @@ def _stream_remote(source: Input, spec: ReadSpec | None) -> Iterator[Trial]:
     with tempfile.TemporaryDirectory(prefix="ftlog-input-") as scratch:
         if source.pose_url is not None:  # the pose file beside it: read from a copy, as the option names one
             pose, _ = download(source.pose_url, Path(scratch) / "pose", ranged=False)
-            source = replace(source, options={**source.options, "pose_file": pose})
+            source = replace(source, options=source.options.but(pose_file=pose))
         local, ranged = download(url, Path(scratch) / "ranged")
         _beside(source, local)
         try:
@@ -261,14 +262,14 @@ def read_all(paths: Iterable[Path | str], spec: ReadSpec | None = None) -> list[
     chosen = {
         path: str(got[0].meta.user.get("wrench_topic"))
         for path, (source, got) in by_input.items()
-        if got and "wrench_topic" in got[0].meta.user and source.options.get("wrench_topic") is None
+        if got and "wrench_topic" in got[0].meta.user and source.options.wrench_topic is None
     }
     switch = folder_topics(chosen)
     for path, (source, _) in list(by_input.items()):
         topic = switch.get(path)
         if topic is None:
             continue
-        redo = replace(source, options={**source.options, "wrench_topic": topic})
+        redo = replace(source, options=source.options.but(wrench_topic=topic))
         try:
             again = read_input(redo, spec)
         except FtlogError:

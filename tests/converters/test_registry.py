@@ -6,6 +6,7 @@ import textwrap
 import pytest
 
 from ftlog.converters import ENTRY_POINT_GROUP, registry
+from ftlog.errors import OptionsError
 
 
 @pytest.fixture
@@ -63,16 +64,35 @@ def test_builtins_are_registered():
     assert set(registry.converters()) >= {"csv", "parquet"}
 
 
-def test_every_converter_keyword_is_declared_once():
+def test_every_option_a_converter_accepts_is_a_field_of_read_options():
     from ftlog.converters import converters
     from ftlog.converters.options import CONVERTER_KEYWORDS, FLAGS
+    from ftlog.converters.registry import accepts
 
     taken: set[str] = set()
-    from ftlog.converters.registry import _keywords
-
     for converter in converters().values():
-        keywords = _keywords(converter)
-        assert keywords <= set(CONVERTER_KEYWORDS), (converter.name, keywords - set(CONVERTER_KEYWORDS))
-        taken |= keywords
-    assert set(CONVERTER_KEYWORDS) == taken  # no declared option that no converter takes
+        accepted = accepts(converter)
+        assert isinstance(converter.accepts, frozenset), converter.name  # the built-ins declare theirs
+        assert accepted <= CONVERTER_KEYWORDS, (converter.name, accepted - CONVERTER_KEYWORDS)
+        taken |= accepted
+    assert taken == CONVERTER_KEYWORDS  # no declared option that no converter takes
     assert all(FLAGS[k].startswith("--") for k in CONVERTER_KEYWORDS)
+
+
+def test_a_converter_sees_only_the_options_it_accepts(tmp_path):
+    from ftlog.converters.options import ReadOptions
+
+    options = ReadOptions(rate=100.0, split_gap=1.0, reorder=True, hole_pose=(0.0, 0.0, 0.0, 0.0))
+    seen = options.only(frozenset({"rate"}))
+    assert (seen.rate, seen.split_gap, seen.reorder) == (100.0, None, False)
+    assert seen.hole_pose == options.hole_pose  # the input layer's own, not a converter's
+    assert options.given() == {"rate": 100.0, "split_gap": 1.0, "reorder": True}
+    path = tmp_path / "t.csv"
+    path.write_text("t,Fx,Fy,Fz,Mx,My,Mz\n" + "".join(f"{i / 100},1,2,3,4,5,{i}\n" for i in range(20)))
+    with pytest.raises(OptionsError, match=r"--split-gap does not apply to csv input .*: --split-gap applies "
+                                           r"to bags and MCAP, echo dumps"):  # fmt: skip
+        list(registry.read(path, options=ReadOptions(split_gap=1.0)))
+    (trial,) = registry.read(path, options=ReadOptions(rate=100.0))
+    assert len(trial) == 20
+    with pytest.raises(OptionsError, match="unknown reader option split_gapp"):
+        ReadOptions.of({"split_gapp": 1.0})

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sqlite3
 import struct
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -13,6 +13,7 @@ import yaml
 from ftlog.converters.bags.backends.db3 import Db3Recording
 from ftlog.converters.bags.backends.mcapbulk import McapBulkRecording
 from ftlog.converters.bags.backends.ros1 import BulkUnavailable
+from ftlog.converters.options import ReadOptions
 from ftlog.core.schema import Trial
 from ftlog.errors import BugError, FormatError, FtlogError, OptionsError
 
@@ -48,6 +49,9 @@ class _RosbagsConverter:
 
     name: str = ""
     suffixes: tuple[str, ...] = ()
+    accepts: frozenset[str] = frozenset({"wrench_topic", "pose_topic", "pose_frame", "time_source",
+                                         "split_gap", "split_topic", "hole_frame", "units",
+                                         "reorder"})  # fmt: skip
 
     def _open(self, path: Path) -> Recording:
         from ftlog.converters.bags.backends.anyreader import RosbagsRecording  # noqa: PLC0415 - rosbags' AnyReader loads on use
@@ -58,34 +62,19 @@ class _RosbagsConverter:
         """Return what to open for `path`, and a note when it is not `path` itself."""
         return path, None
 
-    def read(
-        self,
-        path: Path,
-        *,
-        wrench_topic: str | None = None,
-        pose_topic: str | None = None,
-        pose_frame: str | None = None,
-        time_source: str = "auto",
-        split_gap: float | None = None,
-        split_topic: str | None = None,
-        hole_frame: str | None = None,
-        units: Mapping[str, str] | None = None,
-        reorder: bool = False,
-    ) -> Iterator[Trial]:
+    def read(self, path: Path, options: ReadOptions) -> Iterator[Trial]:
         """Yield the trials of a recording: F/T and pose streams found by their fields."""
-        if time_source not in TIME_SOURCES:
-            raise OptionsError(f"--time-source {time_source!r}: choose one of {', '.join(TIME_SOURCES)}")
+        if options.time_source not in (None, *TIME_SOURCES):
+            choices = ", ".join(TIME_SOURCES)
+            raise OptionsError(f"--time-source {options.time_source!r}: choose one of {choices}")
         recording: Recording | None = None
         path, redirected = self._resolve(path)
         try:
             recording = self._open(path)
             session = Session(path, recording, self.name)
-            trials = session.trials(
-                wrench_topic, pose_topic, pose_frame, time_source, split_gap, split_topic, dict(units or {}),
-                reorder=reorder,
-            )  # fmt: skip
-            if hole_frame is not None:
-                trials = session.relative_to_hole_frame(trials, hole_frame)
+            trials = session.trials(options)
+            if options.hole_frame is not None:
+                trials = session.relative_to_hole_frame(trials, options.hole_frame)
             for trial in trials:  # one trial at a time: each is written before the next is built
                 if redirected is not None:
                     trial.meta.source.notes.append(redirected)

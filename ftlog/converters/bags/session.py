@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from ftlog.converters.options import ReadOptions
 from ftlog.core.pose import relative_to_hole, yaw_from_quaternion
 from ftlog.core.progress import expect
 from ftlog.core.schema import Trial
@@ -41,19 +42,9 @@ class Session:
         self.path, self.recording, self.format = path, recording, format_name
         self.connections = recording.connections
 
-    def trials(
-        self,
-        wrench_topic: str | None,
-        pose_topic: str | None,
-        pose_frame: str | None,
-        time_source: str,
-        split_gap: float | None,
-        split_topic: str | None,
-        units: dict[str, str],
-        *,
-        reorder: bool = False,
-    ) -> Iterator[Trial]:
+    def trials(self, options: ReadOptions) -> Iterator[Trial]:
         """Yield the trials of the recording: the F/T and pose streams chosen, read, split, counted."""
+        wrench_topic, pose_frame, split_topic = options.wrench_topic, options.pose_frame, options.split_topic
         notes: list[str] = []
         streams = read_streams(self.connections, self.recording.leaves)
         unreadable = getattr(self.recording, "unreadable", {})
@@ -69,12 +60,12 @@ class Session:
         pose_read: Read | None = None
         pose: Stream | None = None
         if pose_frame is None:
-            pose = pick(streams, pose_topic, "pose", self.path, notes)
+            pose = pick(streams, options.pose_topic, "pose", self.path, notes)
             if pose is None:
                 notes.append(self._no_pose_note())
         chosen = [wrench] if pose is None or pose.topic == wrench.topic else [wrench, pose]
         expect(sum(s.count for s in chosen))  # the progress bar's total, from the index
-        split = split_gap is not None or bool(split_topic)
+        split = options.split_gap is not None or bool(split_topic)
         if split and pose_frame is None and self._streamable(streams, wrench, pose, wrench_topic):
             splits, labels = self._markers(split_topic) if split_topic else (None, [])
             used = {wrench.topic, pose.topic if pose else "", split_topic or ""}
@@ -84,8 +75,8 @@ class Session:
             ft = wrench
             frame_of = cache(lambda raw: self._frame(ft, raw))  # the first message, decoded once
             recipe = Recipe(
-                self.recording, self.path, self.format, self.connections, ft, pose, notes,
-                frame_of, time_source, split_gap, splits, labels, units, reorder,
+                self.recording, self.path, self.format, self.connections, ft, pose, notes, frame_of, options,
+                splits, labels,
             )  # fmt: skip
             return split_trials(recipe)
         if pose_frame is not None:
@@ -107,15 +98,7 @@ class Session:
         parts = TrialParts(
             self.path, self.format, wrench_read.read, pose_read, self.connections, frame, notes
         )
-        return iter_trials(
-            parts,
-            time_source=time_source,
-            split_gap=split_gap,
-            splits=splits,
-            split_labels=labels,
-            units=units,
-            reorder=reorder,
-        )
+        return iter_trials(parts, options, splits=splits, split_labels=labels)
 
     def relative_to_hole_frame(self, trials: Iterable[Trial], frame: str) -> Iterator[Trial]:
         """Express the pose of every trial in the frame of the hole, a /tf child frame (its median pose)."""

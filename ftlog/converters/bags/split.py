@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ftlog.converters.options import ReadOptions
 from ftlog.converters.rowsel import add
 from ftlog.core.schema import WRENCH, Trial
 from ftlog.errors import FormatError
@@ -121,12 +122,9 @@ class Recipe:
     pose: Stream | None
     notes: list[str]
     frame_of: Callable[[bytes], str | None]
-    time_source: str = "auto"
-    split_gap: float | None = None
+    options: ReadOptions  # as given: split_gap, time_source, units, reorder
     splits: Array | None = None
     split_labels: Sequence[str] = ()
-    units: Mapping[str, str] = field(default_factory=dict)
-    reorder: bool = False
 
 
 @dataclass
@@ -156,7 +154,8 @@ class _Splitter:
     """Where a stream of F/T rows is cut: after a pause longer than the gap, and at each marker."""
 
     def __init__(self, recipe: Recipe) -> None:
-        self.gap_ns = None if recipe.split_gap is None else recipe.split_gap * 1e9
+        gap = recipe.options.split_gap
+        self.gap_ns = None if gap is None else gap * 1e9
         self.markers = recipe.splits
         self.next_marker = 0
         self.top: int | None = None  # the latest F/T time so far
@@ -202,7 +201,7 @@ def split_trials(recipe: Recipe) -> Iterator[Trial]:
         else None
     )
     splitter = _Splitter(recipe)
-    by_time = recipe.split_gap is not None  # trials apart in time: a row goes by its stamp
+    by_time = recipe.options.split_gap is not None  # trials apart in time: a row goes by its stamp
     clock: str | None = None
     current, pending = _Segment(), None
     made = 0
@@ -214,7 +213,7 @@ def split_trials(recipe: Recipe) -> Iterator[Trial]:
 
     for index, pulled in enumerate(iter(wrench.pull, None)):
         if clock is None:  # the first block decides the clock, as a whole recording's does
-            _, named = Read(recipe.wrench, pulled[1], pulled[0]).stamps(recipe.time_source)
+            _, named = Read(recipe.wrench, pulled[1], pulled[0]).stamps(recipe.options.time_source or "auto")
             clock = "header" if named == "header stamps" else "log"
         block, unstamped = _stamped(recipe.wrench, pulled, clock)
         add(current.dropped, UNSTAMPED, unstamped)
@@ -317,7 +316,7 @@ def _made(
     notes = [*recipe.notes, *recipe.recording.integrity_notes()]
     parts = TrialParts(recipe.path, recipe.format, wrench_read, pose, recipe.connections, frame, notes,
                        segment.dropped)  # fmt: skip
-    (trial,) = iter_trials(parts, time_source=clock, units=recipe.units, reorder=recipe.reorder, whole=False)
+    (trial,) = iter_trials(parts, recipe.options.but(time_source=clock, split_gap=None), whole=False)
     for topic, count in trial.meta.counts.read.items():
         read[topic] = read.get(topic, 0) + count
     meta = trial.meta

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import itertools
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from ftlog.converters.csv.layout import QUATERNION
+from ftlog.converters.options import ReadOptions
 from ftlog.converters.rowsel import add, kept, take
 from ftlog.core.pose import resample, yaw_from_quaternion
 from ftlog.core.schema import COUNTER, POSITION, STAMP, TIME, WRENCH, Counts, Source, Trial, TrialMeta
@@ -38,13 +39,10 @@ class TrialParts:
 
 def iter_trials(
     parts: TrialParts,
+    options: ReadOptions,
     *,
-    time_source: str = "auto",
-    split_gap: float | None = None,
     splits: Array | None = None,
     split_labels: Sequence[str] = (),
-    units: Mapping[str, str] | None = None,
-    reorder: bool = False,
     whole: bool = True,
 ) -> Iterator[Trial]:
     """Yield the trials of decoded streams one at a time: times, duplicates, order, pose, splits, counts.
@@ -54,6 +52,7 @@ def iter_trials(
     one trial's share of a recording read as a stream: what concerns the whole recording (pauses,
     the index's counts) is then said by the caller.
     """
+    time_source, split_gap, units = options.time_source or "auto", options.split_gap, options.units
     wrench = parts.wrench
     stamp, clock = wrench.stamps(time_source)
     notes = [f"time from {clock} of {wrench.stream.name}", *parts.notes]
@@ -78,7 +77,7 @@ def iter_trials(
     if wrench.decoded.errors:
         notes.append("undecodable: " + "; ".join(wrench.decoded.errors))
     where = f"{parts.path}: the {clock} of {wrench.stream.name}"
-    keep = kept(stamp, values, finite, dropped, notes, noun="messages", reorder=reorder, where=where)
+    keep = kept(stamp, values, finite, dropped, notes, noun="messages", reorder=options.reorder, where=where)
     kept_stamp = take(stamp, keep)
     if len(kept_stamp) == 0:
         raise FormatError(f"{parts.path}: no complete F/T message on {wrench.stream.name} ({dropped})")
