@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -15,9 +16,10 @@ from sklearn.model_selection import StratifiedKFold, train_test_split
 from ftlog.analysis.classify import MODELS, PAPER_NAMES, fit, pipeline, targets
 from ftlog.analysis.features import DEFAULT_CHANNELS, Featured, FeatureParams, feature_matrix, featured
 from ftlog.analysis.labels import label_trial
+from ftlog.batch.engine import run_all
 from ftlog.core.schema import Trial
 from ftlog.errors import OptionsError
-from ftlog.inputs.read import Input, read_input
+from ftlog.inputs.read import Input, find_inputs, read_all, read_input
 from ftlog.inputs.spec import ReadSpec
 
 Array = np.ndarray[Any, Any]
@@ -348,6 +350,41 @@ def prepare(trials: Sequence[Trial], *, theta_l: float | None = None) -> list[Tr
     ]
 
 
+def gather(
+    paths: Iterable[Path | str],
+    spec: ReadSpec,
+    *,
+    theta_l: float | None = None,
+    relative_to: str = "start",
+    executor: object | None = None,
+) -> list[Trial | Featured]:
+    """Return what the experiment runs on: every input's trials labelled, here; on `executor` (a Dask
+    cluster) each input is read, labelled and reduced to its features by a worker, only those sent back.
+    """  # noqa: D205
+    if executor is None:
+        return list(prepare(read_all(paths, spec), theta_l=theta_l))
+    found, _ = find_inputs(paths, spec)
+    failed: list[str] = []
+    reduce = partial(featured_input, spec=spec, theta_l=theta_l, relative_to=relative_to)
+    got: list[Trial | Featured] = []
+    for part in run_all(reduce, found, lambda s, why: failed.append(f"{s.path}: {why}"), executor=executor):
+        got.extend(part or [])
+    if failed:
+        raise OptionsError(f"{len(failed)} of {len(found)} inputs not read, first: {failed[0]}")
+    if not got:
+        raise OptionsError("no trials to run the experiment on")
+    return got
+
+
+def run(exp: Experiment, on_step: Callable[[str, int], None] | None = None) -> Experiment:
+    """Evaluate every step of the experiment's plan; `on_step(name, steps done)` is told before each."""
+    for done, step in enumerate(plan(exp)):
+        if on_step is not None:
+            on_step(step[0], done)
+        exp.evaluate(*step)
+    return exp
+
+
 __all__ = [
     "Cell",
     "Experiment",
@@ -355,7 +392,9 @@ __all__ = [
     "feature_params",
     "featured_input",
     "findings",
+    "gather",
     "plan",
     "prepare",
     "report",
+    "run",
 ]

@@ -107,15 +107,10 @@ def label_file(root: str, row: dict[str, Any], theta_l: float | None = None) -> 
     (this process, or a cluster worker that sees `root`). A trial that cannot be labelled gives
     the reason instead, and its file is left as it was.
     """
-    from ftlog.store.dataset import Dataset  # noqa: PLC0415 - pyarrow loads only for a dataset's files
-    from ftlog.store.remote import RemoteDataset, is_url  # noqa: PLC0415
+    from ftlog.store.location import open_dataset  # noqa: PLC0415 - pyarrow loads only for a dataset's files
 
-    try:
-        if is_url(root):  # the labelled file put over the old one (one put: whole or not at all)
-            remote = RemoteDataset(root)
-            (trial,) = remote.read_rows([row])
-            return remote.rewrite(label_trial(trial, theta_l=theta_l), str(row["file"]))
-        dataset = Dataset(root)
+    try:  # on object storage the labelled file is put over the old one (one put: whole or not at all)
+        dataset = open_dataset(root, check=False)
         (trial,) = dataset.read_rows([row])
         return dataset.rewrite(label_trial(trial, theta_l=theta_l), str(row["file"]))
     except FtlogError as exc:

@@ -16,8 +16,7 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-from ftlog.batch.cluster import engine_of, results_in_order
-from ftlog.batch.pool import pool_of
+from ftlog.batch.engine import run_all
 from ftlog.converters import registry
 from ftlog.converters.options import ReadOptions
 from ftlog.core.sameness import Seen, Signature, signature
@@ -28,6 +27,7 @@ from ftlog.inputs.folders import folder_topics
 from ftlog.inputs.read import Input, find_inputs, passed_over, passes_over, stream_input
 from ftlog.inputs.spec import ReadSpec
 from ftlog.store.dataset import RRD, SUFFIX, Dataset, file_name, index_row
+from ftlog.store.location import open_dataset
 from ftlog.store.recovery import STAGE as LOCAL_STAGE
 from ftlog.store.recovery import remove_if_empty, remove_own
 from ftlog.store.remote import STAGE, RemoteDataset, StoreError, filesystem, is_url, run_host
@@ -128,7 +128,7 @@ def convert(
         target = Path(out).resolve()
         found = [s for s in found if s.url or not s.path.resolve().is_relative_to(target)]  # not the output
     created = not remote and not Path(out).exists()
-    dataset: Dataset | RemoteDataset = RemoteDataset(str(out)) if remote else Dataset.create(out)
+    dataset = open_dataset(out, create=True)
     report = ConvertReport(out=dataset.root, skipped=skipped)
     if not found:
         if created and isinstance(dataset, Dataset):
@@ -299,21 +299,10 @@ def _discard(job: Job) -> None:
 
 
 def _run(todo: list[Job], executor: Executor | object | None, jobs: int | None) -> Iterable[InputResult]:
-    if executor is None and (len(todo) == 1 or jobs == 1):
-        yield from (convert_one(job) for job in todo)
-        return
-    if executor is not None:
-        yield from _collect(engine_of(executor), todo)
-        return
-    with pool_of(min(jobs or os.cpu_count() or 1, len(todo))) as pool:
-        yield from _collect(pool, todo)
-
-
-def _collect(pool: object, todo: list[Job]) -> Iterable[InputResult]:
     def gone(job: Job, why: str) -> InputResult:
         return InputResult(path=str(job.path), error=f"{job.path}: {why}")
 
-    yield from results_in_order(pool, convert_one, todo, gone, size=_bytes)  # in input order: deterministic
+    yield from run_all(convert_one, todo, gone, jobs=jobs, executor=executor, size=_bytes)  # in input order
 
 
 def _bytes(job: Job) -> int:

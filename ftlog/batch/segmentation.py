@@ -9,8 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from ftlog.analysis.segment import align, apply, segmenter
-from ftlog.batch.cluster import engine_of, results_in_order
-from ftlog.batch.pool import pool_of
+from ftlog.batch.engine import run_all
 from ftlog.core.schema import Trial
 from ftlog.core.vocab import LOW_CONFIDENCE, MIN_CONFIDENCE, OK
 from ftlog.errors import FtlogError
@@ -52,7 +51,7 @@ class UnitResult:
     error: str | None = None
 
 
-def units_of(paths: Iterable[Path], spec: ReadSpec | None = None) -> tuple[list[Unit], list[str]]:
+def units_of(paths: Iterable[Path | str], spec: ReadSpec | None = None) -> tuple[list[Unit], list[str]]:
     """Return the units of some inputs (datasets split per trial), and what was passed over."""
     spec = spec or ReadSpec()
     found, skipped = find_inputs(paths, spec)
@@ -103,15 +102,8 @@ def run(
 def _results(
     work: list[tuple[Unit, Settings]], jobs: int | None, executor: object | None
 ) -> Iterator[UnitResult]:
-    if executor is not None:
-        gone = lambda item, why: UnitResult(path=str(item[0].path), error=f"{item[0].path}: {why}")  # noqa: E731
-        yield from results_in_order(engine_of(executor), _one, work, gone)
-    elif (jobs or 1) <= 1 or len(work) <= 1:
-        yield from map(_one, work)
-    else:
-        chunk = max(1, len(work) // (8 * (jobs or 1)))
-        with pool_of(jobs or 1) as pool:
-            yield from pool.map(_one, work, chunksize=chunk)
+    gone = lambda item, why: UnitResult(path=str(item[0].path), error=f"{item[0].path}: {why}")  # noqa: E731
+    yield from run_all(_one, work, gone, jobs=jobs or 1, executor=executor)
 
 
 __all__ = ["Settings", "Unit", "UnitResult", "run", "segment_unit", "units_of"]

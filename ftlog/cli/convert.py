@@ -122,11 +122,10 @@ def _convert_command(
     report = _convert(inputs, out, spec, work)
     _print_report(report, verbose=verbose)
     if rrd_dir is not None:
-        from ftlog.store.dataset import Dataset  # noqa: PLC0415
-        from ftlog.store.remote import RemoteDataset, is_url  # noqa: PLC0415
+        from ftlog.store.location import open_dataset  # noqa: PLC0415
         from ftlog.view.trial import save_rrd_dir  # noqa: PLC0415 - rerun loads only when needed
 
-        dataset = RemoteDataset(str(report.out)) if is_url(report.out) else Dataset(report.out)
+        dataset = open_dataset(report.out)
         save_rrd_dir(dataset.read_rows(report.rows()), rrd_dir)
         console.print(f"{len(report.rows())} Rerun recordings written to {rrd_dir}", markup=False)
     return 0 if report.ok else 1

@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import json
 import math
-from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -21,13 +19,12 @@ from ftlog.cli.common import (
     storage_options,
 )
 from ftlog.core.vocab import DEFAULT_CHANNELS, MODELS, TASKS
-from ftlog.errors import OptionsError
 
 if TYPE_CHECKING:
     from collections.abc import Iterable
 
-    from ftlog.analysis.features import Featured, FeatureParams
-    from ftlog.core.schema import Trial, TrialMeta
+    from ftlog.analysis.features import FeatureParams
+    from ftlog.core.schema import TrialMeta
 
 CHANNELS_HELP = f"F/T channels of the features, comma-separated (default {','.join(DEFAULT_CHANNELS)})."
 
@@ -103,41 +100,17 @@ def label_command(dataset: Path, theta_l: float | None, scheduler: str | None, c
     One task per trial: in this process, or on a Dask cluster (--scheduler, --cluster) whose
     workers see the dataset folder.
     """
-    from ftlog.analysis.labels import label_file  # noqa: PLC0415
-    from ftlog.batch.cluster import engine, results_in_order  # noqa: PLC0415
-    from ftlog.store.dataset import Dataset  # noqa: PLC0415 - the library loads with the command
-    from ftlog.store.remote import RemoteDataset, is_url  # noqa: PLC0415
+    from ftlog.batch.cluster import engine  # noqa: PLC0415
+    from ftlog.batch.labelling import label_dataset  # noqa: PLC0415 - the library loads with the command
 
-    remote = is_url(dataset)
-    if not (RemoteDataset.is_dataset(str(dataset)) if remote else Dataset.is_dataset(dataset)):
-        raise OptionsError(f"{dataset} is not an ftlog dataset (convert the recordings first)")
-    ds: Dataset | RemoteDataset = RemoteDataset(str(dataset)) if remote else Dataset(dataset)
-    rows = ds.index().to_pylist()
-    task = partial(label_file, str(ds.root), theta_l=_theta(theta_l))
     with engine(scheduler, cluster) as executor:
-        if executor is None:
-            results = list(map(task, rows))
-        else:
-            lost = lambda row, why: f"{row['id']}: {why}"  # noqa: E731
-            results = list(results_in_order(executor, task, rows, lost))
-    labelled = [r for r in results if isinstance(r, dict)]
-    ds.update_index(labelled)  # the files rewritten, listed as they now are
-    failed = [r for r in results if isinstance(r, str)]
-    if failed:
-        raise OptionsError(
-            f"{len(failed)} of {len(rows)} trials not labelled, first: {failed[0]}"
-            + (f" ({len(labelled)} labelled)" if labelled else "")
-        )
-    counts: dict[str, dict[str, int]] = {}
-    for row in labelled:
-        for name, value in json.loads(row["labels"] or "{}").items():
-            counts.setdefault(name, {}).setdefault(str(value), 0)
-            counts[name][str(value)] += 1
+        done = label_dataset(dataset, theta_l=_theta(theta_l), executor=executor)
+    counts = done.counts()
     for name in TASKS:
         if name in counts:
             shown = ", ".join(f"{v} {n}" for v, n in sorted(counts[name].items()))
             console.print(f"{name}: {shown}", markup=False)
-    console.print(f"{len(labelled)} trials labelled in {dataset}", markup=False)
+    console.print(f"{len(done.rows)} trials labelled in {dataset}", markup=False)
     return 0
 
 
@@ -303,37 +276,23 @@ def experiment_paper(
     paper's number; the report says which of the paper's findings hold on this data. On a Dask
     cluster (--scheduler, --cluster) each input is read and reduced to its features by a worker.
     """
-    from ftlog.analysis.experiment import Experiment, featured_input, plan, prepare, report  # noqa: PLC0415 - sklearn
-    from ftlog.batch.cluster import engine, results_in_order  # noqa: PLC0415
-    from ftlog.inputs.read import find_inputs, read_all  # noqa: PLC0415
+    from ftlog.analysis.experiment import Experiment, gather, plan, report, run  # noqa: PLC0415 - sklearn
+    from ftlog.batch.cluster import engine  # noqa: PLC0415
 
     spec = read_spec(kwargs)
-    trials: list[Trial | Featured] = []
     with engine(scheduler, cluster) as executor:
-        if executor is None:
-            trials.extend(prepare(read_all(paths, spec), theta_l=_theta(theta_l)))
-        else:  # each input read, labelled and reduced to its features by a worker: only those come back
-            found, _ = find_inputs(paths, spec)
-            reduce = partial(featured_input, spec=spec, theta_l=_theta(theta_l), relative_to=relative_to)
-            failed: list[str] = []
-            for got in results_in_order(
-                executor, reduce, found, lambda s, why: failed.append(f"{s.path}: {why}")
-            ):
-                trials.extend(got or [])
-            if failed:
-                raise OptionsError(f"{len(failed)} of {len(found)} inputs not read, first: {failed[0]}")
-            if not trials:
-                raise OptionsError("no trials to run the experiment on")
+        trials = gather(paths, spec, theta_l=_theta(theta_l), relative_to=relative_to, executor=executor)
     _warn_about(t.meta for t in trials)
     exp = Experiment(trials, relative_to=relative_to, folds=folds)
-    steps = plan(exp)
     progress = progress_bar()
     with progress:
-        task = progress.add_task("experiment", total=len(steps), rate="")
-        for step in steps:
-            progress.update(task, description=step[0].split(" (")[0])
-            exp.evaluate(*step)
-            progress.update(task, advance=1)
+        task = progress.add_task("experiment", total=len(plan(exp)), rate="")
+
+        def step(name: str, done: int) -> None:
+            progress.update(task, description=name.split(" (", maxsplit=1)[0], completed=done)
+
+        run(exp, step)
+        progress.update(task, completed=len(plan(exp)))
     csv, md = report(exp, out)
     console.print(md.read_text(), markup=False)
     console.print(f"report written to {md} and {csv}", markup=False)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -136,12 +135,11 @@ def segment_command(
     this machine's processes, or one task per trial on a Dask cluster: --scheduler, --cluster)
     and reported in input order. --check, --baseline and --junit make it a CI gate.
     """
-    from ftlog.analysis.gate import judge, parse_params, read_table, write_junit, write_table  # noqa: PLC0415
-    from ftlog.analysis.segment import segmenter  # noqa: PLC0415
+    from ftlog.analysis.gate import parse_params  # noqa: PLC0415
     from ftlog.batch.cluster import engine  # noqa: PLC0415
-    from ftlog.batch.segmentation import Settings, UnitResult, run, units_of  # noqa: PLC0415
+    from ftlog.batch.segmentation import Settings  # noqa: PLC0415
+    from ftlog.batch.segmenting import Outputs, segment_all  # noqa: PLC0415 - the library loads with the command
     from ftlog.core.units import parse_quantity  # noqa: PLC0415
-    from ftlog.store.dataset import Dataset  # noqa: PLC0415 - the library loads with the command
 
     spec = read_spec(kwargs)
     params = {"tare": tare, **parse_params(param_pairs)}
@@ -149,42 +147,19 @@ def segment_command(
         tol = parse_quantity(tolerance, "time")
     except Exception as exc:  # noqa: BLE001 - any parse failure is a bad option value
         raise OptionsError(f"--tolerance {tolerance!r}: {exc}") from None
-    base = read_table(baseline) if baseline is not None else None
-    for path in (table, junit):
-        if path is not None and path.exists() and path.is_dir():
-            raise OptionsError(f"{path} is a folder; give a file name")
-    units, skipped = units_of(inputs, spec)
-    if not units:
-        raise OptionsError(
-            "no inputs to segment" + (f" ({len(skipped)} files passed over)" if skipped else "")
-        )
-    keep = dataset_out is not None or rrd_dir is not None
-    settings = Settings(method=method, params=params, keep=keep, align=align, min_confidence=min_confidence)
-    segmenter(method, **params)  # refuse unknown parameters before any worker starts
+    settings = Settings(method=method, params=params, align=align, min_confidence=min_confidence)
+    outputs = Outputs(table=table, dataset=dataset_out, rrd_dir=rrd_dir, junit=junit)
     progress = progress_bar()
     with engine(scheduler, cluster) as executor, progress:
-        task = progress.add_task("segmenting", total=len(units), rate="")
-        workers = jobs or min(len(units), os.cpu_count() or 1)
-        advance = lambda _: progress.update(task, advance=1)  # noqa: E731
-        results: list[UnitResult] = list(
-            run(units, settings, jobs=workers, on_done=advance, executor=executor)
-        )
-    rows = [row for r in results for row in r.rows]
-    failed = [r for r in results if r.error]
-    for r in failed:
+        task = progress.add_task("segmenting", total=None, rate="")
+        report = segment_all(
+            inputs, spec, settings, outputs, checks=do_check, baseline=baseline, tolerance=tol, jobs=jobs,
+            executor=executor, on_start=lambda n: progress.update(task, total=n),
+            on_done=lambda _: progress.update(task, advance=1),
+        )  # fmt: skip
+    for r in report.failed:
         say_error(str(r.error).splitlines()[0])
-    verdicts = judge(rows, checks=do_check, min_confidence=min_confidence, baseline=base, tolerance=tol)
-    if table is not None:
-        write_table(rows, table)
-    trials = [t for r in results for t in r.trials]
-    if dataset_out is not None:
-        Dataset.create(dataset_out).write(trials)
-    if rrd_dir is not None:
-        from ftlog.view.trial import save_rrd_dir  # noqa: PLC0415 - rerun loads only when needed
-
-        save_rrd_dir(trials, rrd_dir)
-    if junit is not None:
-        write_junit(verdicts.results, junit, name="ftlog segment")
+    verdicts, rows, trials = report.verdicts, report.rows, report.trials
     _print_summary(verdicts, verbose=verbose)
     for trial_id in verdicts.missing:
         err.print(f"ftlog: error: {trial_id}: in the baseline but not among the inputs", markup=False)
@@ -199,7 +174,7 @@ def segment_command(
         console.print(f"{len(trials)} segmented trials written to {dataset_out}", markup=False)
     if rrd_dir is not None:
         console.print(f"{len(trials)} Rerun recordings written to {rrd_dir}", markup=False)
-    return 1 if failed or not verdicts.ok else 0
+    return 1 if report.failed or not verdicts.ok else 0
 
 
 def _print_summary(judged: Verdicts, *, verbose: bool) -> None:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import os
 import shutil
 import time
 from collections.abc import Callable, Iterable, Sequence
@@ -15,8 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from ftlog.batch.cluster import engine_of, results_in_order
-from ftlog.batch.pool import pool_of
+from ftlog.batch.engine import run_all
 from ftlog.errors import FtlogError
 from ftlog.sim.protocol import Protocol, simulate, trial_name
 from ftlog.sim.scene import SHAPES, SceneParams
@@ -163,16 +161,8 @@ def _run_all(
     finished: Callable[[GridPoint, Any], None],
 ) -> None:
     """Run `task` over the points, in this process, a pool, or the executor; call `finished` as each ends."""
-    if executor is not None:
-        for point, row in zip(todo, results_in_order(engine_of(executor), task, todo, gone), strict=True):
-            finished(point, row if isinstance(row, dict) else None)
-    elif len(todo) <= 1 or jobs == 1:
-        for point in todo:
-            finished(point, task(point))
-    else:
-        with pool_of(min(jobs or os.cpu_count() or 1, len(todo))) as pool:
-            for point, row in zip(todo, pool.map(task, todo), strict=True):
-                finished(point, row)
+    for point, row in zip(todo, run_all(task, todo, gone, jobs=jobs, executor=executor), strict=True):
+        finished(point, row if isinstance(row, dict) else None)
 
 
 def parse_offset(text: str) -> tuple[float, float]:
