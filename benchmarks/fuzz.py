@@ -15,7 +15,7 @@ child under a time limit (20 s) and an address-space limit (2 GiB). Each case is
 - silent loss: fewer samples than the original with nothing counted as dropped and no WARNING;
 - other exception: anything else (an ftlog bug), and hang / out of memory.
 
-A seeded slice runs in the test suite (tests/test_fuzz.py); the full run is this script.
+A seeded slice runs in the test suite (tests/hostile/test_fuzz.py); the full run is this script.
 """
 
 from __future__ import annotations

@@ -129,3 +129,12 @@ def test_the_package_root_keeps_a_handful_of_modules() -> None:
     stages = {p.name for p in (ROOT / "ftlog").iterdir() if (p / "__init__.py").is_file()}
     expected = {"core", "converters", "inputs", "store", "batch", "analysis", "sim", "view", "export", "cli"}
     assert expected <= stages
+
+
+def test_the_tests_mirror_the_stages() -> None:
+    stages = {p.name for p in (ROOT / "ftlog").iterdir() if (p / "__init__.py").is_file()} - {"blueprints"}
+    folders = {p.name for p in (ROOT / "tests").iterdir() if (p / "__init__.py").is_file()}
+    assert stages <= folders, sorted(stages - folders)  # tests/<stage>/ for each ftlog/<stage>/
+    assert {"corpus", "hostile"} <= folders  # the behaviour suites, beside
+    for stage in stages:
+        assert list((ROOT / "tests" / stage).glob("test_*.py")), stage

@@ -17,7 +17,7 @@ from ftlog.blueprints import get
 from ftlog.view.viewer import rerun_binary
 
 from ..conftest import SAMPLES
-from ..test_views import blueprint_of
+from ..view.test_views import blueprint_of
 
 
 def _free_port() -> int:

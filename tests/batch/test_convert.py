@@ -10,7 +10,7 @@ from ftlog.inputs.folders import pair_pose_files, trial_ids
 from ftlog.store.dataset import INDEX, Dataset, file_name
 from ftlog.store.recovery import STAGE as STAGE_PREFIX
 
-from .conftest import write_csv
+from ..conftest import write_csv
 
 ROW = "{t},{fx},2,3,4,5,6\n"
 

@@ -21,8 +21,8 @@ from ftlog.converters.bags.backends.ranged import sparse_mcap, sparse_ros1
 from ftlog.store.dataset import INDEX
 from ftlog.store.remote import FRAGMENTS, RemoteDataset
 
-from . import bags
-from .s3server import seaweed
+from .. import bags
+from ..s3server import seaweed
 
 s3fs = pytest.importorskip("s3fs")
 pytestmark = pytest.mark.slow  # a SeaweedFS server and whole processes: make test and .ci/run

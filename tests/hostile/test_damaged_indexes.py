@@ -12,7 +12,7 @@ from mcap.reader import make_reader
 
 import ftlog
 
-from .bags import push, ros2_schema, signal, typestore, wrench, write_mcap, write_ros1
+from ..bags import push, ros2_schema, signal, typestore, wrench, write_mcap, write_ros1
 
 OP_CHUNK_INDEX = 0x08
 WRENCH = "geometry_msgs/msg/WrenchStamped"

@@ -17,7 +17,7 @@ from ftlog.converters.bags.backends.inflate import inflate
 from ftlog.converters.bags.backends.ros1 import record_fields
 from ftlog.errors import FormatError
 
-from .bags import push, ros2_schema, signal, typestore, wrench, write_mcap, write_ros1, write_ros2
+from ..bags import push, ros2_schema, signal, typestore, wrench, write_mcap, write_ros1, write_ros2
 
 BOMB = b"\0" * (64 << 20)
 

@@ -19,8 +19,8 @@ from ftlog.analysis.segment import apply, segment
 from ftlog.sim.synthetic import make_trial
 from ftlog.view.trial import save_rrd
 
-from .conftest import SAMPLES
-from .webviewer import ARTIFACTS, shoot
+from ..conftest import SAMPLES
+from ..webviewer import ARTIFACTS, shoot
 
 pytestmark = pytest.mark.slow  # five layouts in headless Chromium: ~2 min
 

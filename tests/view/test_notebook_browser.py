@@ -12,8 +12,8 @@ from pathlib import Path
 import nbformat
 import pytest
 
-from .conftest import SAMPLES
-from .webviewer import ARTIFACTS, free_port, shot_when_drawn, wait_http
+from ..conftest import SAMPLES
+from ..webviewer import ARTIFACTS, free_port, shot_when_drawn, wait_http
 
 pytestmark = pytest.mark.slow  # JupyterLab, a kernel and the viewer's Wasm in software WebGL: ~1 min
 

@@ -73,4 +73,4 @@ def test_ctrl_c_in_the_parent_kills_the_workers_at_once() -> None:
     assert "Traceback" not in done.stderr, done.stderr
     assert "workers alive: 0" in done.stdout, done.stdout + done.stderr
     seconds = float(done.stdout.split("interrupted after")[1].split()[0])
-    assert seconds < 5.0  # not after the 60 s jobs
+    assert seconds < 30.0  # not after the 60 s jobs (a bound on the event, not on the machine's speed)

@@ -21,7 +21,7 @@ from ftlog.analysis.features import FeatureParams
 from ftlog.analysis.modelfile import ALLOWED_TYPES, refused_types, schema_types
 from ftlog.errors import OptionsError
 
-from .conftest import ROOT
+from ..conftest import ROOT
 
 sys.path.insert(0, str(ROOT / "benchmarks"))
 from fuzz_models import run_cases

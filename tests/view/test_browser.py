@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from .conftest import SAMPLES
-from .webviewer import ARTIFACTS, shoot
+from ..conftest import SAMPLES
+from ..webviewer import ARTIFACTS, shoot
 
 pytestmark = pytest.mark.slow  # headless Chromium: run by make test and .ci/run, not make test-fast
 

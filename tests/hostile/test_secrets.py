@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from .conftest import SAMPLES
+from ..conftest import SAMPLES
 
 SECRET = "s3cr3t-pw"  # noqa: S105 - the password the test looks for everywhere
 

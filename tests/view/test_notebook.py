@@ -9,7 +9,7 @@ import nbclient
 import nbformat
 import pytest
 
-from .conftest import ROOT
+from ..conftest import ROOT
 
 pytestmark = pytest.mark.slow  # a kernel, a small simulated grid and a classifier: ~20 s
 

@@ -13,7 +13,7 @@ from rosbags.typesys import Stores, get_typestore
 
 import ftlog
 
-from .conftest import ROOT
+from ..conftest import ROOT
 
 pytestmark = pytest.mark.slow  # 20 s to write the bag with rosbags, 5 s to convert it
 

@@ -15,8 +15,8 @@ import ftlog
 from ftlog.sim.synthetic import make_trial
 from ftlog.view.trial import save_rrd
 
-from .conftest import SAMPLES
-from .webviewer import free_port
+from ..conftest import SAMPLES
+from ..webviewer import free_port
 
 
 def frame(path, contents="/**"):

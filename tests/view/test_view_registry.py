@@ -12,7 +12,7 @@ from ftlog.errors import OptionsError
 from ftlog.sim.synthetic import make_trial
 from ftlog.view.views import OFFERED, VIEWS, view_of
 
-from .conftest import ROOT
+from ..conftest import ROOT
 
 
 def test_the_command_line_offers_what_the_registry_does(cli) -> None:

@@ -116,7 +116,7 @@ def test_model_files_round_trip_and_refuse_what_they_should(simulated, tmp_path)
     with pytest.raises(OptionsError, match="sampled at 1000 Hz, but the model was trained on 100 Hz"):
         back.predict([fast])
     sio.dump({"task": "t1", "payload": Evil()}, tmp_path / "evil.skops")
-    with pytest.raises(OptionsError, match=r"types ftlog does not trust: tests\.test_learn\.Evil"):
+    with pytest.raises(OptionsError, match=r"types ftlog does not trust: tests\.analysis\.test_learn\.Evil"):
         load_model(tmp_path / "evil.skops")
     (tmp_path / "junk.skops").write_bytes(b"not a zip")
     with pytest.raises(OptionsError, match="not an ftlog model file"):

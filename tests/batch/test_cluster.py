@@ -23,7 +23,7 @@ from ftlog.batch.conversion import convert
 from ftlog.batch.segmentation import Settings, run, units_of
 from ftlog.store.dataset import INDEX
 
-from .bags import push, write_ros1
+from ..bags import push, write_ros1
 
 distributed = pytest.importorskip("distributed")
 pytestmark = pytest.mark.slow  # clusters of worker processes: make test and .ci/run
