@@ -56,9 +56,15 @@ def test_rrd_outputs_in_missing_folders_or_on_folders(tmp_path: Path) -> None:
     assert "is a file, not a folder" in _one_line(_run("export", CSV, "-o", CSV, "--to", "csv"))
 
 
+SLOW = pytest.mark.slow  # each case starts five ftlog processes: one case stays in the edit loop
+
+
 @pytest.mark.parametrize(
     "damage",
-    ["bad json", "invalid utf-8", "duplicate", "outside", "not parquet"],
+    [
+        "bad json",
+        *(pytest.param(d, marks=SLOW) for d in ("invalid utf-8", "duplicate", "outside", "not parquet")),
+    ],
 )
 def test_a_damaged_index(tmp_path: Path, damage: str) -> None:
     ds = _dataset(tmp_path)
@@ -94,9 +100,15 @@ def test_a_damaged_index(tmp_path: Path, damage: str) -> None:
     [
         b"1,2\n",
         b"t,Fx,Fy,Fz,Mx,My,Mz\n0,1\x1b[31m,2,3,4,5,6\n0.01,1,2,3,4,5,6\n",
-        b"\xff\xfe\x00\x00garbage",
-        b"t,Fx,Fy,Fz,Mx,My,Mz\n0,1,2,3,4,5,6\n0.01,1,2\n0.02,1\x01,2,3,4,5,6\n0.03,1,2,3,4,5,6\n",
-        b"t;Fx;Fy;Fz;Mx;My;Mz\n0;1;2;3;4;5;6\n0.01;1\x00;2;3;4;5;6\n0.02;1;2\n0.03;1;2;3;4;5;6\n",
+        pytest.param(b"\xff\xfe\x00\x00garbage", marks=SLOW),
+        pytest.param(
+            b"t,Fx,Fy,Fz,Mx,My,Mz\n0,1,2,3,4,5,6\n0.01,1,2\n0.02,1\x01,2,3,4,5,6\n0.03,1,2,3,4,5,6\n",
+            marks=SLOW,
+        ),
+        pytest.param(
+            b"t;Fx;Fy;Fz;Mx;My;Mz\n0;1;2;3;4;5;6\n0.01;1\x00;2;3;4;5;6\n0.02;1;2\n0.03;1;2;3;4;5;6\n",
+            marks=SLOW,
+        ),
     ],
 )
 def test_odd_csv_content(tmp_path: Path, content: bytes) -> None:

@@ -14,7 +14,12 @@ import fuzz
 CASES = 25  # per reader here; `python benchmarks/fuzz.py` runs 1000
 
 
-@pytest.mark.parametrize("reader", fuzz.READERS)
+EDIT_LOOP = ("ros1", "csv")  # the others' slices run in `make test` (marked slow): ~1.5 s each
+
+
+@pytest.mark.parametrize(
+    "reader", [r if r in EDIT_LOOP else pytest.param(r, marks=pytest.mark.slow) for r in fuzz.READERS]
+)
 def test_a_seeded_slice_of_mutations(reader: str) -> None:
     counts = fuzz.fuzz(reader, CASES, seed=7)
     assert sum(counts.values()) == CASES
@@ -38,7 +43,7 @@ def test_model_file_mutations_never_crash_hang_or_raise_a_traceback(tmp_path) ->
     assert counts["refused"] > 50  # the mutations did damage something
 
 
-@pytest.mark.parametrize("reader", ["dataset", "ros2-sqlite3"])
+@pytest.mark.parametrize("reader", ["dataset", pytest.param("ros2-sqlite3", marks=pytest.mark.slow)])
 def test_the_same_seed_gives_the_same_figures(reader: str) -> None:
     """The README's table is what the script prints: a seed means the same counts every run."""
     assert fuzz.fuzz(reader, 12, seed=3) == fuzz.fuzz(reader, 12, seed=3)
