@@ -26,7 +26,7 @@ from ftlog.analysis.scaling import ChannelMaxAbs
 from ftlog.core.schema import Trial
 from ftlog.core.vocab import MODELS
 from ftlog.errors import OptionsError
-from ftlog.store.atomic import write_atomically
+from ftlog.store.atomic import writable_file, write_atomically
 
 SEED = 0
 MODEL_SUFFIX = ".skops"
@@ -180,13 +180,19 @@ def predict(model: Model, trials: Sequence[Trial]) -> list[Trial]:
     return out
 
 
+def model_path(path: Path | str) -> Path:
+    """Return `path` when a model file can be written there (its ending, its folder), before any training."""
+    path = Path(path)
+    if path.suffix != MODEL_SUFFIX:
+        raise OptionsError(f"{path}: a model file must end in {MODEL_SUFFIX}")
+    return writable_file(path)
+
+
 def save_model(model: Model, path: Path | str) -> Path:
     """Write a model as a skops file (no pickle): the pipeline and what it was trained with."""
     import skops.io as sio  # noqa: PLC0415 - only to save and load models
 
-    path = Path(path)
-    if path.suffix != MODEL_SUFFIX:
-        raise OptionsError(f"{path}: a model file must end in {MODEL_SUFFIX}")
+    path = model_path(path)
     state = {
         "task": model.task,
         "model": model.model,
@@ -236,6 +242,7 @@ __all__ = [
     "PAPER_NAMES",
     "Model",
     "load_model",
+    "model_path",
     "pipeline",
     "predict",
     "save_model",

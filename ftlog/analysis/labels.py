@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -74,6 +74,18 @@ def _pose_at_contact(trial: Trial) -> tuple[float, float, float] | None:
     return float(x), float(y), float(yaw)
 
 
+class NothingToLabelError(OptionsError):
+    """A trial without pose and without offset: there is nothing its labels could come from."""
+
+
+@dataclass(frozen=True)
+class Passed:
+    """A trial `ftlog label` left as it was, and why (it has nothing to label from)."""
+
+    id: str
+    reason: str
+
+
 def label_trial(trial: Trial, *, theta_l: float | None = None, width: float = DEFAULT_WIDTH) -> Trial:
     """Return the trial with its t1, t2 and shape labels in the metadata.
 
@@ -84,7 +96,7 @@ def label_trial(trial: Trial, *, theta_l: float | None = None, width: float = DE
     if where is None and trial.meta.offset is not None:
         where = (trial.meta.offset.x, trial.meta.offset.y, trial.meta.offset.angle)
     if where is None:
-        raise OptionsError(f"{trial.meta.id}: no pose and no offset to label from")
+        raise NothingToLabelError(f"{trial.meta.id}: no pose and no offset to label from")
     labels: dict[str, Any] = dict(trial.meta.labels)
     labels["t1"] = t1_label(where[0], where[1])
     n = trial.meta.shape_sides
@@ -100,12 +112,12 @@ def label_trial(trial: Trial, *, theta_l: float | None = None, width: float = DE
     return trial.with_meta(replace(trial.meta, labels=labels, user=user))
 
 
-def label_file(root: str, row: dict[str, Any], theta_l: float | None = None) -> dict[str, Any] | str:
+def label_file(root: str, row: dict[str, Any], theta_l: float | None = None) -> dict[str, Any] | Passed | str:
     """Label the trial an index row names in the dataset at `root`, rewrite its file; return its new row.
 
     One task of `ftlog label`: the trial is read, labelled and written back by whoever runs it
     (this process, or a cluster worker that sees `root`). A trial that cannot be labelled gives
-    the reason instead, and its file is left as it was.
+    the reason instead (a Passed when it has nothing to label from), and its file is left as it was.
     """
     from ftlog.store.location import open_dataset  # noqa: PLC0415 - pyarrow loads only for a dataset's files
 
@@ -113,6 +125,8 @@ def label_file(root: str, row: dict[str, Any], theta_l: float | None = None) -> 
         dataset = open_dataset(root, check=False)
         (trial,) = dataset.read_rows([row])
         return dataset.rewrite(label_trial(trial, theta_l=theta_l), str(row["file"]))
+    except NothingToLabelError as exc:
+        return Passed(str(row["id"]), str(exc).removeprefix(f"{row['id']}: "))
     except FtlogError as exc:
         return str(exc)
 
@@ -121,6 +135,8 @@ __all__ = [
     "T1_CLASSES",
     "T2_CLASSES",
     "TASKS",
+    "NothingToLabelError",
+    "Passed",
     "label_file",
     "label_trial",
     "symmetric_angle",

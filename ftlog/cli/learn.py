@@ -18,7 +18,7 @@ from ftlog.cli.common import (
     say,
     storage_options,
 )
-from ftlog.core.vocab import DEFAULT_CHANNELS, MODELS, TASKS
+from ftlog.core.vocab import DEFAULT_CHANNELS, MODELS, TASKS, counted
 
 if TYPE_CHECKING:
     from collections.abc import Iterable
@@ -110,7 +110,11 @@ def label_command(dataset: Path, theta_l: float | None, scheduler: str | None, c
         if name in counts:
             shown = ", ".join(f"{v} {n}" for v, n in sorted(counts[name].items()))
             console.print(f"{name}: {shown}", markup=False)
-    console.print(f"{len(done.rows)} trials labelled in {dataset}", markup=False)
+    console.print(f"{counted(len(done.rows), 'trial')} labelled in {dataset}", markup=False)
+    if done.passed:
+        first = done.passed[0]
+        say(f"note: {counted(len(done.passed), 'trial')} left unlabelled, with nothing to label from "
+            f"(first: {first.id}: {first.reason})")  # fmt: skip
     return 0
 
 
@@ -149,9 +153,10 @@ def train_command(
     **kwargs: Any,  # noqa: ANN401
 ) -> int:
     """Train a classifier on every trial of a dataset or input (labelled from the pose if need be)."""
-    from ftlog.analysis.classify import save_model, train  # noqa: PLC0415 - scikit-learn loads only here
+    from ftlog.analysis.classify import model_path, save_model, train  # noqa: PLC0415 - scikit-learn loads only here
     from ftlog.inputs.read import read_all  # noqa: PLC0415
 
+    model_path(out)  # a name that cannot be written is refused before the trials are read and trained on
     params = _features(frame, lower, upper, channels, relative_to)
     trials = read_all(paths, read_spec(kwargs))
     _warn_about(t.meta for t in trials)

@@ -17,7 +17,7 @@ from ftlog.cli.common import (
     reader_options,
     storage_options,
 )
-from ftlog.core.vocab import EXPORT_FORMATS
+from ftlog.core.vocab import EXPORT_FORMATS, counted
 from ftlog.errors import OptionsError
 
 Work = tuple[int | None, object | None]  # who simulates: -j local processes, or a Dask cluster's Client
@@ -28,26 +28,27 @@ Work = tuple[int | None, object | None]  # who simulates: -j local processes, or
 @click.option("-o", "--out", required=True, type=click.Path(path_type=Path), help="The folder to write into.")
 @click.option(
     "--to",
-    "fmt",
+    "formats",
     required=True,
+    multiple=True,
     type=click.Choice(list(EXPORT_FORMATS)),
     help="csv (the paper's layout, mm and degrees), rosbag1, rosbag2 (MCAP storage), rosbag2-sqlite3, mcap, "
-    "rrd (a Rerun recording with the trial layout).",
+    "rrd (a Rerun recording with the trial layout); repeat it for several, each file its own ending.",
 )
 @storage_options
 @reader_options
-def export_command(paths: tuple[Path, ...], out: Path, fmt: str, **kwargs: Any) -> int:  # noqa: ANN401
+def export_command(paths: tuple[Path, ...], out: Path, formats: tuple[str, ...], **kwargs: Any) -> int:  # noqa: ANN401
     """Write the trials of a dataset or any input as CSV, ROS 1 or 2 bags, MCAP or Rerun files.
 
     Topics: /ft_sensor/wrench (WrenchStamped), /peg_pose (PoseStamped, relative to the hole) and
     /tf (child frame 'peg'); one file or bag per trial.
     """
-    from ftlog.export.writers import export  # noqa: PLC0415 - the library loads with the command
+    from ftlog.export.writers import export_all  # noqa: PLC0415 - the library loads with the command
     from ftlog.inputs.read import read_all  # noqa: PLC0415
 
-    written = export(read_all(paths, read_spec(kwargs)), out, fmt)
-    names = ", ".join(p.name for p in written[:5]) + (" …" if len(written) > 5 else "")
-    console.print(f"{len(written)} trials written as {fmt} to {out}: {names}", markup=False)
+    for fmt, written in export_all(lambda: read_all(paths, read_spec(kwargs)), out, formats).items():
+        names = ", ".join(p.name for p in written[:5]) + (" …" if len(written) > 5 else "")
+        console.print(f"{counted(len(written), 'trial')} written as {fmt} to {out}: {names}", markup=False)
     return 0
 
 

@@ -27,6 +27,12 @@ LOCAL_VIEWER = "rerun+http://127.0.0.1:9876/proxy"  # where a viewer started wit
 MIN_CONFIDENCE = 0.5  # the default threshold under which a segmentation is low-confidence
 EXPORT_FORMATS = ("csv", "rosbag1", "rosbag2", "rosbag2-sqlite3", "mcap", "rrd")
 
+
+def counted(n: int, noun: str) -> str:
+    """Return `n noun` with the noun in the plural unless n is 1 ("1 trial", "10 trials")."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
+
 __all__ = [
     "CONTACT_AT_START",
     "DEFAULT_CHANNELS",
@@ -43,4 +49,5 @@ __all__ = [
     "T1_CLASSES",
     "T2_CLASSES",
     "TASKS",
+    "counted",
 ]

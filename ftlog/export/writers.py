@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -25,6 +25,32 @@ POSE_TYPE = "geometry_msgs/msg/PoseStamped"
 TF_TYPE = "tf2_msgs/msg/TFMessage"
 PAPER_COLUMNS = ("Fx", "Fy", "Fz", "Mx", "My", "Mz", "Px", "Py", "Pz", "Az", "t", "cont")
 START_NS = 1_500_000_000_000_000_000  # stamps of trials without absolute time start here
+
+
+# Formats that write a folder of the same name per trial (a ROS 2 bag): one of them to a folder.
+BAG_FOLDERS = ("rosbag2", "rosbag2-sqlite3")
+
+
+def export_all(
+    trials: Sequence[Trial] | Callable[[], Sequence[Trial]], out: Path | str, formats: Sequence[str]
+) -> dict[str, list[Path]]:
+    """Write trials in every format asked for into the folder `out`; return the paths by format.
+
+    Formats whose files would take the same names are refused before anything is read or
+    written (`trials` may be a function that reads them, called once the formats are sound).
+    """
+    formats = list(dict.fromkeys(formats))
+    unknown = [f for f in formats if f not in FORMATS]
+    if unknown:
+        raise OptionsError(f"unknown export format {unknown[0]!r}; known: {', '.join(FORMATS)}")
+    folders = [f for f in formats if f in BAG_FOLDERS]
+    if len(folders) > 1:
+        raise OptionsError(
+            f"--to {folders[0]} and --to {folders[1]} both write a bag folder per trial under the trial's "
+            "name: export them to two -o folders"
+        )
+    got = trials() if callable(trials) else trials
+    return {fmt: export(got, out, fmt) for fmt in formats}
 
 
 def export(trials: Sequence[Trial], out: Path | str, fmt: str) -> list[Path]:
@@ -186,4 +212,13 @@ def write_mcap(trial: Trial, path: Path) -> None:
         writer.finish()  # type: ignore[no-untyped-call]
 
 
-__all__ = ["FORMATS", "export", "write_csv", "write_mcap", "write_rosbag1", "write_rosbag2"]
+__all__ = [
+    "BAG_FOLDERS",
+    "FORMATS",
+    "export",
+    "export_all",
+    "write_csv",
+    "write_mcap",
+    "write_rosbag1",
+    "write_rosbag2",
+]

@@ -8,6 +8,7 @@ import pandas as pd
 import pytest
 from rerun.chunk import RrdReader
 
+import ftlog
 from ftlog.analysis.labels import T1_CLASSES
 from ftlog.sim import Protocol
 from ftlog.sim.grid import grid, run_grid
@@ -137,3 +138,42 @@ def test_meta_that_replaces_a_trials_own_value_is_a_warning(cli, protocol_datase
     quiet = cli(*train, tmp_path / "n.skops", "--meta", "operator=kim")
     assert quiet.code == 0, quiet.err
     assert "WARNING" not in quiet.err  # a new field replaces nothing
+
+
+def test_train_refuses_an_output_it_cannot_write_before_reading_anything(cli, tmp_path):
+    """`train -o x.txt` was refused only after the trials were read and the model trained."""
+    nothing = tmp_path / "nothing"
+    nothing.mkdir()  # no recording in it: reading it first would fail on that instead
+    for out, said in ((tmp_path / "x.txt", "a model file must end in .skops"),
+                      (tmp_path / "missing" / "m.skops", "does not exist")):  # fmt: skip
+        run = cli("train", nothing, "--task", "t1", "-o", out)
+        assert run.code == 2, run.err
+        (line,) = [line for line in run.err.splitlines() if line.strip()]
+        assert said in line, line
+
+
+def _without_pose(trial):
+    """Return the trial as a bare F/T recording: no pose, no offset (a rostopic dump of the wrench)."""
+    from dataclasses import replace
+
+    columns = {c: trial[c] for c in ("t", "Fx", "Fy", "Fz", "Mx", "My", "Mz")}
+    return type(trial)(columns, replace(trial.meta, offset=None, id=trial.meta.id + "-bare"))
+
+
+def test_label_passes_over_a_trial_with_nothing_to_label_from_and_says_so(cli, tmp_path):
+    """The bundled demo dataset holds a wrench-only dump: `ftlog label` failed on the whole dataset."""
+    from ftlog.sim.synthetic import make_trial
+
+    trials = [make_trial(offset=(0.003, 0.0, 0.0), seed=s, duration=3.0) for s in range(2)]
+    ftlog.save([*trials, _without_pose(trials[0])], tmp_path / "ds")
+    run = cli("label", tmp_path / "ds")
+    assert run.code == 0, run.err
+    assert "2 trials labelled" in run.out
+    assert "1 trial left unlabelled, with nothing to label from" in run.err
+    labels = {t.meta.id: t.meta.labels for t in ftlog.load(tmp_path / "ds")}
+    assert labels["synthetic-n4-s0"]["t1"] == labels["synthetic-n4-s1"]["t1"] == "move left"
+    assert "t1" not in labels["synthetic-n4-s0-bare"]  # left as it was
+    ftlog.save([_without_pose(trials[1])], tmp_path / "bare")
+    run = cli("label", tmp_path / "bare")
+    assert run.code == 2
+    assert "not one of 1 trial has a pose or an offset to label from" in run.err

@@ -51,3 +51,29 @@ def test_export_command(cli, tmp_path):
     assert run.code == 2
     with pytest.raises(OptionsError, match="unknown export format 'xls'"):
         export([], tmp_path / "y", "xls")
+
+
+def test_every_format_asked_for_is_written(cli, tmp_path):
+    """`--to csv --to mcap` wrote only the MCAP: click kept the last --to."""
+    ftlog.save([make_trial(seed=1, duration=1.0)], tmp_path / "ds")
+    run = cli("export", tmp_path / "ds", "-o", tmp_path / "out", "--to", "csv", "--to", "mcap")
+    assert run.code == 0, run.err
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == [
+        "synthetic-n4-s1.csv",
+        "synthetic-n4-s1.mcap",
+    ]
+    for path in (tmp_path / "out").iterdir():
+        (back,) = ftlog.load(path)
+        assert np.array_equal(back.wrench, make_trial(seed=1, duration=1.0).wrench)
+    assert "1 trial written as csv" in run.out
+    assert "1 trial written as mcap" in run.out
+
+
+def test_two_formats_that_write_the_same_bag_folder_are_refused_before_any_is_written(cli, tmp_path):
+    """`--to rosbag2 --to rosbag2-sqlite3` in one -o: the second bag folder replaced the first."""
+    ftlog.save([make_trial(seed=1, duration=1.0)], tmp_path / "ds")
+    run = cli("export", tmp_path / "ds", "-o", tmp_path / "out", "--to", "rosbag2", "--to", "rosbag2-sqlite3")
+    assert run.code == 2
+    (line,) = [line for line in run.err.splitlines() if line.strip()]
+    assert "--to rosbag2 and --to rosbag2-sqlite3 both write a bag folder per trial" in line
+    assert not (tmp_path / "out").exists()
