@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -49,6 +50,8 @@ def view_command(
     viewer on --bind (127.0.0.1 unless told) and prints its address. With --connect the
     recordings go to a viewer that is already running.
     """
+    if connect is not None:  # rerun's own log lines say again, in many, the one line ftlog says
+        os.environ.setdefault("RUST_LOG", "off")  # read when rerun is first imported, below
     from ftlog.inputs.read import read_all  # noqa: PLC0415
     from ftlog.view.viewer import (  # noqa: PLC0415
         has_display,

@@ -86,6 +86,12 @@ def listening(url: str) -> tuple[str, int]:
     parsed = urllib.parse.urlparse(url.replace("rerun+", "", 1))
     if parsed.scheme not in ("http", "https") or not parsed.hostname:
         raise OptionsError(f"--connect {url}: not a Rerun viewer URL (like {LOCAL_VIEWER})")
+    if not url.startswith(("rerun+http://", "rerun+https://")) or parsed.path.rstrip("/") != "/proxy":
+        grpc = f"rerun+{parsed.scheme}://{parsed.netloc}/proxy"
+        raise OptionsError(
+            f"--connect {url}: that is no viewer's gRPC address; give its gRPC URL, like {grpc} "
+            f"(`rerun` listens on {LOCAL_VIEWER}; a web viewer's data port is the one after its page's)"
+        )
     port = parsed.port or (443 if parsed.scheme == "https" else 80)
     try:
         with socket.create_connection((parsed.hostname, port), timeout=2.0):
@@ -113,10 +119,18 @@ def send_to_viewer(recordings: Sequence[tuple[Path, Any]], url: str) -> int:
         reader = RrdReader(path)
         for store in reader.recordings():
             rec = rr.RecordingStream(store.application_id, recording_id=store.recording_id)
-            rec.connect_grpc(url, default_blueprint=blueprint)
-            rr.send_chunks(reader.stream(store=store), recording=rec)
-            rec.flush()
-            rec.disconnect()
+            try:
+                rec.connect_grpc(url, default_blueprint=blueprint)
+                rr.send_chunks(reader.stream(store=store), recording=rec)
+                rec.flush()
+            except RuntimeError as exc:  # rerun's gRPC client: what listens there speaks no Rerun
+                said = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+                raise OptionsError(
+                    f"--connect {url}: what listens there is no Rerun viewer's gRPC port ({said}); "
+                    f"start one with `rerun` and give its URL ({LOCAL_VIEWER} by default)"
+                ) from None
+            finally:
+                rec.disconnect()
             sent += 1
     return sent
 
@@ -128,7 +142,8 @@ def native_command(recordings: Sequence[Path]) -> list[str]:
 
 def run_viewer(command: list[str]) -> int:
     """Run the viewer until it ends or the user stops it; it never outlives ftlog."""
-    viewer = subprocess.Popen(command, start_new_session=True)  # noqa: S603 - our own viewer binary
+    env = {**os.environ, "RUST_LOG": os.environ.get("RUST_LOG", "warn")}  # its INFO lines buried ftlog's URL
+    viewer = subprocess.Popen(command, start_new_session=True, env=env)  # noqa: S603 - our own viewer binary
     previous = signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))  # a stopped ftlog stops its viewer too
     try:
         return viewer.wait()

@@ -6,6 +6,7 @@ import os
 import signal
 import socket
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -129,3 +130,38 @@ def test_view_rrd_with_blueprint_hands_the_chosen_layout_to_the_viewer(cli, tmp_
     run = cli("view", saved)  # no --blueprint: the file keeps its own layout, nothing added
     assert run.code == 0, run.err
     assert not [c for c in seen["command"] if c.endswith(".rbl")]
+
+
+def test_view_connect_to_a_page_url_or_a_port_that_is_no_viewer_is_one_line(tmp_path: Path) -> None:
+    """A plain http:// URL, or the web viewer's page port, gave a traceback from rerun's gRPC client."""
+    import http.server
+    import threading
+
+    csv = str(min((SAMPLES / "paper").glob("*.csv")))
+    page = http.server.ThreadingHTTPServer(("127.0.0.1", 0), http.server.SimpleHTTPRequestHandler)
+    threading.Thread(target=page.serve_forever, daemon=True).start()
+    port = page.server_address[1]
+    try:
+        for url, said in (
+            (f"http://127.0.0.1:{port}", f"give its gRPC URL, like rerun+http://127.0.0.1:{port}/proxy"),
+            (f"rerun+http://127.0.0.1:{port}/proxy", "is no Rerun viewer's gRPC port"),
+        ):
+            done = subprocess.run([sys.executable, "-m", "ftlog", "view", csv, "--connect", url],
+                                  capture_output=True, text=True, timeout=120, check=False)  # fmt: skip
+            assert done.returncode == 2, done.stderr
+            (line,) = [line for line in done.stderr.splitlines() if line.strip()]
+            assert line.startswith("ftlog: error: --connect"), line
+            assert said in line, line
+    finally:
+        page.shutdown()
+
+
+def test_the_viewer_runs_with_its_info_lines_left_out(monkeypatch) -> None:
+    """The web viewer's ~150 INFO lines buried the URL ftlog prints; RUST_LOG given is kept."""
+    from ftlog.view.viewer import run_viewer
+
+    said = "import os, sys; sys.exit(0 if os.environ.get('RUST_LOG') == sys.argv[1] else 3)"
+    monkeypatch.delenv("RUST_LOG", raising=False)
+    assert run_viewer([sys.executable, "-c", said, "warn"]) == 0
+    monkeypatch.setenv("RUST_LOG", "debug")
+    assert run_viewer([sys.executable, "-c", said, "debug"]) == 0
