@@ -19,7 +19,7 @@ from sklearn.svm import SVC
 from sklearn.tree import DecisionTreeClassifier
 
 from ftlog import __version__
-from ftlog.analysis.features import Featured, FeatureParams, feature_matrix
+from ftlog.analysis.features import Featured, FeatureParams, feature_matrix, window
 from ftlog.analysis.labels import TASKS, label_trial
 from ftlog.analysis.modelcheck import ModelError, check_pipeline
 from ftlog.analysis.scaling import ChannelMaxAbs
@@ -162,14 +162,10 @@ def predict(model: Model, trials: Sequence[Trial]) -> list[Trial]:
     """Return the trials with the model's prediction added to `meta.predictions` (at the window's end)."""
     out = []
     for trial, (label, confidence) in zip(trials, model.predict(trials), strict=True):
-        first = 0
-        if model.params.relative_to == "contact":
-            onset = trial.meta.phase_boundaries.get("contact", 0.0)
-            first = int(np.searchsorted(np.asarray(trial["t"]), onset))
-        end = min(first + model.params.l + model.params.frames * model.params.d - 1, len(trial) - 1)
+        start, stop = window(trial, model.params)  # the samples the model looked at (it read them all)
         made = {
-            "start": float(trial["t"][min(first, len(trial) - 1)]),  # the window the model looked at
-            "time": float(trial["t"][end]),
+            "start": float(trial["t"][start]),  # the window's first sample: where its bar begins
+            "time": float(trial["t"][stop - 1]),  # its last: when the prediction could be made
             "label": label,
             "confidence": confidence,
             "model": f"{model.model} ({model.task})",

@@ -59,13 +59,21 @@ class FeatureParams:
         return data
 
 
-def _first_row(trial: Trial, params: FeatureParams) -> int:
-    if params.relative_to == "start":
-        return 0
-    onset = trial.meta.phase_boundaries.get("contact")
-    if onset is None:
-        raise OptionsError(f"{trial.meta.id}: features relative to contact need its onset (ftlog segment)")
-    return int(np.searchsorted(np.asarray(trial[TIME]), onset))
+def window(trial: Trial, params: FeatureParams) -> tuple[int, int]:
+    """Return the rows of the samples l..u the features look at: the first, and one past the last.
+
+    They count from the trial's first sample, or from its contact onset (`relative_to`).
+    """
+    first = 0
+    if params.relative_to == "contact":
+        onset = trial.meta.phase_boundaries.get("contact")
+        if onset is None:
+            raise OptionsError(
+                f"{trial.meta.id}: features relative to contact need its onset (ftlog segment)"
+            )
+        first = int(np.searchsorted(np.asarray(trial[TIME]), onset))
+    start = first + params.l
+    return start, start + params.frames * params.d
 
 
 @dataclass(frozen=True)
@@ -97,8 +105,7 @@ def features(trial: Trial | Featured, params: FeatureParams) -> Array:
         if params not in trial.vectors:
             raise OptionsError(f"{trial.meta.id}: {len(trial)} samples hold no features {params}")
         return trial.vectors[params]
-    start = _first_row(trial, params) + params.l
-    stop = start + params.frames * params.d
+    start, stop = window(trial, params)
     if stop > len(trial):
         raise OptionsError(
             f"{trial.meta.id}: {len(trial)} samples, but the features need samples {params.l}..{params.u}"
@@ -125,4 +132,4 @@ def __getattr__(name: str) -> Any:  # noqa: ANN401 - model files of ftlog 0.1 na
     raise AttributeError(msg)
 
 
-__all__ = ["DEFAULT_CHANNELS", "FeatureParams", "feature_matrix", "features"]
+__all__ = ["DEFAULT_CHANNELS", "FeatureParams", "feature_matrix", "features", "window"]

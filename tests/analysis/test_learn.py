@@ -127,3 +127,19 @@ def test_model_files_round_trip_and_refuse_what_they_should(simulated, tmp_path)
 
 class Evil:
     """A class no model file should make ftlog construct."""
+
+
+@pytest.mark.parametrize("relative_to", ["start", "contact"])
+def test_a_prediction_starts_where_the_window_it_was_made_from_starts(relative_to):
+    """The stored start ignored l: a `-l 200` bar began at 0 s, not at 2 s (or 2 s after contact)."""
+    params = FeatureParams(d=10, l=200, u=299, relative_to=relative_to)
+    trials = [label_trial(make_trial(offset=(x, 0.0, 0.0), seed=s, duration=6.0))
+              for s, x in enumerate((0.003, -0.003) * 4)]  # fmt: skip
+    if relative_to == "contact":
+        trials = [t.with_meta(t.meta.replaced(phase_boundaries={"contact": 1.5})) for t in trials]
+    model = train(trials, task="t1", model="lda", params=params)
+    (made,) = predict(model, trials[:1])[0].meta.predictions["t1"]
+    t = np.asarray(trials[0]["t"])
+    first = 0 if relative_to == "start" else int(np.searchsorted(t, 1.5))
+    assert made["start"] == pytest.approx(t[first + 200])  # 2.0 s at 100 Hz: the window's first sample
+    assert made["time"] == pytest.approx(t[first + 299])  # its last: where the prediction is made
