@@ -7,23 +7,27 @@ from typing import Any
 import numpy as np
 import rerun.blueprint as rrb
 import rerun.blueprint.components as rrbc
-from rerun.encodings import TimeRange
 
 
-def time_axis(duration: float | None = None, start: float = 0.0) -> rrb.TimeAxis:
-    """Return the time axis of a layout's plots and lanes: `start` … `start + duration` s when known.
+def time_axis() -> rrb.TimeAxis:
+    """Return the time axis of a layout's plots and lanes: linked (zoom one, all follow), on the data.
 
-    Every view gets the same range, so that they open on the same stretch, aligned. Rerun's
-    global link ignores a view range (each view then opens on its own data), so it stands in
-    only where the duration is not known.
+    A fixed range belongs to one trial, and Rerun keeps one layout per application: linked
+    axes with no range open on each recording's own data, whichever layout it is shown with.
     """
-    if duration is None or not duration > 0:
-        return rrb.TimeAxis(link=rrbc.LinkAxis.LinkToGlobal)
-    shown = TimeRange(
-        start=rrb.TimeRangeBoundary.absolute(seconds=float(start)),
-        end=rrb.TimeRangeBoundary.absolute(seconds=float(start + duration)),
-    )
-    return rrb.TimeAxis(view_range=shown)
+    return rrb.TimeAxis(link=rrbc.LinkAxis.LinkToGlobal)
+
+
+def panels(*, listed: bool = False, timeline: str = "time") -> list[Any]:
+    """Return a layout's side panels: collapsed, but the recordings' list where a file holds several.
+
+    The time panel is on `timeline` (not `log_time`, which holds nothing of a trial's samples).
+    """
+    return [
+        rrb.BlueprintPanel(state="expanded" if listed else "collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(state="collapsed", timeline=timeline),
+    ]
 
 
 # Room kept above a plot's curves for its legend, as a share of the data's span: the legend's three

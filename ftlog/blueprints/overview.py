@@ -10,7 +10,7 @@ import rerun.blueprint as rrb
 from ftlog.core.schema import PHASE, TIME, Trial
 from ftlog.view.entities import OFFSETS, OVERVIEW, OVERVIEW_CHANNELS
 
-from .axes import time_axis
+from .axes import panels, time_axis
 
 UNITS = {"Fx": "N", "Fy": "N", "Fz": "N", "Mx": "N·m", "My": "N·m", "Mz": "N·m"}
 KEY_WIDTH = 9.0  # mm of map to the right of the grid where the colour key stands
@@ -46,24 +46,13 @@ def onset_of(trial: Trial) -> float:
     return 0.0
 
 
-def span_of(trials: Sequence[Trial]) -> tuple[float, float] | None:
-    """Return the time span (s) the overlaid trials cover around their onsets: before and after contact."""
-    if not trials:
-        return None
-    starts = [float(t[TIME][0]) - onset_of(t) for t in trials]
-    ends = [float(t[TIME][-1]) - onset_of(t) for t in trials]
-    return min(starts), max(ends)
-
-
-def overview_blueprint(
-    shapes: Sequence[str], extent: float = 10.0, span: tuple[float, float] | None = None
-) -> rrb.Blueprint:
+def overview_blueprint(shapes: Sequence[str], extent: float = 10.0) -> rrb.Blueprint:
     """Return one tab per shape: its four channels beside that shape's offsets map (mm, +y up).
 
-    The plots have no legend (25 names would cover the curves: colour says the T1 label) and one
-    time range, the trials' whole span around contact (0 = onset).
+    The plots have no legend (25 names would cover the curves: colour says the T1 label) and
+    linked time axes around contact (0 = onset), opening on the trials' whole span.
     """
-    axis = time_axis(span[1] - span[0], start=span[0]) if span is not None else time_axis()
+    axis = time_axis()
     hidden = rrb.PlotLegend(visible=False)
     margin = 0.25 * extent  # room for the axes' end labels
     bounds = rrb.VisualBounds2D(
@@ -92,6 +81,5 @@ def overview_blueprint(
     ]
     return rrb.Blueprint(
         rrb.Tabs(*tabs) if tabs else rrb.TextDocumentView(origin="/", name="no trials"),
-        rrb.TimePanel(state="collapsed"),
-        collapse_panels=True,
+        *panels(listed=True),  # the trials' own recordings are where a user goes next
     )

@@ -9,19 +9,17 @@ import rerun.blueprint as rrb
 
 from ftlog.view.entities import CONFIDENCE, FORCE, WORLD
 
-from .axes import legend_room, time_axis
+from .axes import legend_room, panels, time_axis
 
 ACTIONS = "policy"
 
 
-def policy_blueprint(
-    duration: float | None = None, force: np.ndarray[Any, Any] | None = None
-) -> rrb.Blueprint:
+def policy_blueprint(force: np.ndarray[Any, Any] | None = None) -> rrb.Blueprint:
     """Return the layout of a closed-loop episode recording (on the `time` timeline), opening on all of it.
 
     With the episode's `force` samples the force plot keeps room above them for its legend.
     """
-    axis = time_axis(duration)
+    axis = time_axis()
     room = legend_room(force) if force is not None else {}
     unit = rrb.ScalarAxis(range=(0.0, 1.05), zoom_lock=True)
     return rrb.Blueprint(
@@ -35,6 +33,5 @@ def policy_blueprint(
             rrb.Spatial3DView(origin=WORLD, name="Peg and hole, step by step"),
             column_shares=[3, 2],
         ),
-        rrb.TimePanel(state="collapsed", timeline="time"),
-        collapse_panels=True,
+        *panels(),
     )

@@ -15,12 +15,12 @@ from ftlog.view.entities import (
     WORLD,
 )
 
-from .axes import time_axis
+from .axes import panels, time_axis
 
 
-def sim_blueprint(duration: float | None = None) -> rrb.Blueprint:
+def sim_blueprint(*, listed: bool = False) -> rrb.Blueprint:
     """Return the layout of a replay recording, its plots on one time axis over the whole trial."""
-    axis = time_axis(duration)
+    axis = time_axis()
     # Six series a plot: a legend would be half a plot tall over the push; the titles say the colours.
     plots = {
         "Force (N): recorded bright, simulated dark; x red, y green, z blue": [FORCE, SIM_FORCE],
@@ -37,5 +37,4 @@ def sim_blueprint(duration: float | None = None) -> rrb.Blueprint:
     right = rrb.Vertical(
         rrb.Spatial3DView(origin=WORLD, name="Peg and hole"), rrb.TextDocumentView(origin=META)
     )
-    return rrb.Blueprint(rrb.Horizontal(left, right, column_shares=[3, 2]), rrb.TimePanel(state="collapsed"),
-                         collapse_panels=True)  # fmt: skip
+    return rrb.Blueprint(rrb.Horizontal(left, right, column_shares=[3, 2]), *panels(listed=listed))

@@ -10,7 +10,7 @@ import rerun.blueprint as rrb
 from ftlog.core.schema import PHASE, Trial
 from ftlog.view.entities import CONFIDENCE, FORCE, LABELS, META, PHASE_LANE, PREDICTIONS, TORQUE, WORLD
 
-from .axes import legend_room, time_axis
+from .axes import legend_room, panels, time_axis
 
 
 def _lane_count(trial: Trial | None) -> int:
@@ -44,12 +44,13 @@ def _plot(
     return rrb.TimeSeriesView(origin=origin, name=name, axis_x=axis, **legend_room(values))
 
 
-def trial_blueprint(trial: Trial | None = None) -> rrb.Blueprint:
+def trial_blueprint(trial: Trial | None = None, *, listed: bool = False) -> rrb.Blueprint:
     """Return the layout of one trial; views for what the trial lacks (pose, phases) are left out.
 
     Every plot and lane shares one time axis (zoom one, all follow) and opens on the whole trial.
+    `listed`: the recording is one of several in its file, whose list the layout opens on.
     """
-    axis = time_axis(trial.duration if trial is not None else None)
+    axis = time_axis()
     left: list[rrb.View] = [
         _plot(FORCE, "Force (N)", ("Fx", "Fy", "Fz"), trial, axis),
         _plot(TORQUE, "Torque (N·m)", ("Mx", "My", "Mz"), trial, axis),
@@ -84,6 +85,5 @@ def trial_blueprint(trial: Trial | None = None) -> rrb.Blueprint:
             rrb.Vertical(*right, row_shares=right_shares),
             column_shares=[3, 2],
         ),
-        rrb.TimePanel(state="collapsed"),
-        collapse_panels=True,
+        *panels(listed=listed),
     )

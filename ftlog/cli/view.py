@@ -68,7 +68,7 @@ def view_command(
     trials = read_all(others, read_spec(kwargs)) if others else []
     view = view_of(blueprint or "trial")
     if save_blueprint is not None:
-        view.layout(trials).save(view.application, save_blueprint)
+        view.save_layouts(trials, save_blueprint, _applications(recordings))
         console.print(f"the {view.name} layout written to {save_blueprint}", markup=False)
         return 0
     if view.whole and not trials:
@@ -85,17 +85,17 @@ def view_command(
         folder = Path(scratch)
         given = list(recordings)
         groups = view.groups(trials)
-        recordings += [view.save(group, folder / f"{i:04d}.rrd") for i, group in enumerate(groups)]
+        listed = len(given) + len(groups) > 1  # shown together: each layout opens their list
+        recordings += [view.save(g, folder / f"{i:04d}.rrd", listed=listed) for i, g in enumerate(groups)]
         if connect is not None:
             chosen = view.layout(trials) if blueprint is not None else None
-            made = [view.layout(group) for group in groups]
+            made = [view.layout(group, listed=listed) for group in groups]
             pairs = [(p, chosen) for p in given] + list(zip(recordings[len(given) :], made, strict=True))
             sent = send_to_viewer(pairs, connect)
             console.print(f"{sent} recordings sent to the viewer at {connect}", markup=False)
             return 0
-        if blueprint is not None and given:  # the .rrd files given take the chosen layout
-            view.layout(trials).save(view.application, folder / "layout.rbl")
-            recordings.append(folder / "layout.rbl")
+        if blueprint is not None and given:  # the .rrd files given take the chosen layout, each recording
+            recordings.append(view.save_layouts([], folder / "layout.rbl", _applications(given)))
         if not web and has_display():
             return run_viewer(native_command(recordings))
         if not is_loopback(bind):
@@ -107,6 +107,13 @@ def view_command(
         command, url = web_command(recordings, bind=bind, port=port)
         console.print(f"serving the Rerun web viewer at {url} (Ctrl-C to stop)", markup=False)
         return run_viewer(command)
+
+
+def _applications(recordings: list[Path]) -> list[str]:
+    """Return the applications of the recordings in some .rrd files (each keeps one layout)."""
+    from rerun.chunk import RrdReader  # noqa: PLC0415 - rerun loads only here
+
+    return [store.application_id for path in recordings for store in RrdReader(path).recordings()]
 
 
 __all__ = ["view_command"]

@@ -2,8 +2,26 @@
 
 from __future__ import annotations
 
-APPLICATION = "ftlog"
+import zlib
+
+APPLICATION = "ftlog"  # the layouts of recordings ftlog did not write (and of older ones)
 OVERVIEW_APPLICATION = "ftlog overview"  # its own layout (Rerun keeps one per application)
+
+
+def trial_application(trial_id: str) -> str:
+    """Return the application of one trial's recording: its own, so that the viewer keeps its layout.
+
+    Rerun keeps one layout per application; trials of one file under one application all took
+    the layout of whichever came last (its ranges, its lanes). Rerun takes letters, digits and
+    `-_:[]` in an application's name (it renames others, with a warning): other characters of
+    the id become `_`, and a short hash of the id keeps two such ids apart.
+    """
+    safe = "".join(c if c.isascii() and (c.isalnum() or c in "-_") else "_" for c in trial_id)
+    if safe != trial_id:
+        safe += f"-{zlib.crc32(trial_id.encode()):08x}"
+    return f"{APPLICATION}:{safe}"
+
+
 FORCE = "ft/force"
 TORQUE = "ft/torque"
 WORLD = "world"
@@ -65,4 +83,5 @@ __all__ = [
     "TORQUE_COLORS",
     "WORLD",
     "WRENCH_ARROW",
+    "trial_application",
 ]

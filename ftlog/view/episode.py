@@ -26,9 +26,8 @@ def save_episode(episode: Episode, path: Path) -> Path:
     from ftlog.view.trial import log_geometry, recording_file  # noqa: PLC0415
 
     starts = np.cumsum([0.0] + [float(p["t"][-1]) + 0.5 for p in episode.pushes[:-1]])
-    total = float(starts[-1] + episode.pushes[-1]["t"][-1]) if episode.pushes else None
     forces = np.vstack([p.wrench[:, :3] for p in episode.pushes]) if episode.pushes else None
-    layout = policy_blueprint(total, forces)
+    layout = policy_blueprint(forces)
     with recording_file(path, f"policy-n{episode.shape}-s{episode.seed}", layout) as rec:
         if episode.last is not None:
             rec.log(WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)

@@ -64,7 +64,9 @@ def show(
 
     shown = []
     for group in view.groups(trials):
-        rec = rr.RecordingStream(view.application, recording_id=view.name if view.whole else group[0].meta.id)
+        name = view.name if view.whole else group[0].meta.id
+        rec = rr.RecordingStream(view.application_of(group), recording_id=name)
+        rec.send_recording_name(name)
         viewer = Viewer(width=width, height=height, recording=rec, blueprint=view.layout(group))  # type: ignore[arg-type]
         viewer.display()  # the layout first, then the data once the viewer is up
         view.log_into(group, rec)

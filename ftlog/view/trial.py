@@ -39,6 +39,7 @@ from ftlog.view.entities import (
     TORQUE_COLORS,
     WORLD,
     WRENCH_ARROW,
+    trial_application,
 )
 from ftlog.view.viewer import rerun_binary
 
@@ -275,7 +276,10 @@ def log_trial(
 
     The layout `blueprint` (from ftlog.blueprints) is sent first, unless None.
     """
-    rec = recording or rr.get_data_recording() or rr.RecordingStream(APPLICATION, recording_id=trial.meta.id)
+    rec = recording or rr.get_data_recording()
+    if rec is None:
+        rec = rr.RecordingStream(trial_application(trial.meta.id), recording_id=trial.meta.id)
+        rec.send_recording_name(trial.meta.id)
     if blueprint is not None:
         from ftlog.blueprints import get  # noqa: PLC0415 - the layouts need this module's entities
 
@@ -304,8 +308,9 @@ def recording_file(
 ) -> Iterator[rr.RecordingStream]:
     """Yield a recording that streams to a temporary sibling of `path`, renamed to it when done.
 
-    Rerun keeps one layout per application: recordings with another layout (the overview) go
-    under an application of their own, so that one file can hold them beside the trials.
+    Rerun keeps one layout per application: each trial's recording goes under its own
+    (`trial_application`), the overview under another, so that one file holds them all, each
+    shown with its own layout.
     """
     path = writable_file(Path(path))
     if path.suffix != ".rrd":
@@ -314,6 +319,7 @@ def recording_file(
     remove_stale(path.parent, ours_alone=True)  # the part files of runs killed while writing here
     tmp = path.with_name(f"{temp_prefix(path.name)}part.tmp")
     rec.save(tmp, default_blueprint=blueprint)
+    rec.send_recording_name(recording_id)  # the viewer lists it by its trial id, not by its start time
     try:
         yield rec
         rec.disconnect()
@@ -328,12 +334,16 @@ def log_one(trials: Sequence[Trial], rec: rr.RecordingStream) -> None:
     log_trial(trial, rec, blueprint=None)
 
 
-def save_rrd(trial: Trial, path: Path | str, *, blueprint: str = "trial") -> Path:
-    """Write one trial as an .rrd recording with its default blueprint, atomically."""
+def save_rrd(trial: Trial, path: Path | str, *, blueprint: str = "trial", listed: bool = False) -> Path:
+    """Write one trial as an .rrd recording with its default blueprint, atomically.
+
+    `listed`: it will be one of several recordings shown together (its layout lists them).
+    """
     path = Path(path)
     from ftlog.blueprints import get  # noqa: PLC0415 - blueprints import this module's constants
 
-    with recording_file(path, trial.meta.id, get(blueprint, [trial])) as rec:
+    layout = get(blueprint, [trial], listed=listed)
+    with recording_file(path, trial.meta.id, layout, trial_application(trial.meta.id)) as rec:
         log_trial(trial, rec, blueprint=None)
     return path
 
@@ -357,17 +367,18 @@ def save_rrds(trials: Sequence[Trial], path: Path | str, *, blueprint: str = "tr
         raise OptionsError(f"{path}: a Rerun recording must end in .rrd")
     with scratch_folder("rrd", path.parent) as folder:
         parts = [
-            save_rrd(t, Path(folder) / f"{i:05d}.rrd", blueprint=blueprint) for i, t in enumerate(trials)
+            save_rrd(t, Path(folder) / f"{i:05d}.rrd", blueprint=blueprint, listed=True)
+            for i, t in enumerate(trials)
         ]
         merge_rrds(parts, path)
     return path
 
 
 def merge_rrds(parts: Sequence[Path], path: Path | str) -> Path:
-    """Join .rrd files into one at `path` (one file is moved there), atomically; the parts are used up."""
+    """Join .rrd (or .rbl) files into one at `path` (one moved there), atomically; the parts are used up."""
     path = writable_file(Path(path))
-    if path.suffix != ".rrd":
-        raise OptionsError(f"{path}: a Rerun recording must end in .rrd")
+    if path.suffix not in (".rrd", ".rbl"):
+        raise OptionsError(f"{path}: a Rerun recording must end in .rrd (a layout alone in .rbl)")
     if len(parts) == 1:
         Path(parts[0]).replace(path)
         return path

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ftlog.errors import OptionsError
-from ftlog.view.entities import APPLICATION, OVERVIEW_APPLICATION
+from ftlog.view.entities import APPLICATION, OVERVIEW_APPLICATION, trial_application
 
 if TYPE_CHECKING:
     import rerun as rr
@@ -40,29 +40,55 @@ class View:
     application: str = APPLICATION
     offered: bool = True
 
+    def application_of(self, trials: Sequence[Trial]) -> str:
+        """Return the application of one recording of this view: a per-trial view's is its trial's own."""
+        return self.application if self.whole else trial_application(trials[0].meta.id)
+
     def groups(self, trials: Sequence[Trial]) -> list[list[Trial]]:
         """Return the trials of each recording this view makes of `trials`."""
         return [list(trials)] if self.whole else [[t] for t in trials]
 
-    def layout(self, trials: Sequence[Trial]) -> rrb.Blueprint:
-        """Return the layout fitted to one recording's trials."""
+    def layout(self, trials: Sequence[Trial], *, listed: bool = False) -> rrb.Blueprint:
+        """Return the layout fitted to one recording's trials (`listed`: one of several shown together)."""
         from ftlog.blueprints import get  # noqa: PLC0415 - rerun loads only here
 
-        return get(self.name, trials)
+        return get(self.name, trials, listed=listed)
 
     def log_into(self, trials: Sequence[Trial], rec: rr.RecordingStream) -> None:
         """Log one recording's trials into `rec`."""
         module, _, function = self.log.partition(":")
         getattr(import_module(module), function)(trials, rec)
 
-    def save(self, trials: Sequence[Trial], path: Path) -> Path:
+    def save(self, trials: Sequence[Trial], path: Path, *, listed: bool = False) -> Path:
         """Write one recording's trials as an .rrd file, its layout in it, atomically."""
         from ftlog.view.trial import recording_file  # noqa: PLC0415
 
         name = self.name if self.whole else trials[0].meta.id
-        with recording_file(path, name, self.layout(trials), self.application) as rec:
+        layout = self.layout(trials, listed=listed)
+        with recording_file(path, name, layout, self.application_of(trials)) as rec:
             self.log_into(trials, rec)
         return path
+
+    def save_layouts(self, trials: Sequence[Trial], path: Path, applications: Sequence[str] = ()) -> Path:
+        """Write this view's layouts alone as one Rerun blueprint file (.rbl), atomically.
+
+        One layout for each recording the view makes of `trials` (under its application), or,
+        for `applications` (those of .rrd files given), this view's layout under each; with
+        neither, the layout under ftlog's own application.
+        """
+        import tempfile  # noqa: PLC0415
+
+        from ftlog.view.trial import merge_rrds  # noqa: PLC0415
+
+        pairs = [(self.application_of(g), self.layout(g)) for g in self.groups(trials)] if trials else []
+        pairs += [(app, self.layout(trials)) for app in dict.fromkeys(applications)]
+        pairs = pairs or [(self.application, self.layout(trials))]
+        with tempfile.TemporaryDirectory(prefix="ftlog-layouts-", dir=path.parent) as scratch:
+            parts = []
+            for i, (app, layout) in enumerate(pairs):
+                layout.save(app, Path(scratch) / f"{i:05d}.rbl")
+                parts.append(Path(scratch) / f"{i:05d}.rbl")
+            return merge_rrds(parts, path)
 
     def save_all(self, trials: Sequence[Trial], path: Path) -> Path:
         """Write every recording this view makes of `trials` into one .rrd file."""

@@ -116,7 +116,8 @@ def test_view_rrd_with_blueprint_hands_the_chosen_layout_to_the_viewer(cli, tmp_
     assert run.code == 0, run.err
     assert str(saved) in seen["command"]
     assert len(seen["layouts"]) == 1, seen["command"]
-    assert seen["apps"] == ["ftlog"]  # the blueprint applies to ftlog's trial recordings
+    (recording,) = RrdReader(saved).recordings()
+    assert seen["apps"] == [recording.application_id]  # the chosen layout, for the recording the file holds
     get("sim").save("ftlog", tmp_path / "sim.rbl")
     get("trial").save("ftlog", tmp_path / "trial.rbl")
     names = {

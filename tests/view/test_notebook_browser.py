@@ -23,7 +23,7 @@ CELLS = [
     # The canvas is up before the viewer's Wasm has loaded and said "ready" (slow in software WebGL on a
     # busy machine): wait for that message, as rerun-notebook's own block_until_ready does, then ask.
     (
-        "for v in viewers:\n    v._viewer.block_until_ready(timeout=120)\n"
+        "for v in viewers:\n    v._viewer.block_until_ready(timeout=300)\n"
         'print("viewer ready:", [v._viewer._ready for v in viewers])'  # the widget told the kernel it is up
     ),
 ]
@@ -56,7 +56,7 @@ def test_show_in_jupyterlab_brings_up_the_viewer(browser, tmp_path: Path) -> Non
         page.locator(".jp-Cell").nth(1).locator(".jp-InputArea-editor").click()  # not the viewer's canvas
         page.keyboard.press("Shift+Enter")  # … then the one that asks the viewer
         answer = page.locator(".jp-OutputArea-output", has_text="viewer ready: [")  # the output, not the code
-        answer.first.wait_for(timeout=180_000)
+        answer.first.wait_for(timeout=360_000)
         said = answer.first.inner_text()
         time.sleep(10)  # let the viewer draw the trial before the screenshot
         shot = shot_when_drawn(page, ARTIFACTS / "notebook-jupyterlab.png", least=80_000)

@@ -13,6 +13,7 @@ from rerun.chunk import RrdReader
 
 import ftlog
 from ftlog.sim.synthetic import make_trial
+from ftlog.view.entities import trial_application
 from ftlog.view.trial import save_rrd
 
 from ..conftest import SAMPLES
@@ -36,7 +37,10 @@ def test_trial_with_pose_phases_and_labels(tmp_path):
     path = save_rrd(trial, tmp_path / "t.rrd")
     reader = RrdReader(path)
     (recording,) = reader.recordings()
-    assert (recording.application_id, recording.recording_id) == ("ftlog", trial.meta.id)
+    assert (recording.application_id, recording.recording_id) == (
+        trial_application(trial.meta.id),
+        trial.meta.id,
+    )
     assert len(reader.blueprints()) == 1
     df = frame(path, "/ft/**")
     assert len(df) == len(trial)
@@ -196,11 +200,12 @@ def test_layouts_saved_as_blueprint_files(cli, tmp_path):
     assert run.code == 0, run.err
     run = cli("view", SAMPLES, "--blueprint", "overview", "--save-blueprint", tmp_path / "overview.rbl")
     assert run.code == 0, run.err
-    for name, application in (("trial.rbl", "ftlog"), ("overview.rbl", "ftlog overview")):
+    trial_apps = sorted(trial_application(p.stem) for p in (SAMPLES / "paper").glob("*.csv"))
+    for name, applications in (("trial.rbl", trial_apps), ("overview.rbl", ["ftlog overview"])):
         reader = RrdReader(tmp_path / name)
         assert reader.recordings() == []
-        (blueprint,) = reader.blueprints()
-        assert blueprint.application_id == application  # the application whose recordings it lays out
+        # the applications whose recordings they lay out: each trial's own, the overview's
+        assert sorted(b.application_id for b in reader.blueprints()) == applications
 
 
 def test_export_to_rrd(cli, tmp_path):
@@ -265,7 +270,7 @@ def test_the_replay_plots_say_their_colours_instead_of_a_legend_over_the_curves(
     """Six names a plot made a legend as tall as half the plot, over the push; the titles say them."""
     from ftlog.blueprints import sim_blueprint
 
-    plots = [v for v in _views(sim_blueprint(4.0).root_container) if "TimeSeries" in type(v).__name__]
+    plots = [v for v in _views(sim_blueprint().root_container) if "TimeSeries" in type(v).__name__]
     assert len(plots) == 3
     for view in plots:
         assert view.properties["PlotLegend"].visible.as_arrow_array().to_pylist() == [False]

@@ -10,6 +10,7 @@ from rerun.chunk import RrdReader
 from ftlog.cli import main
 from ftlog.errors import OptionsError
 from ftlog.sim.synthetic import make_trial
+from ftlog.view.entities import trial_application
 from ftlog.view.views import OFFERED, VIEWS, view_of
 
 from ..conftest import ROOT
@@ -34,8 +35,8 @@ def test_each_view_makes_its_recordings(tmp_path: Path, name: str) -> None:
     made = sorted((r.application_id, r.recording_id) for r in reader.recordings())
     if view.whole:  # one recording comparing both
         assert made == [(view.application, name)]
-    else:  # one recording a trial, each with its own id
-        assert made == sorted((view.application, t.meta.id) for t in trials)
+    else:  # one recording a trial, each with its own id, under its own application (its own layout)
+        assert made == sorted((trial_application(t.meta.id), t.meta.id) for t in trials)
     assert len(reader.blueprints()) == (1 if view.whole else 2)  # each recording with its layout
     columns = reader.stream().collect().reader(index="time").to_pandas().columns
     assert any(str(c).startswith("/overview/" if view.whole else "/ft/force") for c in columns), columns
