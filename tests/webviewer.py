@@ -117,3 +117,54 @@ def shoot(browser, path: Path, recording_id: str, png: Path, *, settle: float = 
     assert not errors, errors
     assert not state.startswith("PANIC"), state
     return state, shot
+
+
+ACTIVE = r"^\n.about:recording\?app_id=[^&]*&recording_id=([^\x12\"(]+)"
+
+
+def active_recording(page) -> str | None:
+    """Return the recording id the viewer shows (the first location of its state), if a recording."""
+    import re
+
+    found = re.match(ACTIVE, page.evaluate(STATE), flags=re.DOTALL)
+    return urllib.parse.unquote(found.group(1)) if found else None
+
+
+def shoot_each(browser, path: Path, wanted: set[str], prefix: str) -> dict[str, bytes]:
+    """Serve a file of several recordings, switch to each one as a user does (a click on it in the
+    recordings' list, scrolled a row at a time), and screenshot it; return the PNG of each."""
+    port = free_port()
+    command = [sys.executable, "-m", "ftlog", "view", str(path), "--web", "--port", str(port)]
+    server = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                              start_new_session=True)  # fmt: skip
+    shots: dict[str, bytes] = {}
+    try:
+        wait_http(f"http://127.0.0.1:{port}/", 60)
+        page = browser.new_page(viewport={"width": 1400, "height": 900})
+        proxy = f"rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{port + 1}%2Fproxy"
+        page.goto(f"http://127.0.0.1:{port}/?url={proxy}&renderer=webgl")
+        loaded = " && ".join(f"s.includes('recording_id={urllib.parse.quote(r, safe='')}')" for r in wanted)
+        page.wait_for_function(f"() => {{ const s = ({STATE})(); return {loaded}; }}", timeout=150_000,
+                               polling=500)  # fmt: skip
+        time.sleep(3.0)
+        page.mouse.move(100, 150)
+        page.mouse.wheel(0, -2000)  # the list's top
+        for _ in range(4 * len(wanted) + 4):  # a row a step: each recording passes under the clicks
+            for y in range(100, 200, 12):
+                page.mouse.click(110, y)
+                time.sleep(0.8)
+                shown = active_recording(page)
+                if shown in wanted and shown not in shots:
+                    time.sleep(2.0)  # its first frames
+                    shots[shown] = shot_when_drawn(page, ARTIFACTS / f"{prefix}-{len(shots) + 1}.png")
+            if set(shots) == wanted:
+                break
+            page.mouse.move(100, 150)
+            page.mouse.wheel(0, 30)
+            time.sleep(0.4)
+        page.close()
+    finally:
+        os.killpg(server.pid, signal.SIGTERM)
+        server.communicate(timeout=20)
+    assert set(shots) == wanted, sorted(shots)
+    return shots

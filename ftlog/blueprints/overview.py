@@ -60,7 +60,7 @@ def overview_blueprint(shapes: Sequence[str], extent: float = 10.0) -> rrb.Bluep
     )
     tabs = [
         rrb.Horizontal(
-            rrb.Grid(
+            rrb.Vertical(  # one above another, as wide as can be: at half the width, one time label was left
                 *[
                     rrb.TimeSeriesView(
                         origin=f"{OVERVIEW}/{shape}/{channel}",

@@ -35,6 +35,9 @@ def _t1(trial: Trial) -> str:
     return t1_label(offset.x, offset.y) if offset is not None else ""
 
 
+CURVE_ALPHA = 140  # of 255: an overlaid curve's opacity
+
+
 def log_overview(trials: Sequence[Trial], rec: rr.RecordingStream) -> None:
     """Log the overview of some trials into a recording (its layout is `get("overview", trials)`).
 
@@ -53,7 +56,8 @@ def log_overview(trials: Sequence[Trial], rec: rr.RecordingStream) -> None:
         ns = np.round((np.asarray(trial[TIME]) - onset_of(trial)) * 1e9).astype(np.int64)
         index = [rr.TimeColumn("time", duration=ns.astype("timedelta64[ns]"))]
         named = f"{trial.meta.id}: {label or 'no T1 label'}"
-        style = rr.SeriesLines(colors=[colors[label]], names=[named], widths=1.0)
+        # See-through: where curves of one label lie on another's, both show (the last drawn hid the rest).
+        style = rr.SeriesLines(colors=[(*colors[label], CURVE_ALPHA)], names=[named], widths=1.0)
         for channel in OVERVIEW_CHANNELS:
             entity = f"{OVERVIEW}/{shape}/{channel}/{trial.meta.id}"
             rec.log(entity, style, static=True)

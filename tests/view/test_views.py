@@ -20,7 +20,7 @@ from ftlog.sim.synthetic import make_trial
 from ftlog.view.trial import save_rrd
 
 from ..conftest import SAMPLES
-from ..webviewer import ARTIFACTS, shoot
+from ..webviewer import ARTIFACTS, shoot, shoot_each
 
 pytestmark = pytest.mark.slow  # five layouts in headless Chromium: ~2 min
 
@@ -155,3 +155,44 @@ def test_a_policy_episode(browser, cli, tmp_path: Path) -> None:
     state, shot = shoot(browser, path, path.stem, ARTIFACTS / "layout-policy.png")
     assert "Recording:ftlog:" in state
     assert len(shot) > 50_000
+
+
+FZ = (80, 140, 240)  # the Fz curve's colour (ftlog.view.entities.FORCE_COLORS)
+
+
+def _force_curve(png: bytes) -> tuple[float, float]:
+    """Return how much of the force plot's width and height the Fz curve spans, in a 1400x900 shot."""
+    import io
+
+    import numpy as np
+    from PIL import Image
+
+    pixels = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)
+    blue = np.all(np.abs(pixels - np.array(FZ)) < 30, axis=-1)[60:450, 300:915]  # right of the legend
+    rows = np.flatnonzero(blue.any(axis=1))
+    down = float((rows.max() - rows.min()) / blue.shape[0]) if len(rows) else 0.0
+    return float(blue.any(axis=0).mean()), down
+
+
+def test_each_trial_of_a_file_is_shown_on_its_own_range_after_switching_to_it(
+    browser, tmp_path: Path
+) -> None:
+    """Every trial of one .rrd took the last one's layout: a 4 s trial on a 10 s axis, curves cut.
+
+    Switched to as a user does (a click in the recordings' list), each trial fills its plot:
+    its whole duration across, its own force range down.
+    """
+    import numpy as np
+
+    from ftlog.view.trial import save_rrds
+
+    long = make_trial(seed=2, duration=10.0, trial_id="long")
+    trials = [make_trial(seed=1, duration=4.0, trial_id="short"),
+              long.with_columns(Fz=np.asarray(long["Fz"]) * 0.3),  # a 9 N push: another force range
+              make_trial(seed=3, duration=6.0, trial_id="mid")]  # fmt: skip
+    path = save_rrds(trials, tmp_path / "three.rrd")
+    shots = shoot_each(browser, path, {t.meta.id for t in trials}, "switched")
+    for trial_id, png in shots.items():
+        across, down = _force_curve(png)
+        assert across > 0.9, (trial_id, across)  # the whole trial, not a stretch of another's axis
+        assert down > 0.5, (trial_id, down)  # its own range: neither flattened nor cut
