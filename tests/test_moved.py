@@ -25,6 +25,7 @@ def test_every_old_path_is_gone_and_its_new_place_exists() -> None:
         assert (ROOT / Path(*new.split("."))).with_suffix(".py").is_file(), new
 
 
+@pytest.mark.slow  # a new process imports every old path: ~3 s
 def test_every_old_path_imports_its_new_module_with_a_warning() -> None:
     script = """if True:
         import importlib, json, sys, warnings

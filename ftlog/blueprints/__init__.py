@@ -9,6 +9,7 @@ import rerun.blueprint as rrb
 from ftlog.core.schema import Trial
 from ftlog.errors import OptionsError
 
+from .compare import compare_blueprint
 from .overview import extent_of, overview_blueprint, shapes_of
 from .policy import policy_blueprint
 from .sim import sim_blueprint
@@ -21,6 +22,7 @@ from .trial import trial_blueprint
 BLUEPRINTS: dict[str, Callable[[Sequence[Trial], bool], rrb.Blueprint]] = {
     "trial": lambda trials, listed: trial_blueprint(trials[0] if trials else None, listed=listed),
     "overview": lambda trials, _listed: overview_blueprint(shapes_of(trials), extent_of(trials)),
+    "compare": lambda trials, _listed: compare_blueprint(trials),
     "sim": lambda _trials, listed: sim_blueprint(listed=listed),
     "policy": lambda _trials, _listed: policy_blueprint(),
 }
@@ -33,4 +35,12 @@ def get(name: str, trials: Sequence[Trial] = (), *, listed: bool = False) -> rrb
     return BLUEPRINTS[name](trials, listed)
 
 
-__all__ = ["BLUEPRINTS", "get", "overview_blueprint", "policy_blueprint", "sim_blueprint", "trial_blueprint"]
+__all__ = [
+    "BLUEPRINTS",
+    "compare_blueprint",
+    "get",
+    "overview_blueprint",
+    "policy_blueprint",
+    "sim_blueprint",
+    "trial_blueprint",
+]

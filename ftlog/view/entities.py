@@ -6,6 +6,9 @@ import zlib
 
 APPLICATION = "ftlog"  # the layouts of recordings ftlog did not write (and of older ones)
 OVERVIEW_APPLICATION = "ftlog overview"  # its own layout (Rerun keeps one per application)
+COMPARE_APPLICATION = "ftlog compare"
+COMPARE = "compare"
+COMPARE_DIFFERENCE = "compare/difference"
 
 
 def trial_application(trial_id: str) -> str:
@@ -56,6 +59,9 @@ SIM_DIFF_TORQUE = "sim/difference/torque"
 __all__ = [
     "APPLICATION",
     "ARROW_SCALE",
+    "COMPARE",
+    "COMPARE_APPLICATION",
+    "COMPARE_DIFFERENCE",
     "CONFIDENCE",
     "FORCE",
     "FORCE_COLORS",

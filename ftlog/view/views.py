@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ftlog.errors import OptionsError
-from ftlog.view.entities import APPLICATION, OVERVIEW_APPLICATION, trial_application
+from ftlog.view.entities import APPLICATION, COMPARE_APPLICATION, OVERVIEW_APPLICATION, trial_application
 
 if TYPE_CHECKING:
     import rerun as rr
@@ -114,6 +114,13 @@ VIEWS: dict[str, View] = {
             whole=True,
             log="ftlog.view.compare:log_overview",
             application=OVERVIEW_APPLICATION,
+        ),
+        View(
+            "compare",
+            "one recording of the trials given, each channel overlaid at contact onset; two's difference",
+            whole=True,
+            log="ftlog.view.comparison:log_comparison",
+            application=COMPARE_APPLICATION,
         ),
         View(
             "sim",

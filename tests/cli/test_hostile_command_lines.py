@@ -20,6 +20,9 @@ from ..conftest import SAMPLES
 CSV = SAMPLES / "rostopic" / "push_rostopic_wrench.csv"
 
 
+SLOW = pytest.mark.slow  # cases that start several ftlog processes: one of a kind stays in the edit loop
+
+
 def _run(*args: str | Path, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[bytes]:
     return subprocess.run([sys.executable, "-m", "ftlog", *map(str, args)], capture_output=True, check=False,
                           timeout=120, env=env)  # fmt: skip
@@ -48,15 +51,13 @@ def test_a_fifo_and_a_device_as_input(tmp_path: Path) -> None:
     assert "FIFO or device" in _one_line(_run("info", "/dev/zero"))
 
 
+@SLOW
 def test_rrd_outputs_in_missing_folders_or_on_folders(tmp_path: Path) -> None:
     assert "does not exist" in _one_line(_run("convert", CSV, "-o", tmp_path / "no" / "x.rrd"))
     (tmp_path / "d.rrd").mkdir()
     assert "is a folder" in _one_line(_run("convert", CSV, "-o", tmp_path / "d.rrd"))
     assert "does not exist" in _one_line(_run("view", CSV, "--save", tmp_path / "no" / "x.rrd"))
     assert "is a file, not a folder" in _one_line(_run("export", CSV, "-o", CSV, "--to", "csv"))
-
-
-SLOW = pytest.mark.slow  # each case starts five ftlog processes: one case stays in the edit loop
 
 
 @pytest.mark.parametrize(

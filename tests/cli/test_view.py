@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 from rerun.chunk import RrdReader
 
 import ftlog
@@ -133,6 +134,7 @@ def test_view_rrd_with_blueprint_hands_the_chosen_layout_to_the_viewer(cli, tmp_
     assert not [c for c in seen["command"] if c.endswith(".rbl")]
 
 
+@pytest.mark.slow  # two ftlog processes, for what the user sees on stderr
 def test_view_connect_to_a_page_url_or_a_port_that_is_no_viewer_is_one_line(tmp_path: Path) -> None:
     """A plain http:// URL, or the web viewer's page port, gave a traceback from rerun's gRPC client."""
     import http.server

@@ -192,7 +192,7 @@ def test_dataset_overview(cli, tmp_path):
     curves = {c.split(":")[0].replace("\\", ""): c for c in styled}
     for trial_id, color in zip(names, dots, strict=True):
         (curve,) = static[curves[f"/overview/n4/Fx/{trial_id}"]].dropna()
-        assert int(curve[0]) == int(color)
+        assert int(curve[0]) >> 8 == int(color) >> 8  # the same RGB (a curve is see-through: its alpha less)
 
 
 def test_layouts_saved_as_blueprint_files(cli, tmp_path):

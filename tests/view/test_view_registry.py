@@ -39,7 +39,7 @@ def test_each_view_makes_its_recordings(tmp_path: Path, name: str) -> None:
         assert made == sorted((trial_application(t.meta.id), t.meta.id) for t in trials)
     assert len(reader.blueprints()) == (1 if view.whole else 2)  # each recording with its layout
     columns = reader.stream().collect().reader(index="time").to_pandas().columns
-    assert any(str(c).startswith("/overview/" if view.whole else "/ft/force") for c in columns), columns
+    assert any(str(c).startswith(f"/{name}/" if view.whole else "/ft/force") for c in columns), columns
     layout = tmp_path / f"{name}.rbl"
     assert main(["view", str(path), "--blueprint", name, "--save-blueprint", str(layout)]) == 0
     assert layout.stat().st_size > 0

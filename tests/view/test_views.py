@@ -96,7 +96,7 @@ def test_trial_with_a_prediction(browser, tmp_path: Path) -> None:
     lanes = check_lanes_have_width(path)
     assert set(lanes) == {"/phase", "/predictions/t1"}
     state, shot = shoot(browser, path, trial.meta.id, ARTIFACTS / "layout-trial.png")
-    assert "Recording:ftlog:" in state
+    assert "Recording:ftlog\\:synthetic-n4-s0:" in state  # its own application (Rerun escapes the ':')
     assert len(shot) > 50_000
 
 
@@ -128,7 +128,7 @@ def test_a_real_bag(browser, cli, realdata: Path, tmp_path: Path) -> None:
     (space,) = [v for v in views.values() if v.get("ViewBlueprint:class_identifier") == "3D"]
     assert space["ViewBlueprint:display_name"].startswith("Tracked pose")  # not 'Peg and hole'
     state, shot = shoot(browser, path, "Test_metal_1", ARTIFACTS / "layout-real-bag.png")
-    assert "Recording:ftlog:" in state
+    assert "Recording:ftlog\\:Test_metal_1:" in state
     assert len(shot) > 50_000
 
 
@@ -196,3 +196,19 @@ def test_each_trial_of_a_file_is_shown_on_its_own_range_after_switching_to_it(
         across, down = _force_curve(png)
         assert across > 0.9, (trial_id, across)  # the whole trial, not a stretch of another's axis
         assert down > 0.5, (trial_id, down)  # its own range: neither flattened nor cut
+
+
+def test_two_trials_compared(browser, cli, tmp_path: Path) -> None:
+    paper = sorted((SAMPLES / "paper").glob("peg4_*.csv"))[:2]
+    segmented = tmp_path / "ds"
+    assert cli("segment", *paper, "--dataset", segmented).code == 0
+    path = tmp_path / "compare.rrd"
+    run = cli("view", segmented, "--blueprint", "compare", "--save", path)
+    assert run.code == 0, run.err
+    views = blueprint_of(path)
+    check_axes_shared(views)
+    series = [v for v in views.values() if v.get("ViewBlueprint:class_identifier") == "TimeSeries"]
+    assert len(series) == 6 + 2  # a plot a channel, and the two trials' difference of force and torque
+    state, shot = shoot(browser, path, "compare", ARTIFACTS / "layout-compare.png")
+    assert "Recording:ftlog compare:" in state
+    assert len(shot) > 50_000
