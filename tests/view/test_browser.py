@@ -17,7 +17,7 @@ def test_the_web_viewer_shows_the_trial(browser):
     bag = SAMPLES / "sim" / f"{TRIAL}.bag"  # converted on the fly by `ftlog view`
     opened, shot = shoot(browser, bag, TRIAL, ARTIFACTS / "view-web.png")
     assert not opened.startswith("PANIC"), opened
-    assert "Recording:ftlog:" in opened
+    assert "Recording:ftlog\\:sim-n4-" in opened  # its own application (Rerun escapes the ':')
     for timeline in ("time", "sample", "stamp"):
         assert timeline in opened
     assert shot.startswith(b"\x89PNG")

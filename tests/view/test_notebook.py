@@ -48,7 +48,9 @@ def test_show_refuses_what_it_cannot_show_in_one_line() -> None:
     many = [make_trial(seed=k, duration=0.5) for k in range(MOST_SHOWN + 1)]
     with pytest.raises(OptionsError, match='blueprint="overview"'):
         ftlog.show(many)
-    with pytest.raises(OptionsError, match="unknown view 'side-by-side'; choose one of trial, overview, sim"):
+    with pytest.raises(
+        OptionsError, match="unknown view 'side-by-side'; choose one of trial, overview, compare, sim"
+    ):
         ftlog.show(many[0], blueprint="side-by-side")  # the views of ftlog.view.views, as ftlog view offers
     with pytest.raises(OptionsError, match="not int"):
         ftlog.show(3)
