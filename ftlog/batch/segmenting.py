@@ -76,9 +76,10 @@ def segment_all(
     settings = replace(settings, keep=outputs.dataset is not None or outputs.rrd_dir is not None)
     workers = jobs or min(len(units), os.cpu_count() or 1)
     results = list(run(units, settings, jobs=workers, on_done=on_done, executor=executor))
-    report = SegmentReport(results, Verdicts())
-    report.verdicts = judge(report.rows, checks=checks, min_confidence=settings.min_confidence, baseline=base,
-                            tolerance=tolerance)  # fmt: skip
+    rows = [row for r in results for row in r.rows]
+    verdicts = judge(rows, checks=checks, min_confidence=settings.min_confidence, baseline=base,
+                     tolerance=tolerance)  # fmt: skip
+    report = SegmentReport(results, verdicts)
     if outputs.table is not None:
         write_table(report.rows, outputs.table)
     if outputs.dataset is not None:

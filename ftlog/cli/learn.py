@@ -291,13 +291,14 @@ def experiment_paper(
     exp = Experiment(trials, relative_to=relative_to, folds=folds)
     progress = progress_bar()
     with progress:
-        task = progress.add_task("experiment", total=len(plan(exp)), rate="")
+        total = len(plan(exp))
+        task = progress.add_task("experiment", total=total, rate="")
 
         def step(name: str, done: int) -> None:
             progress.update(task, description=name.split(" (", maxsplit=1)[0], completed=done)
 
         run(exp, step)
-        progress.update(task, completed=len(plan(exp)))
+        progress.update(task, completed=total)
     csv, md = report(exp, out)
     console.print(md.read_text(), markup=False)
     console.print(f"report written to {md} and {csv}", markup=False)
