@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import nbclient
@@ -33,6 +34,9 @@ def test_the_tour_runs_and_shows_its_viewers_offline(tmp_path: Path) -> None:
     text = "".join(o.get("text", "") for o in outputs if o.output_type == "stream")
     assert "10 trials from 10 inputs, 0 failed" in text
     assert "25 trials" in text
+    # the trial shown with its prediction is a push beside the hole (was the first grid trial, its peg
+    # rattling at the centre): a move label, and the grid's farthest offset (3 mm on both axes)
+    assert re.search(r"labelled '(move (up|down|left|right))' 4\.2 mm from the centre", text), text
     probe = json.loads(text.strip().splitlines()[-1])
     assert probe["inline"]  # the viewer's files are in the notebook, not fetched from the internet
     assert probe["size"] > 1_000_000  # the viewer's JS and Wasm
