@@ -26,6 +26,7 @@ from ftlog.cli.common import (
     state,
     storage_options,
 )
+from ftlog.core.vocab import counted
 
 if TYPE_CHECKING:
     from rich.table import Table
@@ -60,6 +61,18 @@ NOTEWORTHY = ("chosen", "guessed", "assumed", "from ", "sorted", "moved", "pause
 )
 @click.option("--rrd", "rrd_dir", type=click.Path(file_okay=False, path_type=Path),
               help="Also write each trial converted as a Rerun recording DIR/ID.rrd.")  # fmt: skip
+@click.option(
+    "--follow",
+    is_flag=True,
+    help="Follow one recording while it is written (its phases said as they happen), then convert it.",
+)
+@click.option(
+    "--idle",
+    type=click.FloatRange(min=0, min_open=True),
+    default=None,
+    metavar="SECONDS",
+    help="With --follow: end after this long without growth (else when the writer closes it).",
+)
 @engine_options
 @storage_options
 @reader_options
@@ -70,6 +83,8 @@ def convert_command(
     verbose: bool,
     quiet: bool,
     rrd_dir: Path | None,
+    follow: bool,
+    idle: float | None,
     scheduler: str | None,
     cluster: str | None,
     **kwargs: Any,  # noqa: ANN401 - the shared input options
@@ -79,12 +94,26 @@ def convert_command(
     Folders are walked; inputs are converted in parallel, by this machine's worker processes or
     on a Dask cluster (--scheduler, --cluster); one bad input does not stop the others (it is
     reported and the exit code is 1). With -o X.rrd the trials go into one Rerun file instead,
-    one recording each.
+    one recording each. With --follow, one recording being written is followed until its writer
+    closes it (its phases said as they happen), then converted.
     """
     from ftlog.batch.cluster import engine  # noqa: PLC0415
 
     spec = read_spec(kwargs)
     state["quiet"] = quiet
+    if follow:  # the dataset is then what `convert` makes of the finished file, sample for sample
+        from ftlog.cli.live import follow_progress  # noqa: PLC0415
+        from ftlog.errors import OptionsError  # noqa: PLC0415
+
+        if len(inputs) != 1 or not isinstance(inputs[0], Path):
+            raise OptionsError(
+                "--follow converts one local recording being written (.mcap, a bag folder, .csv)"
+            )
+        follow_progress(inputs[0], topic=spec.options.wrench_topic, idle=idle, options=spec.options)
+    elif idle is not None:
+        from ftlog.errors import OptionsError  # noqa: PLC0415
+
+        raise OptionsError("--idle goes with --follow")
     with engine(scheduler, cluster) as executor:
         return _convert_command(inputs, out, spec, Work(jobs, executor), verbose=verbose, rrd_dir=rrd_dir)
 
@@ -207,9 +236,9 @@ def _print_report(report: ConvertReport, *, verbose: bool, target: Path | None =
     console.print(table)
     trials = len(report.rows())
     console.print(
-        f"{trials} trials, {samples} samples, {duration:.2f} s "
+        f"{counted(trials, 'trial')}, {counted(samples, 'sample')}, {duration:.2f} s "
         f"{'read' if target else ('written to ' + str(report.out) if trials else '(nothing written)')}; "
-        f"{len(report.failed)} of {len(report.results)} inputs failed"
+        f"{len(report.failed)} of {counted(len(report.results), 'input')} failed"
     )
     for note in report.notes:
         say(f"note: {note}")
@@ -258,8 +287,8 @@ def info_command(path: Path, as_json: bool, verbose: bool, **kwargs: Any) -> int
         console.print_json(json.dumps(info, default=str))
         return 0
     console.print(
-        f"{info['kind']} {info['path']}: {info['trials']} trials, {info['samples']} "
-        f"samples, {info['duration']:.2f} s"
+        f"{info['kind']} {info['path']}: {counted(info['trials'], 'trial')}, "
+        f"{counted(info['samples'], 'sample')}, {info['duration']:.2f} s"
     )
     if info["kind"] == "dataset":
         console.print(

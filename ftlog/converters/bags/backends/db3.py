@@ -47,8 +47,14 @@ def _packed(rows: list[Any], at: int) -> Messages:
 
 
 def sqlite_uri(path: Path) -> str:
-    """Return the read-only URI of an SQLite file: the path's bytes escaped (a '#', '?' or '%' in a name)."""
-    return f"file:{urllib.parse.quote(os.fsencode(path.resolve()))}?mode=ro&immutable=1"
+    """Return the read-only URI of an SQLite file: the path's bytes escaped (a '#', '?' or '%' in a name).
+
+    A file with rows in its write-ahead log (a recorder killed before its checkpoint, or one still
+    writing) is read with its log; `immutable` would read the file alone, without those rows.
+    """
+    wal = Path(f"{path}-wal")
+    log = wal.exists() and wal.stat().st_size > 0
+    return f"file:{urllib.parse.quote(os.fsencode(path.resolve()))}?mode=ro" + ("" if log else "&immutable=1")
 
 
 def topic_messages(db: sqlite3.Connection, topic_id: int) -> Messages:
