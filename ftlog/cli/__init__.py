@@ -14,7 +14,7 @@ from collections.abc import Sequence
 import click
 
 from ftlog import __version__
-from ftlog.cli import convert, learn, policy, segment, store, tools, view
+from ftlog.cli import convert, learn, live, policy, segment, store, tools, view
 from ftlog.cli.common import err, say_error, state
 from ftlog.errors import FtlogError
 
@@ -32,6 +32,7 @@ COMMANDS: tuple[click.Command, ...] = (
     convert.convert_command,
     convert.info_command,
     view.view_command,
+    live.record_command,
     segment.segment_command,
     learn.label_command,
     learn.train_command,

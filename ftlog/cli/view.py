@@ -31,6 +31,31 @@ from ftlog.view.views import OFFERED, VIEWS, view_of
 @click.option("--blueprint", type=click.Choice(list(OFFERED)), default=None,
               help="The view (trial unless given): " + "; ".join(f"{n}, {VIEWS[n].help}" for n in OFFERED)
               + ". Given with .rrd files, its layout replaces their own.")  # fmt: skip
+@click.option(
+    "--follow",
+    is_flag=True,
+    help="Show one recording while it is written (.mcap, ROS 2 bag folder, .csv), as it grows.",
+)
+@click.option(
+    "--idle",
+    type=click.FloatRange(min=0, min_open=True),
+    default=None,
+    metavar="SECONDS",
+    help="With --follow: end after this long without growth (else when the writer closes it).",
+)
+@click.option(
+    "--model",
+    "model_path",
+    type=click.Path(exists=True, dir_okay=False, path_type=Path),
+    help="With --follow: a model of `ftlog train`, each push's prediction once its window is in.",
+)
+@click.option(
+    "--report",
+    "report_path",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="With --follow: write the session's report (samples, phases, predictions, drops) as JSON.",
+)
+@click.option("--trace", "trace_path", type=click.Path(dir_okay=False, path_type=Path), hidden=True)
 @storage_options
 @reader_options
 def view_command(
@@ -42,6 +67,11 @@ def view_command(
     port: int,
     connect: str | None,
     blueprint: str | None,
+    follow: bool,
+    idle: float | None,
+    model_path: Path | None,
+    report_path: Path | None,
+    trace_path: Path | None,
     **kwargs: Any,  # noqa: ANN401 - the shared input options
 ) -> int:
     """Look at trials in Rerun: .rrd files as they are, anything else converted on the fly.
@@ -49,9 +79,17 @@ def view_command(
     Opens the native viewer where there is a display; otherwise, or with --web, serves the web
     viewer on --bind (127.0.0.1 unless told) and prints its address. With --connect the
     recordings go to a viewer that is already running.
+    With --follow, one recording being written is shown as it grows, its phases (and, with
+    --model, each push's prediction) said as they are found.
     """
     if connect is not None:  # rerun's own log lines say again, in many, the one line ftlog says
         os.environ.setdefault("RUST_LOG", "off")  # read when rerun is first imported, below
+    if follow:
+        return _follow(
+            paths, kwargs, save, connect, web, bind, port, idle, model_path, report_path, trace_path
+        )
+    if idle is not None or model_path is not None or report_path is not None:
+        raise OptionsError("--idle, --model and --report go with --follow")
     from ftlog.inputs.read import read_all  # noqa: PLC0415
     from ftlog.view.viewer import (  # noqa: PLC0415
         has_display,
@@ -107,6 +145,24 @@ def view_command(
         command, url = web_command(recordings, bind=bind, port=port)
         console.print(f"serving the Rerun web viewer at {url} (Ctrl-C to stop)", markup=False)
         return run_viewer(command)
+
+
+def _follow(
+    paths: tuple[Path, ...], kwargs: dict[str, Any], save: Path | None, connect: str | None, web: bool,
+    bind: str, port: int, idle: float | None, model_path: Path | None, report_path: Path | None,
+    trace_path: Path | None,
+) -> int:  # fmt: skip
+    """Show one recording being written (`--follow`)."""
+    from ftlog.cli.live import follow_view  # noqa: PLC0415
+
+    if len(paths) != 1 or not isinstance(paths[0], Path):
+        raise OptionsError(
+            "--follow shows one local recording being written (.mcap, a ROS 2 bag folder, .csv)"
+        )
+    options = read_spec(kwargs).options
+    return follow_view(paths[0], topic=options.wrench_topic, idle=idle, options=options, save_rrd=save,
+                       connect=connect, web=web, bind=bind, port=port, model_path=model_path, no_phases=False,
+                       report_path=report_path, trace_path=trace_path)  # fmt: skip
 
 
 def _applications(recordings: list[Path]) -> list[str]:

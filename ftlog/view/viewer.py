@@ -9,6 +9,7 @@ import signal
 import socket
 import subprocess
 import sys
+import time
 import urllib.parse
 from collections.abc import Sequence
 from pathlib import Path
@@ -140,10 +141,14 @@ def native_command(recordings: Sequence[Path]) -> list[str]:
     return [rerun_binary(), *map(str, recordings)]
 
 
-def run_viewer(command: list[str]) -> int:
-    """Run the viewer until it ends or the user stops it; it never outlives ftlog."""
+def spawn_viewer(command: list[str]) -> subprocess.Popen[bytes]:
+    """Start the viewer in its own process group, its log lines down to warnings."""
     env = {**os.environ, "RUST_LOG": os.environ.get("RUST_LOG", "warn")}  # its INFO lines buried ftlog's URL
-    viewer = subprocess.Popen(command, start_new_session=True, env=env)  # noqa: S603 - our own viewer binary
+    return subprocess.Popen(command, start_new_session=True, env=env)  # noqa: S603 - our own viewer binary
+
+
+def wait_viewer(viewer: subprocess.Popen[bytes]) -> int:
+    """Wait until the viewer ends or the user stops it; it never outlives ftlog."""
     previous = signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))  # a stopped ftlog stops its viewer too
     try:
         return viewer.wait()
@@ -156,6 +161,44 @@ def run_viewer(command: list[str]) -> int:
             viewer.wait(timeout=10)
 
 
+def run_viewer(command: list[str]) -> int:
+    """Run the viewer until it ends or the user stops it; it never outlives ftlog."""
+    return wait_viewer(spawn_viewer(command))
+
+
+def start_viewer(
+    *, web: bool, bind: str, port: int, wait: float = 30.0
+) -> tuple[subprocess.Popen[bytes], str]:
+    """Start a viewer that data is streamed to (native where there is a display, else the web viewer).
+
+    Return it and the gRPC URL it listens on, once it accepts connections.
+    """
+    data_port = port + 1
+    if not web and has_display():
+        check_free("127.0.0.1", data_port)
+        viewer = spawn_viewer([rerun_binary(), "--port", str(data_port)])
+        host = "127.0.0.1"
+    else:
+        command, page = web_command([], bind=bind, port=port)
+        viewer = spawn_viewer(command)
+        print(f"serving the Rerun web viewer at {page} (Ctrl-C to stop)", flush=True)
+        host = "127.0.0.1" if bind in ("0.0.0.0", "::") else bind  # noqa: S104 - where it listens, not a bind
+    url = f"rerun+http://{host}:{data_port}/proxy"
+    deadline = time.monotonic() + wait
+    while True:
+        try:
+            with socket.create_connection((host, data_port), timeout=1.0):
+                return viewer, url
+        except OSError:
+            if viewer.poll() is not None or time.monotonic() > deadline:
+                if viewer.poll() is None:
+                    os.killpg(viewer.pid, signal.SIGTERM)
+                raise OptionsError(
+                    f"the viewer did not come up on port {data_port}; pass another --port"
+                ) from None
+            time.sleep(0.1)
+
+
 __all__ = [
     "LOCAL_VIEWER",
     "check_free",
@@ -166,5 +209,8 @@ __all__ = [
     "rerun_binary",
     "run_viewer",
     "send_to_viewer",
+    "spawn_viewer",
+    "start_viewer",
+    "wait_viewer",
     "web_command",
 ]

@@ -52,8 +52,13 @@ def write_mcap(path: Path, stamps, wrench, speed: float, *, chunked: bool) -> No
         for start, stop in paced(len(stamps), speed, 10):
             for i in range(start, stop):
                 ns = int(stamps[i])
-                writer.add_message(channel_id=channel, log_time=ns, publish_time=ns, sequence=i,
-                                   data=cdr.encode(ns, tuple(wrench[i])))
+                writer.add_message(
+                    channel_id=channel,
+                    log_time=ns,
+                    publish_time=ns,
+                    sequence=i,
+                    data=cdr.encode(ns, tuple(wrench[i])),
+                )
             writer.flush()
         writer.finish()
 
@@ -62,17 +67,23 @@ def write_sqlite3(path: Path, stamps, wrench, speed: float) -> None:
     reference = _reference_bag("sqlite3", stamps[:1], wrench[:1])
     ddl = sqlite3.connect(next(reference.glob("*.db3")))
     statements = [row[0] for row in ddl.execute("SELECT sql FROM sqlite_master WHERE sql IS NOT NULL")]
-    definitions = ddl.execute("SELECT topic_type, encoding, encoded_message_definition, "
-                              "type_description_hash FROM message_definitions").fetchall()
-    topics = ddl.execute("SELECT id, name, type, serialization_format, offered_qos_profiles, "
-                         "type_description_hash FROM topics").fetchall()
+    definitions = ddl.execute(
+        "SELECT topic_type, encoding, encoded_message_definition, "
+        "type_description_hash FROM message_definitions"
+    ).fetchall()
+    topics = ddl.execute(
+        "SELECT id, name, type, serialization_format, offered_qos_profiles, type_description_hash FROM topics"
+    ).fetchall()
     ddl.close()
     db = sqlite3.connect(path / f"{path.name}_0.db3", isolation_level=None)
     db.execute("PRAGMA journal_mode=WAL")
     for statement in statements:
         db.execute(statement)
-    db.executemany("INSERT INTO message_definitions (topic_type, encoding, encoded_message_definition, "
-                   "type_description_hash) VALUES (?, ?, ?, ?)", definitions)
+    db.executemany(
+        "INSERT INTO message_definitions (topic_type, encoding, encoded_message_definition, "
+        "type_description_hash) VALUES (?, ?, ?, ?)",
+        definitions,
+    )
     db.executemany("INSERT INTO topics VALUES (?, ?, ?, ?, ?, ?)", topics)
     cdr = WrenchCdr("ft_sensor")
     for start, stop in paced(len(stamps), speed, 10):
