@@ -109,7 +109,9 @@ def convert_command(
             raise OptionsError(
                 "--follow converts one local recording being written (.mcap, a bag folder, .csv)"
             )
-        follow_progress(inputs[0], topic=spec.options.wrench_topic, idle=idle, options=spec.options)
+        inputs = (
+            follow_progress(inputs[0], topic=spec.options.wrench_topic, idle=idle, options=spec.options),
+        )
     elif idle is not None:
         from ftlog.errors import OptionsError  # noqa: PLC0415
 

@@ -115,8 +115,11 @@ def follow_view(path: Path, *, topic: str | None, idle: float | None, options: A
     return _session(live, path.stem, out=None, show=True, seconds=None, **kwargs)
 
 
-def follow_progress(path: Path, *, topic: str | None, idle: float | None, options: Any) -> None:  # noqa: ANN401
-    """Follow a recording being written, saying its phases as they happen (`ftlog convert --follow`)."""
+def follow_progress(path: Path, *, topic: str | None, idle: float | None, options: Any) -> Path:  # noqa: ANN401
+    """Follow a recording being written, saying its phases as they happen (`ftlog convert --follow`).
+
+    Return the finished recording: the same path, or NAME.bag for a NAME.bag.active renamed at its end.
+    """
     from ftlog.live.session import run, stopped_by_signals  # noqa: PLC0415
     from ftlog.live.tail import follower  # noqa: PLC0415
 
@@ -128,6 +131,8 @@ def follow_progress(path: Path, *, topic: str | None, idle: float | None, option
         report = run(live, said=lambda line: console.print(line, markup=False))
     for line in report.summary():
         console.print(line, markup=False)
+    closed = path.with_name(path.name.removesuffix(".active"))
+    return closed if path.name.endswith(".bag.active") and not path.exists() and closed.exists() else path
 
 
 def _session(

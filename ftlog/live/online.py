@@ -159,6 +159,15 @@ class OnlinePredictor:
         self.refused: str | None = None
         self._push = -1
 
+    def unmade(self, phases: OnlinePhases) -> str | None:
+        """Return a note when the last push ended before its window was in (no prediction is made up)."""
+        if self.refused is not None or phases.push == self._push or phases.trial() is None:
+            return None
+        p = self.model.params
+        since = "its contact onset" if p.relative_to == "contact" else "its start"
+        return (f"no {self.model.task} prediction for the last push: it ended before samples {p.l}..{p.u} "
+                f"(from {since}) were in")  # fmt: skip
+
     def look(self, phases: OnlinePhases) -> Prediction | None:
         """Return the current push's prediction when its window is complete (once), else None."""
         from ftlog.analysis.features import window  # noqa: PLC0415

@@ -188,6 +188,8 @@ def run(
         report.predictions = list(predictor.made)
         if predictor.refused:
             source.tally.note(predictor.refused)
+        elif online is not None and (note := predictor.unmade(online)) is not None:
+            source.tally.note(note)
     report.cpu = time.process_time() - cpu
     report.lines = source.tally.lines()
     return report

@@ -1,4 +1,4 @@
-"""Recordings followed while they are written: MCAP files and ROS 2 bag folders (MCAP or sqlite3), CSV files.
+"""Recordings followed while they are written: MCAP files, ROS 2 bag folders (MCAP or sqlite3), CSV files.
 
 Each follower reads what has landed, waits for more, and ends when the writer closes the
 recording (an MCAP footer, a bag's metadata.yaml), after `idle` s without growth when given,
@@ -327,7 +327,7 @@ class CsvFollower(_Follower):
                         yield Batch(stamp=stamps, wrench=trial.wrench[rows], landed=time.time())
 
 
-Follower = McapFollower | BagFolderFollower | CsvFollower
+Follower = Any  # McapFollower, BagFolderFollower, CsvFollower or activebag's ActiveBagFollower
 
 
 def follower(
@@ -338,10 +338,15 @@ def follower(
         return BagFolderFollower(path, topic=topic, idle=idle)
     if path.suffix == ".mcap":
         return McapFollower(path, topic=topic, idle=idle)
+    if path.name.endswith((".bag.active", ".bag")):
+        from ftlog.live.activebag import ActiveBagFollower  # noqa: PLC0415 - it builds on this module
+
+        return ActiveBagFollower(path, topic=topic, idle=idle)
     if path.suffix in (".csv", ".tsv", ".txt"):
         return CsvFollower(path, topic=topic, idle=idle, options=options)
     raise OptionsError(
-        f"--follow {path}: follows an .mcap file, a ROS 2 bag folder (MCAP or sqlite3) or a .csv file"
+        f"--follow {path}: follows an .mcap file, a ROS 2 bag folder (MCAP or sqlite3), a ROS 1 "
+        ".bag.active or a .csv file"
     )
 
 

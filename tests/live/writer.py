@@ -1,8 +1,9 @@
 """A writer that records a trial slowly, as a recorder does: `python -m tests.live.writer KIND OUT`.
 
 KIND is mcap (chunked, a chunk flushed every few messages), mcap-unchunked, bag-mcap (a ROS 2
-bag folder with MCAP storage), bag-sqlite3 (sqlite3 in WAL mode, committed as it goes) or csv
-(lines appended and flushed). A bag's metadata.yaml is written at the end, as rosbag2 does.
+bag folder with MCAP storage), bag-sqlite3 (sqlite3 in WAL mode, committed as it goes), rosbag1
+(NAME.bag.active, chunk by chunk, renamed NAME.bag at the end) or csv (lines appended and flushed).
+A bag's metadata.yaml is written at the end, as rosbag2 does.
 """
 
 from __future__ import annotations
@@ -121,6 +122,35 @@ def _metadata(path: Path, reference: Path, name: str, stamps) -> None:
     shutil.rmtree(full.parent, ignore_errors=True)
 
 
+def write_rosbag1(path: Path, stamps, wrench, speed: float) -> None:
+    """Write NAME.bag.active chunk by chunk, as `rosbag record` does, and rename it to NAME.bag at the end."""
+    from rosbags.rosbag1 import Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS1_NOETIC)
+    t = store.types
+    writer = Writer(path)
+    writer.chunk_threshold = 2048  # rosbag record's is 768 KiB: the same records, sooner
+    writer.open()
+    connection = writer.add_connection(TOPIC, WRENCH_TYPE, typestore=store)
+    for start, stop in paced(len(stamps), speed, 10):
+        for i in range(start, stop):
+            ns = int(stamps[i])
+            stamp = t["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9)
+            f, m = (
+                t["geometry_msgs/msg/Vector3"](*(float(v) for v in part))
+                for part in (wrench[i, :3], wrench[i, 3:])
+            )
+            message = t[WRENCH_TYPE](
+                header=t["std_msgs/msg/Header"](seq=i, stamp=stamp, frame_id="ft_sensor"),
+                wrench=t["geometry_msgs/msg/Wrench"](force=f, torque=m),
+            )
+            writer.write(connection, ns, store.serialize_ros1(message, WRENCH_TYPE))
+        writer.bio.flush()
+    writer.close()
+    path.rename(path.with_name(path.name.removesuffix(".active")))
+
+
 def write_csv(path: Path, stamps, wrench, speed: float) -> None:
     with path.open("w") as stream:
         stream.write("time,Fx,Fy,Fz,Mx,My,Mz\n")
@@ -134,7 +164,9 @@ def write_csv(path: Path, stamps, wrench, speed: float) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser()
-    parser.add_argument("kind", choices=["mcap", "mcap-unchunked", "bag-mcap", "bag-sqlite3", "csv"])
+    parser.add_argument(
+        "kind", choices=["mcap", "mcap-unchunked", "bag-mcap", "bag-sqlite3", "rosbag1", "csv"]
+    )
     parser.add_argument("out", type=Path)
     parser.add_argument("--speed", type=float, default=400.0, help="samples written a second")
     parser.add_argument("--seconds", type=float, default=4.0, help="the trial's length")
@@ -150,6 +182,8 @@ def main() -> None:
     elif args.kind == "bag-sqlite3":
         args.out.mkdir()
         write_sqlite3(args.out, stamps, wrench, args.speed)
+    elif args.kind == "rosbag1":
+        write_rosbag1(args.out, stamps, wrench, args.speed)
     else:
         write_csv(args.out, stamps, wrench, args.speed)
 
