@@ -1,30 +1,19 @@
-"""The live layout: force and torque of the last seconds, phases and predictions as said, their confidence."""
+"""The live layout: force and torque as they land, phases and predictions as said, their confidence."""
 
 from __future__ import annotations
 
-import rerun as rr
 import rerun.blueprint as rrb
 
 from ftlog.view.entities import CONFIDENCE, FORCE, PHASE_LANE, PREDICTIONS, TORQUE
 
-from .axes import panels
-
-LIVE_WINDOW = 15.0  # s of the stream shown, up to the newest sample (a push and its approach)
-
-
-def live_axis() -> rrb.TimeAxis:
-    """Return the time axis every live plot and lane shares: the last LIVE_WINDOW s before the cursor.
-
-    One range relative to the time cursor (which follows the newest data) keeps the panels on
-    the same seconds as the stream grows.
-    """
-    start = rr.TimeRangeBoundary.cursor_relative(seconds=-LIVE_WINDOW)
-    return rrb.TimeAxis(view_range=rr.TimeRange(start=start, end=rr.TimeRangeBoundary.cursor_relative()))
+from .axes import panels, time_axis
 
 
 def live_blueprint(*, predictions: bool = False) -> rrb.Blueprint:
     """Return the layout of a live session (`predictions`: a model is running, its confidence shown)."""
-    axis = live_axis()
+    # One linked axis on all the data so far: the plots fill their width from the first second
+    # (a trailing window left most of it empty while the stream was young), and zoom together.
+    axis = time_axis()
     views: list[rrb.View] = [
         rrb.TimeSeriesView(origin=FORCE, name="Force (N), live", axis_x=axis),
         rrb.TimeSeriesView(origin=TORQUE, name="Torque (N·m), live", axis_x=axis),
@@ -45,4 +34,4 @@ def live_blueprint(*, predictions: bool = False) -> rrb.Blueprint:
     return rrb.Blueprint(rrb.Vertical(*views, row_shares=shares), *panels())
 
 
-__all__ = ["LIVE_WINDOW", "live_axis", "live_blueprint"]
+__all__ = ["live_blueprint"]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import tempfile
 import time
@@ -166,13 +167,16 @@ def _session(
             view = LiveView(rec)
         trace: IO[str] | None = stack.enter_context(trace_path.open("w")) if trace_path else None
         console.print(f"reading {live.name} (Ctrl-C ends it)", markup=False)
-        with stopped_by_signals(live):
+        with stopped_by_signals(live) as received:
             report = run(live, recorder=recorder, view=view, model=model, phases=not no_phases, trace=trace,
                          seconds=seconds, said=lambda line: console.print(line, markup=False))  # fmt: skip
     _said(report, out, save_rrd)
     if report_path is not None:
         write_report(report, report_path)
-    if viewer is not None:
+    if viewer is not None and signal.SIGTERM in received:  # told to stop: the viewer goes too
+        os.killpg(viewer.pid, signal.SIGTERM)
+        viewer.wait(timeout=10)
+    elif viewer is not None:
         console.print("the stream has ended; the viewer stays open (Ctrl-C to close it)", markup=False)
         from ftlog.view.viewer import wait_viewer  # noqa: PLC0415
 
@@ -225,6 +229,10 @@ def _rerun(
         rec.disconnect()
         if save_rrd is not None:
             scratch.replace(save_rrd)
+    except BaseException:
+        if viewer is not None and viewer.poll() is None:  # the session failed: its viewer goes with it
+            os.killpg(viewer.pid, signal.SIGTERM)
+        raise
     finally:
         if save_rrd is not None:
             scratch.unlink(missing_ok=True)

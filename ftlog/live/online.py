@@ -4,7 +4,7 @@ The threshold segmenter decides each boundary from samples up to a bounded horiz
 (onset: `hold_on` s; settling: `settle_window` + `settle_hold` s; loss: `loss_hold` s), so a
 boundary it finds on the samples so far is the one it finds on the whole recording. Online
 phases are those boundaries, said as soon as they are found: their latency is that horizon
-plus the time between two looks (`every`).
+plus the time between two looks (`every`, or twenty times what a look costs when that is more).
 """
 
 from __future__ import annotations
@@ -69,6 +69,7 @@ class OnlinePhases:
         self._t: list[Array] = []
         self._w: list[Array] = []
         self._looked = -np.inf
+        self._gap = every  # s of stream between two looks: `every`, more when a look is costly
         self._said: dict[str, float] = {}  # boundaries of the current push said so far
         self.push = 0
         self.cost = 0.0  # s of CPU spent segmenting
@@ -83,12 +84,12 @@ class OnlinePhases:
         wrench = np.asarray(wrench, dtype=np.float64)
         found: list[PhaseChange] = []
         while len(t):
-            cut = int(np.searchsorted(t, max(self._looked, float(t[0])) + self.every, side="right"))
+            cut = int(np.searchsorted(t, max(self._looked, float(t[0])) + self._gap, side="right"))
             cut = max(cut, 1)
             self._t.append(t[:cut])
             self._w.append(wrench[:cut])
             t, wrench = t[cut:], wrench[cut:]
-            if self._t[-1][-1] - self._looked >= self.every:
+            if self._t[-1][-1] - self._looked >= self._gap:
                 found += self._look()
         return found
 
@@ -139,7 +140,10 @@ class OnlinePhases:
             # loss needs; the middle goes, so memory stays flat however long it lasts.
             keep = (t <= self._said["contact"] + 1.0) | (t >= now - KEEP_AFTER_SETTLING)
             self._t, self._w = [t[keep]], [trial.wrench[keep]]
-        self.cost += time.process_time() - began
+        spent = time.process_time() - began
+        self.cost += spent
+        # Looks take at most about a twentieth of the time: at 7 kHz a long push is a large buffer.
+        self._gap = max(self.every, 20 * spent)
         return found
 
     def latencies(self) -> dict[str, list[float]]:

@@ -112,12 +112,20 @@ class LiveView:
 
 
 @contextmanager
-def stopped_by_signals(source: Source) -> Iterator[None]:
-    """Turn Ctrl-C and SIGTERM into a stop of `source` (what landed is kept, the summary said)."""
-    handler: Callable[..., None] = lambda *_: source.stop()  # noqa: E731
+def stopped_by_signals(source: Source) -> Iterator[list[int]]:
+    """Turn Ctrl-C and SIGTERM into a stop of `source` (what landed is kept, the summary said).
+
+    Yield the list the signals received are added to (a SIGTERM also closes the viewer).
+    """
+    received: list[int] = []
+
+    def handler(number: int, _frame: object) -> None:
+        received.append(number)
+        source.stop()
+
     previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
-        yield
+        yield received
     finally:
         for sig, old in previous.items():
             signal.signal(sig, old)
