@@ -20,18 +20,18 @@ from ftlog.converters.bags.backends.inflate import inflate
 from ftlog.converters.bags.backends.ros1 import record_fields
 from ftlog.errors import FormatError
 from ftlog.live.decode import Decoder
+from ftlog.live.following import MOST_PER_BATCH, POLL_SECONDS, Following
 from ftlog.live.samples import Batch, batch_of
-from ftlog.live.tail import MOST_PER_BATCH, POLL_SECONDS, _Follower
 
 VERSION = b"#ROSBAG V2.0\n"
 OP_MESSAGE, OP_CHUNK, OP_CONNECTION, OP_CHUNK_INFO = 0x02, 0x05, 0x07, 0x06
 _U32 = struct.Struct("<I")
 
 
-class ActiveBagFollower(_Follower):
+class ActiveBagFollower(Following):
     """Follow a ROS 1 bag being recorded."""
 
-    def __init__(self, path: Path, **kwargs: Any) -> None:  # noqa: ANN401 - _Follower's
+    def __init__(self, path: Path, **kwargs: Any) -> None:  # noqa: ANN401 - Following's
         super().__init__(path, **kwargs)
         self.decoder = Decoder()
         self.connections: dict[int, tuple[str, str, bool]] = {}  # conn -> (topic, msgtype, followed)

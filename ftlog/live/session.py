@@ -17,6 +17,8 @@ from ftlog.live.online import OnlinePhases, OnlinePredictor, PhaseChange, Predic
 from ftlog.live.samples import Batch, Source
 from ftlog.live.sensors import implausible
 
+SEND_SECONDS = 0.02  # F/T goes into the Rerun stream at most this often (a chunk per entity each time)
+
 if TYPE_CHECKING:
     import rerun as rr
 
@@ -72,6 +74,9 @@ class LiveView:
         )
         rec.log(PHASE_LANE, states, static=True)
         self.force, self.torque, self.lane = FORCE, TORQUE, PHASE_LANE
+        self.trace: IO[str] | None = None
+        self._pending: list[tuple[np.ndarray[Any, Any], Batch]] = []
+        self._sent = time.monotonic()
 
     def _times(self, t: np.ndarray[Any, Any], stamp: np.ndarray[Any, Any]) -> list[Any]:
         rr = self.rr
@@ -81,14 +86,31 @@ class LiveView:
         ]
 
     def samples(self, t: np.ndarray[Any, Any], batch: Batch) -> None:
-        """Send one batch's F/T."""
-        rr, times = self.rr, self._times(t, batch.stamp)
-        self.rec.send_columns(
-            self.force, indexes=times, columns=rr.Scalars.columns(scalars=batch.wrench[:, :3])
-        )
-        self.rec.send_columns(
-            self.torque, indexes=times, columns=rr.Scalars.columns(scalars=batch.wrench[:, 3:])
-        )
+        """Take one batch's F/T; send what is pending once SEND_SECONDS have passed since the last send.
+
+        Each send is a chunk per entity, and Rerun's file sink keeps an index entry per chunk:
+        sending every few milliseconds made a long session's memory grow with the chunk count.
+        """
+        self._pending.append((t, batch))
+        if time.monotonic() - self._sent >= SEND_SECONDS:
+            self.flush()
+
+    def flush(self) -> None:
+        """Send the F/T taken and not sent yet (and trace when each batch went)."""
+        if not self._pending:
+            return
+        rr = self.rr
+        t = np.concatenate([p[0] for p in self._pending])
+        stamp = np.concatenate([p[1].stamp for p in self._pending])
+        wrench = np.concatenate([p[1].wrench for p in self._pending])
+        times = self._times(t, stamp)
+        self.rec.send_columns(self.force, indexes=times, columns=rr.Scalars.columns(scalars=wrench[:, :3]))
+        self.rec.send_columns(self.torque, indexes=times, columns=rr.Scalars.columns(scalars=wrench[:, 3:]))
+        self._sent = time.monotonic()
+        if self.trace is not None:
+            for _, batch in self._pending:
+                _trace(self.trace, batch)
+        self._pending = []
 
     def phase(self, change: PhaseChange, origin: int) -> None:
         """Send a phase change at its boundary."""
@@ -148,6 +170,8 @@ def run(
     for the latency benchmark. `said` gets each phase change and prediction as a line.
     """
     report = Report(source.name)
+    if view is not None:
+        view.trace = trace
     online = OnlinePhases() if phases or model is not None else None
     predictor = OnlinePredictor(model) if model is not None else None
     origin: int | None = None
@@ -172,11 +196,8 @@ def run(
             recorder.write(batch)
         if view is not None:
             view.samples(t, batch)
-        if trace is not None:
-            seq = batch.sequence
-            trace.write(json.dumps({"landed": batch.landed, "sent": time.time(), "n": len(batch),
-                                    "first": None if seq is None else int(seq[0]),
-                                    "last": None if seq is None else int(seq[-1])}) + "\n")  # fmt: skip
+        if trace is not None and view is None:
+            _trace(trace, batch)
         report.samples += len(batch)
         report.seconds = float(t[-1])
         if online is not None:
@@ -186,6 +207,8 @@ def run(
                 _said_prediction(made, view, origin, said)
         if seconds is not None and time.monotonic() - began >= seconds:
             source.stop()
+    if view is not None:
+        view.flush()
     if online is not None and origin is not None:
         for change in online.finish():
             _said_change(change, view, origin, said)
@@ -201,6 +224,14 @@ def run(
     report.cpu = time.process_time() - cpu
     report.lines = source.tally.lines()
     return report
+
+
+def _trace(trace: IO[str], batch: Batch) -> None:
+    """Write when a batch landed and when it went on (now), with its sequence numbers."""
+    seq = batch.sequence
+    first, last = (None, None) if seq is None else (int(seq[0]), int(seq[-1]))
+    line = {"landed": batch.landed, "sent": time.time(), "n": len(batch), "first": first, "last": last}
+    trace.write(json.dumps(line) + "\n")
 
 
 def _in_order(batch: Batch, last: int, report: Report) -> Batch:

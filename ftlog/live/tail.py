@@ -13,57 +13,26 @@ import tempfile
 import time
 from collections.abc import Iterator
 from pathlib import Path
-from threading import Event
 from typing import Any
 
 from ftlog.converters.bags.backends.inflate import inflate
 from ftlog.converters.options import ReadOptions
 from ftlog.errors import FormatError, OptionsError
+from ftlog.live.activebag import ActiveBagFollower
 from ftlog.live.decode import Decoder
-from ftlog.live.samples import Batch, Tally, batch_of
+from ftlog.live.following import MOST_PER_BATCH, POLL_SECONDS, Following
+from ftlog.live.samples import Batch, batch_of
 
-POLL_SECONDS = 0.005
 MAGIC = b"\x89MCAP0\r\n"
 OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK, OP_DATA_END = 0x02, 0x03, 0x04, 0x05, 0x06, 0x0F
 _U16, _U32, _U64 = struct.Struct("<H"), struct.Struct("<I"), struct.Struct("<Q")
 _MESSAGE = struct.Struct("<HIQQ")
-MOST_PER_BATCH = 4096
 
 
-class _Follower:
-    """What every follower shares: a name, a tally, a stop, an idle limit, the topic followed."""
-
-    def __init__(self, path: Path, *, topic: str | None = None, idle: float | None = None) -> None:
-        self.path = path
-        self.name = str(path)
-        self.topic = topic
-        self.idle = idle
-        self.tally = Tally()
-        self._stop = Event()
-        self.followed: str | None = None
-
-    def stop(self) -> None:
-        """End after the batch in progress."""
-        self._stop.set()
-
-    def _idle_out(self, since: float) -> bool:
-        """Return True (with a note) when nothing landed for `idle` s."""
-        if self.idle is not None and time.monotonic() - since > self.idle:
-            self.tally.note(f"{self.name}: nothing written for {self.idle:g} s; following ends (--idle)")
-            return True
-        return False
-
-    def _choose(self, topic: str, carries: bool) -> bool:
-        """Return whether messages of `topic` are followed (the one asked for, else the first wrench)."""
-        if self.followed is None and carries and (self.topic is None or topic == self.topic):
-            self.followed = topic
-        return topic == self.followed
-
-
-class McapFollower(_Follower):
+class McapFollower(Following):
     """Follow an MCAP file as it is written, chunked or not, record by record."""
 
-    def __init__(self, path: Path, **kwargs: Any) -> None:  # noqa: ANN401 - _Follower's
+    def __init__(self, path: Path, **kwargs: Any) -> None:  # noqa: ANN401 - Following's
         super().__init__(path, **kwargs)
         self.decoder = Decoder()
         self.schemas: dict[int, tuple[str, str]] = {}  # id -> (name, encoding)
@@ -165,7 +134,7 @@ def _text(body: memoryview, at: int) -> tuple[str, int]:
     return bytes(body[at + 4 : at + 4 + size]).decode("utf-8", "replace"), at + 4 + size
 
 
-class BagFolderFollower(_Follower):
+class BagFolderFollower(Following):
     """Follow a ROS 2 bag folder being recorded: its MCAP files in turn, or its sqlite3 file in WAL mode.
 
     The recording is closed when its metadata.yaml is there (rosbag2 writes it at the end) and
@@ -271,7 +240,7 @@ def _split_index(path: Path) -> tuple[int, str]:
     return (int(tail) if tail.isdigit() else -1, path.name)
 
 
-class CsvFollower(_Follower):
+class CsvFollower(Following):
     """Follow a CSV file being appended to: each batch of complete new lines read by ftlog's CSV converter.
 
     The converter reads the header (and preamble), the file's first data row and the new lines,
@@ -327,7 +296,7 @@ class CsvFollower(_Follower):
                         yield Batch(stamp=stamps, wrench=trial.wrench[rows], landed=time.time())
 
 
-Follower = Any  # McapFollower, BagFolderFollower, CsvFollower or activebag's ActiveBagFollower
+Follower = McapFollower | BagFolderFollower | CsvFollower | ActiveBagFollower
 
 
 def follower(
@@ -339,8 +308,6 @@ def follower(
     if path.suffix == ".mcap":
         return McapFollower(path, topic=topic, idle=idle)
     if path.name.endswith((".bag.active", ".bag")):
-        from ftlog.live.activebag import ActiveBagFollower  # noqa: PLC0415 - it builds on this module
-
         return ActiveBagFollower(path, topic=topic, idle=idle)
     if path.suffix in (".csv", ".tsv", ".txt"):
         return CsvFollower(path, topic=topic, idle=idle, options=options)

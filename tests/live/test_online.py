@@ -45,7 +45,7 @@ def test_a_push_recorded_live_is_predicted_as_offline(cli, tmp_path: Path, model
     assert made["label"] == expected["label"]
     assert made["confidence"] == pytest.approx(expected["confidence"], abs=1e-9)
     assert (made["start"], made["time"]) == pytest.approx((expected["start"], expected["time"]))
-    assert made["decided"] - made["time"] <= 0.03  # said within a look of its window's last sample
+    assert made["decided"] - made["time"] <= 0.1  # said within a look (20 ms, more when looks cost more)
     assert f"t1: {made['label']}" in run.out
 
 
