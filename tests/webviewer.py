@@ -90,6 +90,19 @@ def shot_when_drawn(page, png: Path, *, least: int = DRAWN, within: float = 90.0
         time.sleep(1.0)
 
 
+def open_viewer(browser, port: int, recording: str, errors: list[str], *, within: float = 150.0):
+    """Open the web viewer served on `port` in a new page, its data on the next port; return the page
+    once the viewer's own state names a recording id starting with `recording` (quoted)."""
+    wait_http(f"http://127.0.0.1:{port}/", 60)
+    page = browser.new_page(viewport={"width": 1400, "height": 900})
+    page.on("pageerror", lambda exc: errors.append(str(exc)))
+    proxy = f"rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{port + 1}%2Fproxy"
+    page.goto(f"http://127.0.0.1:{port}/?url={proxy}&renderer=webgl")
+    page.wait_for_function(f"() => ({STATE})().includes('recording_id={recording}')",
+                           timeout=within * 1000, polling=250)  # fmt: skip
+    return page
+
+
 def shoot(browser, path: Path, recording_id: str, png: Path, *, settle: float = 3.0) -> tuple[str, bytes]:
     """Serve `path` (an .rrd or any input) with `ftlog view --web`, wait until the viewer has the
     recording open (its own state names it), screenshot it to `png`; return (viewer state, PNG)."""
@@ -99,14 +112,7 @@ def shoot(browser, path: Path, recording_id: str, png: Path, *, settle: float = 
                               start_new_session=True)  # fmt: skip
     errors: list[str] = []
     try:
-        wait_http(f"http://127.0.0.1:{port}/", 60)
-        page = browser.new_page(viewport={"width": 1400, "height": 900})
-        page.on("pageerror", lambda exc: errors.append(str(exc)))
-        proxy = f"rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{port + 1}%2Fproxy"
-        page.goto(f"http://127.0.0.1:{port}/?url={proxy}&renderer=webgl")
-        wanted = urllib.parse.quote(recording_id, safe="")
-        page.wait_for_function(f"() => ({STATE})().includes('recording_id={wanted}')",
-                               timeout=150_000, polling=500)  # fmt: skip
+        page = open_viewer(browser, port, urllib.parse.quote(recording_id, safe=""), errors)
         state = page.evaluate(STATE)
         time.sleep(settle)  # let the first frames draw before the screenshot
         shot = shot_when_drawn(page, png)

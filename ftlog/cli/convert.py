@@ -26,6 +26,7 @@ from ftlog.cli.common import (
     state,
     storage_options,
 )
+from ftlog.cli.live import follow_options
 from ftlog.core.vocab import counted
 
 if TYPE_CHECKING:
@@ -61,18 +62,7 @@ NOTEWORTHY = ("chosen", "guessed", "assumed", "from ", "sorted", "moved", "pause
 )
 @click.option("--rrd", "rrd_dir", type=click.Path(file_okay=False, path_type=Path),
               help="Also write each trial converted as a Rerun recording DIR/ID.rrd.")  # fmt: skip
-@click.option(
-    "--follow",
-    is_flag=True,
-    help="Follow one recording while it is written (its phases said as they happen), then convert it.",
-)
-@click.option(
-    "--idle",
-    type=click.FloatRange(min=0, min_open=True),
-    default=None,
-    metavar="SECONDS",
-    help="With --follow: end after this long without growth (else when the writer closes it).",
-)
+@follow_options
 @engine_options
 @storage_options
 @reader_options

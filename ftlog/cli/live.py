@@ -49,6 +49,18 @@ def live_options(command: F) -> F:
     return command
 
 
+def follow_options(command: F) -> F:
+    """Add --follow and --idle (view and convert)."""
+    command = click.option(
+        "--idle", type=click.FloatRange(min=0, min_open=True), default=None, metavar="SECONDS",
+        help="With --follow: end after this long without growth (else when the writer closes it).",
+    )(command)  # fmt: skip
+    return click.option(
+        "--follow", is_flag=True,
+        help="Read one recording while it is written (.mcap, bag folder, .bag.active, .csv; docs/live.md).",
+    )(command)  # fmt: skip
+
+
 @click.command("record")
 @click.argument("source")
 @click.option("-o", "--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
@@ -238,4 +250,4 @@ def _rerun(
             scratch.unlink(missing_ok=True)
 
 
-__all__ = ["follow_progress", "follow_view", "live_options", "record_command"]
+__all__ = ["follow_options", "follow_progress", "follow_view", "live_options", "record_command"]

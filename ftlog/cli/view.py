@@ -10,6 +10,7 @@ from typing import Any
 import click
 
 from ftlog.cli.common import Location, console, err, read_spec, reader_options, storage_options
+from ftlog.cli.live import follow_options
 from ftlog.core.vocab import LOCAL_VIEWER
 from ftlog.errors import OptionsError
 from ftlog.view.views import OFFERED, VIEWS, view_of
@@ -31,18 +32,7 @@ from ftlog.view.views import OFFERED, VIEWS, view_of
 @click.option("--blueprint", type=click.Choice(list(OFFERED)), default=None,
               help="The view (trial unless given): " + "; ".join(f"{n}, {VIEWS[n].help}" for n in OFFERED)
               + ". Given with .rrd files, its layout replaces their own.")  # fmt: skip
-@click.option(
-    "--follow",
-    is_flag=True,
-    help="Show one recording while it is written (.mcap, ROS 2 bag folder, .csv), as it grows.",
-)
-@click.option(
-    "--idle",
-    type=click.FloatRange(min=0, min_open=True),
-    default=None,
-    metavar="SECONDS",
-    help="With --follow: end after this long without growth (else when the writer closes it).",
-)
+@follow_options
 @click.option(
     "--model",
     "model_path",

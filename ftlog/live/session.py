@@ -17,7 +17,7 @@ from ftlog.live.online import OnlinePhases, OnlinePredictor, PhaseChange, Predic
 from ftlog.live.samples import Batch, Source
 from ftlog.live.sensors import implausible
 
-SEND_SECONDS = 0.02  # F/T goes into the Rerun stream at most this often (a chunk per entity each time)
+SEND_SECONDS = 0.05  # F/T goes into the Rerun stream at most this often (a chunk per entity each time)
 
 if TYPE_CHECKING:
     import rerun as rr
@@ -88,8 +88,8 @@ class LiveView:
     def samples(self, t: np.ndarray[Any, Any], batch: Batch) -> None:
         """Take one batch's F/T; send what is pending once SEND_SECONDS have passed since the last send.
 
-        Each send is a chunk per entity, and Rerun's file sink keeps an index entry per chunk:
-        sending every few milliseconds made a long session's memory grow with the chunk count.
+        Each send is a chunk per entity, and the Rerun SDK keeps about 270 bytes per chunk sent
+        (100,000 one-row chunks: +27 MB): sending every few ms made a long session grow 5 MB a minute.
         """
         self._pending.append((t, batch))
         if time.monotonic() - self._sent >= SEND_SECONDS:

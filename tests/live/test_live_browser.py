@@ -13,7 +13,7 @@ import pytest
 
 from ftlog.sim.synthetic import make_trial
 
-from ..webviewer import ARTIFACTS, STATE, free_port, shot_when_drawn, wait_http
+from ..webviewer import ARTIFACTS, free_port, open_viewer, shot_when_drawn
 from .servers import RobotiqServer
 
 pytestmark = pytest.mark.slow  # headless Chromium and the viewer's Wasm: run by make test and .ci/run
@@ -31,13 +31,7 @@ def test_a_live_session_is_drawn_while_it_streams(browser, tmp_path: Path) -> No
                                start_new_session=True)  # fmt: skip
     errors: list[str] = []
     try:
-        wait_http(f"http://127.0.0.1:{port}/", 60)
-        page = browser.new_page(viewport={"width": 1400, "height": 900})
-        page.on("pageerror", lambda exc: errors.append(str(exc)))
-        proxy = f"rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{port + 1}%2Fproxy"
-        page.goto(f"http://127.0.0.1:{port}/?url={proxy}&renderer=webgl")
-        page.wait_for_function(f"() => ({STATE})().includes('recording_id=push-live-')",
-                               timeout=120_000, polling=250)  # fmt: skip
+        page = open_viewer(browser, port, "push-live-", errors, within=120)
         time.sleep(4)  # a few seconds of the stream drawn, the push begun
         streaming = sensor._thread.is_alive()  # the sensor still sends: this is live
         shot = shot_when_drawn(page, ARTIFACTS / "live-web.png", least=60_000)
