@@ -4,7 +4,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup browser demo test test-fast lint typecheck pytest bench clean
+.PHONY: setup browser demo test test-rerun-newest test-fast lint typecheck pytest bench clean
 
 # constraints.txt pins every version (dev tools too): a fresh machine checks with what passed here.
 $(STAMP): pyproject.toml constraints.txt
@@ -46,6 +46,21 @@ pytest: $(STAMP) browser
 	$(BIN)/pytest
 
 test: lint typecheck pytest
+
+# The newest rerun-sdk ftlog takes (0.41 is pinned), in a virtualenv of its own: the tests that touch
+# Rerun (recordings, views, the web viewer, the API, `ftlog view`, live sessions). Not the notebook:
+# rerun-notebook stops at 0.41 on the package index.
+RERUN_NEWEST ?= 0.47.0
+NEWEST := .venv-rerun-newest
+test-rerun-newest: browser
+	$(PYTHON) -m venv $(NEWEST)
+	$(NEWEST)/bin/pip install --quiet --upgrade pip
+	grep -v '^rerun-sdk==' constraints.txt > $(NEWEST)/constraints.txt
+	$(NEWEST)/bin/pip install --quiet -c $(NEWEST)/constraints.txt -e ".[dev]" "rerun-sdk==$(RERUN_NEWEST)"
+	$(NEWEST)/bin/python -c "import rerun; assert rerun.__version__ == '$(RERUN_NEWEST)', rerun.__version__"
+	$(NEWEST)/bin/pytest -p no:cacheprovider -q -n 2 tests/view/test_recording.py tests/view/test_views.py \
+		tests/view/test_view_registry.py tests/view/test_comparison.py tests/view/test_browser.py \
+		tests/test_api.py tests/cli/test_view.py tests/live
 
 # The edit loop: everything but the tests marked slow (browser, training commands, wheel), on every core.
 test-fast: $(STAMP)

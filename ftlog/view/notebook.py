@@ -28,6 +28,19 @@ def _trials(what: Any) -> list[Trial]:  # noqa: ANN401 - a trial, trials, a data
     raise OptionsError(f"show takes a Trial, trials, a Dataset or a path, not {type(what).__name__}")
 
 
+def check_versions(notebook: str) -> None:
+    """Refuse a rerun-notebook of another release than rerun-sdk (its widget reads only its own)."""
+    from importlib.metadata import version  # noqa: PLC0415
+
+    sdk = version("rerun-sdk")
+    if notebook.split(".")[:2] != sdk.split(".")[:2]:
+        raise OptionsError(
+            f"ftlog.show: rerun-notebook {notebook} cannot show the data of rerun-sdk {sdk} (the widget "
+            f"reads only its own release; {notebook} is the newest rerun-notebook on the package index): "
+            f'pip install "ftlog[notebook]" (rerun-sdk {notebook}) for notebooks, or use `ftlog view`'
+        )
+
+
 def show(
     what: Any,  # noqa: ANN401 - a trial, trials, a dataset or a path
     blueprint: str = "trial",
@@ -45,9 +58,10 @@ def show(
     """
     os.environ.setdefault("RERUN_NOTEBOOK_ASSET", "inline")  # read when rerun_notebook is first imported
     try:
-        import rerun_notebook  # noqa: F401, PLC0415 - only to say what is missing, in one line
+        import rerun_notebook  # noqa: PLC0415 - only to say what is missing, in one line
     except ImportError:
         raise OptionsError('ftlog.show needs the notebook extra: pip install "ftlog[notebook]"') from None
+    check_versions(getattr(rerun_notebook, "__version__", "?"))
     from ftlog.view.views import view_of  # noqa: PLC0415
 
     view = view_of(blueprint)
@@ -75,4 +89,4 @@ def show(
     return shown
 
 
-__all__ = ["MOST_SHOWN", "show"]
+__all__ = ["MOST_SHOWN", "check_versions", "show"]

@@ -58,3 +58,14 @@ def test_show_refuses_what_it_cannot_show_in_one_line() -> None:
         ftlog.show(many[0], blueprint="side-by-side")  # the views of ftlog.view.views, as ftlog view offers
     with pytest.raises(OptionsError, match="not int"):
         ftlog.show(3)
+
+
+def test_show_refuses_a_widget_of_another_rerun_release_in_one_line() -> None:
+    from importlib.metadata import version
+
+    from ftlog.errors import OptionsError
+    from ftlog.view.notebook import check_versions
+
+    check_versions(version("rerun-sdk"))  # the same release: nothing to say
+    with pytest.raises(OptionsError, match=r"rerun-notebook 0\.40\.0 cannot show the data of rerun-sdk"):
+        check_versions("0.40.0")
