@@ -1,4 +1,4 @@
-"""Live latency: from a sample sent by an F/T box to its arrival in the Rerun stream, ftlog beside the SDK by hand.
+"""Live latency: a sample sent by an F/T box to its arrival in the Rerun stream, ftlog beside the SDK by hand.
 
 Run: python benchmarks/bench_live.py [--seconds S] [--rates 1000,7000] [--memory MINUTES].
 
@@ -37,7 +37,7 @@ sys.path.insert(0, str(ROOT))
 from ftlog.sim.synthetic import make_trial  # noqa: E402
 from tests.live.servers import RdtBox  # noqa: E402
 
-ANCHOR = '''
+ANCHOR = """
 import json, socket, struct, sys, time
 import rerun as rr
 port, seconds, out, trace = int(sys.argv[1]), float(sys.argv[2]), sys.argv[3], open(sys.argv[4], "w")
@@ -55,10 +55,11 @@ while time.monotonic() - began < seconds:
     rec.set_time("time", duration=seq / 1000.0)
     rec.log("ft/force", rr.Scalars([c / 1e6 for c in counts[:3]]))
     rec.log("ft/torque", rr.Scalars([c / 1e6 for c in counts[3:]]))
-    trace.write(json.dumps({"landed": landed, "sent": time.time(), "n": 1, "first": seq, "last": seq}) + "\\n")
+    line = {"landed": landed, "sent": time.time(), "n": 1, "first": seq, "last": seq}
+    trace.write(json.dumps(line) + "\\n")
 sock.sendto(struct.pack(">HHI", 0x1234, 0, 0), ("127.0.0.1", port))
 rec.flush()
-'''
+"""
 
 
 def timed(command: list[str]) -> tuple[float, float, float]:
@@ -79,9 +80,8 @@ def latencies(trace: Path, sent: dict[int, float]) -> tuple[np.ndarray, int]:
     out = []
     for line in trace.read_text().splitlines():
         batch = json.loads(line)
-        for seq in range(batch["first"], batch["last"] + 1):
-            if seq in sent:
-                out.append(batch["sent"] - sent[seq])
+        span = range(batch["first"], batch["last"] + 1)
+        out.extend(batch["sent"] - sent[seq] for seq in span if seq in sent)
     return np.array(out), len(out)
 
 
@@ -93,7 +93,14 @@ def one(rate: int, seconds: float, scratch: Path, anchor: bool) -> dict[str, flo
     if anchor:
         script = scratch / "anchor.py"
         script.write_text(ANCHOR)
-        command = [sys.executable, str(script), str(box.port), str(seconds), str(scratch / "anchor.rrd"), str(trace)]
+        command = [
+            sys.executable,
+            str(script),
+            str(box.port),
+            str(seconds),
+            str(scratch / "anchor.rrd"),
+            str(trace),
+        ]
     else:
         out = scratch / f"rec-{rate}.mcap"
         out.unlink(missing_ok=True)
@@ -123,8 +130,9 @@ def memory(minutes: float, scratch: Path) -> None:
     path = scratch / "long.mcap"
     seconds = minutes * 60
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    writer = subprocess.Popen([sys.executable, "-m", "tests.live.writer", "mcap", str(path), "--speed", "1000",
-                               "--seconds", str(seconds * 10)], cwd=ROOT, env=env)  # fmt: skip
+    write = [sys.executable, "-m", "tests.live.writer", "mcap", str(path), "--speed", "1000",
+             "--seconds", str(seconds * 10)]  # fmt: skip
+    writer = subprocess.Popen(write, cwd=ROOT, env=env)
     while not path.exists():
         time.sleep(0.05)
     follow = subprocess.Popen([sys.executable, "-m", "ftlog", "view", "--follow", str(path), "--save",
@@ -143,7 +151,10 @@ def memory(minutes: float, scratch: Path) -> None:
     writer.wait()
     later = [r for t, r in rows if t > 60]
     if later:
-        print(f"after the first minute: RSS {min(later):.0f}-{max(later):.0f} MB over {rows[-1][0] / 60:.1f} min")
+        print(
+            f"after the first minute: RSS {min(later):.0f}-{max(later):.0f} MB "
+            f"over {rows[-1][0] / 60:.1f} min"
+        )
 
 
 def main() -> None:
