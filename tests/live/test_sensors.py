@@ -13,11 +13,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 from mcap.reader import make_reader
+from rerun.chunk import RrdReader
+from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
 import ftlog
 from ftlog.errors import TrialWarning
+from ftlog.live.recorder import TOPIC
 from ftlog.sim.synthetic import make_trial
+from ftlog.view.viewer import rerun_binary
 
 from .servers import Faults, RdtBox, RobotiqServer, calibration_page
 
@@ -107,6 +111,15 @@ def test_a_robotiq_stream_recorded_and_a_garbled_line_counted(cli, tmp_path: Pat
     keep = np.array([k for k in range(len(trial)) if k != 17])
     np.testing.assert_allclose(values(messages(tmp_path / "r.mcap")), trial.wrench[keep], atol=5e-5)
     assert [c["phase"] for c in report["changes"]] == ["transient", "steady"]
+    # A standard MCAP: rosbags' own reader and `rerun mcap convert` read every message of it.
+    with AnyReader([tmp_path / "r.mcap"]) as reader:
+        found = [(c.topic, c.msgtype, c.msgcount) for c in reader.connections]
+    assert found == [(TOPIC, WRENCH, len(keep))]
+    command = [rerun_binary(), "mcap", "convert", str(tmp_path / "r.mcap"), "-o", str(tmp_path / "r.rrd")]
+    converted = subprocess.run(command, capture_output=True, text=True, check=False)
+    assert converted.returncode == 0, converted.stderr[-400:]
+    summary = RrdReader(tmp_path / "r.rrd").stream().collect().summary()
+    assert f"{TOPIC} rows={len(keep)} static=False" in summary
 
 
 def test_a_recorder_killed_leaves_a_file_read_up_to_its_last_chunk(tmp_path: Path) -> None:
