@@ -20,6 +20,7 @@ from ftlog.errors import OptionsError
 if TYPE_CHECKING:
     import rerun as rr
 
+    from ftlog.live.recorder import McapRecorder
     from ftlog.live.samples import Source
     from ftlog.live.session import Report
 
@@ -169,7 +170,7 @@ def _session(
             from ftlog.live.recorder import McapRecorder  # noqa: PLC0415
 
             recorder = McapRecorder(out)
-            stack.callback(recorder.close)
+            stack.push(_closer(recorder))
         view = None
         viewer: subprocess.Popen[bytes] | None = None
         if show or save_rrd is not None or connect is not None:
@@ -194,6 +195,19 @@ def _session(
 
         return wait_viewer(viewer)
     return 0 if report.samples else 1
+
+
+def _closer(recorder: McapRecorder) -> Callable[..., bool]:
+    """Return the exit of a recorder: complete the file, or remove it when the session failed empty."""
+
+    def close(kind: type[BaseException] | None, *_: object) -> bool:
+        if kind is None or recorder.written:
+            recorder.close()
+        else:
+            recorder.discard()
+        return False
+
+    return close
 
 
 def _said(report: Report, out: Path | None, save_rrd: Path | None) -> None:

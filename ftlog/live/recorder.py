@@ -88,5 +88,13 @@ class McapRecorder:
         self._writer.finish()  # type: ignore[no-untyped-call]
         self._file.close()
 
+    def discard(self) -> None:
+        """Close and remove the file when no sample went into it (a session that failed at once)."""
+        self._file.close()
+        if self.written == 0:
+            self.path.unlink(missing_ok=True)
+        else:  # what was recorded stays, readable up to its last chunk
+            self._writer.flush()  # type: ignore[no-untyped-call]
+
 
 __all__ = ["FRAME", "TOPIC", "WRENCH_TYPE", "McapRecorder", "WrenchCdr", "wrench_schema"]

@@ -96,7 +96,7 @@ def test_a_box_that_does_not_answer_is_one_line(cli, tmp_path: Path) -> None:
     assert run.code == 1
     assert "no RDT record in 0.5 s" in run.err
     assert len(run.err.strip().splitlines()) == 1
-    assert not (tmp_path / "n.mcap").exists() or (tmp_path / "n.mcap").stat().st_size < 2000
+    assert not (tmp_path / "n.mcap").exists()  # no half-written output: nothing was recorded
 
 
 def test_a_robotiq_stream_recorded_and_a_garbled_line_counted(cli, tmp_path: Path) -> None:
