@@ -243,10 +243,11 @@ def _rerun(
         scratch = Path(name_of)
         rec.save(scratch, default_blueprint=layout)
     else:
-        url = connect
-        if url is None:
-            viewer, url = start_viewer(web=web, bind=bind, port=port)
-        listening(url)
+        if connect is None:
+            viewer, url = start_viewer(web=web, bind=bind, port=port)  # returns once it listens
+        else:
+            url = connect
+            listening(url)  # a viewer given must be there before anything is read
         rec.connect_grpc(url, default_blueprint=layout)
     rec.send_recording_name(f"{name} (live)")
     try:

@@ -69,10 +69,6 @@ class Tally:
         if text not in self.notes:
             self.notes.append(text)
 
-    def dropped(self) -> int:
-        """Return how many records read were not passed on."""
-        return self.late + self.duplicated + self.malformed + sum(self.other.values())
-
     def lines(self) -> list[str]:
         """Return the tally as the lines of a report."""
         said = [f"read {self.read}"]

@@ -51,11 +51,6 @@ class Calibration:
         )
 
 
-_TORQUE_UNITS = {
-    "nm": "N·m", "n-m": "N·m", "nmm": "N·mm", "n-mm": "N·mm", "lbf-in": "lbf·in", "lbf-ft": "lbf·ft",
-}  # fmt: skip
-
-
 def read_calibration(url: str, timeout: float = 3.0) -> Calibration:
     """Return the counts per unit an ATI box states on its calibration page (netftapi2.xml)."""
     if not url.startswith(("http://", "https://")):
@@ -80,9 +75,12 @@ def read_calibration(url: str, timeout: float = 3.0) -> Calibration:
         cpf, cpt = float(text("cfgcpf")), float(text("cfgcpt"))
     except ValueError:
         raise FormatError(f"--calibration {url}: cfgcpf/cfgcpt are not numbers") from None
-    torque = root.findtext("scfgtu") or "Nm"
-    return Calibration(cpf, cpt, (root.findtext("scfgfu") or "N").strip(),
-                       _TORQUE_UNITS.get(torque.strip().lower(), torque.strip()))  # fmt: skip
+    # The page's unit names ("N", "lbf", "Nm", "Nmm", "lbf-in") are spellings ftlog.core.units reads.
+    found = Calibration(
+        cpf, cpt, (root.findtext("scfgfu") or "N").strip(), (root.findtext("scfgtu") or "Nm").strip()
+    )
+    found.scales()  # an unknown unit or a count of 0: said here, with the units ftlog knows
+    return found
 
 
 def _endpoint(source: str, default_port: int, scheme: str) -> tuple[str, int]:

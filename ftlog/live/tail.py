@@ -24,7 +24,7 @@ from ftlog.live.following import MOST_PER_BATCH, POLL_SECONDS, Following
 from ftlog.live.samples import Batch, batch_of
 
 MAGIC = b"\x89MCAP0\r\n"
-OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK, OP_DATA_END = 0x02, 0x03, 0x04, 0x05, 0x06, 0x0F
+OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 0x02, 0x03, 0x04, 0x05, 0x06
 _U16, _U32, _U64 = struct.Struct("<H"), struct.Struct("<I"), struct.Struct("<Q")
 _MESSAGE = struct.Struct("<HIQQ")
 
@@ -114,8 +114,8 @@ class McapFollower(Following):
             name = self.schemas.get(schema_id, ("", ""))[0]
             if channel not in self.channels:
                 self.channels[channel] = (topic, name, self._choose(topic, self.decoder.carries_wrench(name)))
-        elif op in (OP_FOOTER, OP_DATA_END):
-            self.closed = op == OP_FOOTER or self.closed
+        elif op == OP_FOOTER:  # the writer closed the file (its summary, if any, came before)
+            self.closed = True
 
     def _chunk(self, body: memoryview, stamps: list[int], rows: list[tuple[float, ...]]) -> None:
         size = _U64.unpack_from(body, 16)[0]
