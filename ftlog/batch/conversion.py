@@ -19,12 +19,13 @@ from typing import Any
 from ftlog.batch.engine import run_all
 from ftlog.converters import registry
 from ftlog.converters.options import ReadOptions
+from ftlog.core.parts import Parts
 from ftlog.core.sameness import Seen, Signature, signature
 from ftlog.core.schema import Trial
 from ftlog.errors import FormatError, FtlogError
 from ftlog.inputs import meta as metadata
 from ftlog.inputs.folders import folder_topics
-from ftlog.inputs.read import Input, find_inputs, passed_over, passes_over, stream_input
+from ftlog.inputs.read import Input, find_inputs, passed_over, passes_over, stream_input_parts
 from ftlog.inputs.spec import ReadSpec
 from ftlog.store.dataset import RRD, SUFFIX, Dataset, file_name, index_row
 from ftlog.store.location import open_dataset
@@ -314,10 +315,13 @@ def _bytes(job: Job) -> int:
         return 0
 
 
-def _write_rrd(stage: Path, trial: Trial) -> dict[str, Any]:
+def _write_rrd(stage: Path, trial: Trial | Parts) -> dict[str, Any]:
     """Write one trial as a Rerun recording in the stage folder; return its index row."""
-    from ftlog.view.trial import save_rrd  # noqa: PLC0415 - rerun loads only for this sink
+    from ftlog.view.trial import save_rrd, save_rrd_parts  # noqa: PLC0415 - rerun loads only for this sink
 
+    if isinstance(trial, Parts):
+        path = save_rrd_parts(trial, stage, lambda meta: file_name(meta.id).removesuffix(SUFFIX) + RRD)
+        return index_row(trial.summary, path.name, samples=trial.samples)
     name = file_name(trial.meta.id).removesuffix(SUFFIX) + RRD
     save_rrd(trial, stage / name)
     return index_row(trial, name)
@@ -340,10 +344,12 @@ def convert_one(job: Job) -> InputResult:
     try:
         with _stage_of(job) as stage:
             write = Dataset(stage).write_file if job.sink == "parquet" else partial(_write_rrd, stage)
-            for trial in stream_input(job.source, job.spec):  # one by one, none held while the next is made
+            for trial in stream_input_parts(
+                job.source, job.spec
+            ):  # one by one, none held while the next is made
+                result.rows.append(row := write(trial))  # a long trial in parts: written as they are read
                 if not job.source.in_dataset:  # a dataset's trials are all its own: never taken for copies
                     result.signatures.append(signature(trial))
-                result.rows.append(row := write(trial))
                 del trial
                 if job.store is not None:  # up into the store's stage, the local copy let go
                     RemoteDataset(job.store).put_file(stage / row["file"], f"{job.stage}/{row['file']}")

@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from ftlog.converters.options import CONVERTER_KEYWORDS, FLAGS, META_OPTIONS, READER_OPTIONS, ReadOptions
+from ftlog.core.parts import Parts
 from ftlog.core.schema import Trial
 from ftlog.errors import FormatError, OptionsError
 
@@ -96,6 +97,32 @@ def read(
     A converter that declares `accepts` is given the options whole (`read(path, options)`), as
     it sees them: the fields it does not accept unset. One without (a plugin's) takes keywords.
     """
+    converter, options, given = _checked(path, format, options, keywords)
+    if isinstance(getattr(converter, "accepts", None), frozenset):
+        return converter.read(path, options)
+    return converter.read(path, **given)
+
+
+def read_parts(
+    path: Path,
+    format: str | None = None,  # noqa: A002 - the --format option
+    options: ReadOptions | None = None,
+) -> Iterator[Trial | Parts]:
+    """Yield the trials of `path` as `read` does, a long one as `Parts` where its converter reads in parts."""
+    converter, options, _ = _checked(path, format, options, {})
+    reader = getattr(converter, "read_parts", None)
+    if callable(reader):
+        return reader(path, options)  # type: ignore[no-any-return]
+    return read(path, format, options)
+
+
+def _checked(
+    path: Path,
+    format: str | None,  # noqa: A002 - the --format option
+    options: ReadOptions | None,
+    keywords: dict[str, Any],
+) -> tuple[Converter, ReadOptions, dict[str, Any]]:
+    """Return the converter of `path`, the options it sees, and the keywords of one without `accepts`."""
     converter = get(format) if format else detect(path)
     ours = {k: v for k, v in keywords.items() if k in CONVERTER_KEYWORDS}
     options = (options or ReadOptions()).but(**ours) if ours else options or ReadOptions()
@@ -108,8 +135,8 @@ def read(
         said = f"{flags} does not apply to {converter.name} input ({path})"
         raise OptionsError(said + (f": {where}" if where else ""))
     if isinstance(getattr(converter, "accepts", None), frozenset):
-        return converter.read(path, options.only(accepted))
-    return converter.read(path, **given)
+        options = options.only(accepted)
+    return converter, options, given
 
 
 def accepts(converter: Converter) -> frozenset[str]:

@@ -43,10 +43,13 @@ def _peak(trial: Trial, names: tuple[str, ...]) -> tuple[float, str]:
     return best, where
 
 
-def warnings_of(trial: Trial) -> list[str]:
-    """Return the WARNING notes for a trial whose values look wrong for their units, or degenerate."""
+def warnings_of(trial: Trial, samples: int | None = None) -> list[str]:
+    """Return the WARNING notes for a trial whose values look wrong for their units, or degenerate.
+
+    `samples`: the trial is the summary of a longer one (`ftlog.core.parts`) of this many samples.
+    """
     found: list[str] = []
-    n = len(trial)
+    n = len(trial) if samples is None else samples
     position, at = _peak(trial, POSITION)
     if position > MAX_POSITION:
         found.append(
@@ -102,9 +105,9 @@ def warnings_of(trial: Trial) -> list[str]:
     return found
 
 
-def checked(trial: Trial) -> Trial:
+def checked(trial: Trial, samples: int | None = None) -> Trial:
     """Return the trial with a WARNING note for each implausible value it holds (the same trial if none)."""
-    found = [w for w in warnings_of(trial) if w not in trial.meta.source.notes]
+    found = [w for w in warnings_of(trial, samples) if w not in trial.meta.source.notes]
     if not found:
         return trial
     meta = trial.meta.replaced()

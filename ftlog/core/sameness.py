@@ -10,6 +10,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ftlog.core.parts import Parts
 from ftlog.core.schema import STAMP, Trial
 
 Signature = tuple[str, list[float]]  # the format, and the numbers that tell the samples
@@ -18,8 +19,14 @@ RANGE_SHARE = 1e-4
 STAMP_NS = 1_000
 
 
-def signature(trial: Trial) -> Signature:
-    """Return what tells a trial's samples: their count, first stamp, duration, each F/T channel's stats."""
+def signature(trial: Trial | Parts) -> Signature:
+    """Return what tells a trial's samples: their count, first stamp, duration, each F/T channel's stats.
+
+    A trial given in parts (`ftlog.core.parts`) has its signature once its parts have passed.
+    """
+    if isinstance(trial, Parts):
+        first = float("nan") if trial.first_stamp is None else float(trial.first_stamp)
+        return trial.meta.source.format, [float(trial.samples), first, trial.duration, *trial.moments.stats()]
     wrench = trial.wrench.astype(np.float64)
     with np.errstate(over="ignore", invalid="ignore"):  # a damaged file's 1e300 N: told apart all the same
         stats = np.concatenate(

@@ -228,6 +228,13 @@ class Trial:
         frame.attrs["ftlog"] = self.meta.to_dict()
         return frame
 
+    def rows(self, start: int, stop: int) -> Trial:
+        """Return the rows start..stop-1 (views, no copies; a slice of a valid trial is valid unchecked)."""
+        part = Trial.__new__(Trial)
+        part._columns = {name: values[start:stop] for name, values in self._columns.items()}  # noqa: SLF001
+        part.meta = self.meta
+        return part
+
     def with_columns(self, **columns: Array) -> Trial:
         """Return a new trial with some columns added or replaced."""
         return Trial({**self._columns, **columns}, self.meta)

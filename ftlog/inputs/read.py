@@ -18,6 +18,7 @@ from typing import Any
 from ftlog.converters import registry
 from ftlog.converters.options import ReadOptions
 from ftlog.core.names import printable, without_userinfo
+from ftlog.core.parts import Parts
 from ftlog.core.plausible import checked
 from ftlog.core.pose import relative_to_hole
 from ftlog.core.sameness import Seen, signature
@@ -59,27 +60,59 @@ def stream_trials(
     id_base: str | None = None,
 ) -> Iterator[Trial]:
     """Yield the trials of one input as the converter makes them, with ids and user metadata applied."""
+    for trial in _stream(path, format, options, meta, id_base, parts=False):
+        assert isinstance(trial, Trial)
+        yield trial
+
+
+def stream_parts(
+    path: Path,
+    *,
+    format: str | None = None,  # noqa: A002 - the option is called --format
+    options: ReadOptions | Mapping[str, Any] | None = None,
+    meta: metadata.MetaSpec | None = None,
+    id_base: str | None = None,
+) -> Iterator[Trial | Parts]:
+    """Yield the trials of one input as `stream_trials` does, a long one in parts (for a sink of parts)."""
+    return _stream(path, format, options, meta, id_base, parts=True)
+
+
+def _stream(
+    path: Path,
+    format: str | None,  # noqa: A002
+    options: ReadOptions | Mapping[str, Any] | None,
+    meta: metadata.MetaSpec | None,
+    id_base: str | None,
+    *,
+    parts: bool,
+) -> Iterator[Trial | Parts]:
     fields = (meta or metadata.MetaSpec()).fields_for(path)
     given = ReadOptions.of(options)
     hole = given.hole_pose  # the input layer's own: applied below, to every format
     source_units = fields.pop("units", None)
     if isinstance(source_units, dict) and not given.units:
         given = given.but(units=metadata.unit_map(source_units))
-    raw = registry.read(path, format, given)
+    raw = registry.read_parts(path, format, given) if parts else registry.read(path, format, given)
     stem = path.stem if path.is_file() else path.name
     base = str(fields.pop("id", id_base or stem))
-    for trial in raw:
+
+    def finished(trial: Trial) -> Trial:
         suffix = trial.meta.id[len(stem) :] if trial.meta.id.startswith(stem) else ("-" + trial.meta.id)
         changed = metadata.apply(trial.meta, fields).replaced(id=printable(base + suffix))
         if changed.source.file == str(path):
             changed.source.file = str(path.resolve())
         changed.source.file = printable(changed.source.file)
-        if hole is not None:
-            changed.user["hole_pose"] = list(hole)
-            changed.source.notes.append(f"pose made relative to the hole at x,y,z,yaw = {hole}")
-            yield checked(trial.with_columns(**relative_to_hole(trial.to_dict(), hole)).with_meta(changed))
+        if hole is None:
+            return trial.with_meta(changed)
+        changed.user["hole_pose"] = list(hole)
+        changed.source.notes.append(f"pose made relative to the hole at x,y,z,yaw = {hole}")
+        return trial.with_columns(**relative_to_hole(trial.to_dict(), hole)).with_meta(changed)
+
+    for trial in raw:
+        if isinstance(trial, Parts):  # checked as a whole, from its summary, once every part has passed
+            yield trial.map(finished, finish=lambda whole: checked(whole.summary, whole.samples).meta)
         else:
-            yield checked(trial.with_meta(changed))
+            yield checked(finished(trial))
         del trial  # not held while the next one is made (a long recording's trials one at a time)
 
 
@@ -182,6 +215,16 @@ def stream_input(source: Input, spec: ReadSpec | None = None) -> Iterator[Trial]
     spec = spec or ReadSpec()
     yield from stream_trials(source.path, format=spec.format, options=source.options, meta=spec.meta,
                              id_base=source.id_base)  # fmt: skip
+
+
+def stream_input_parts(source: Input, spec: ReadSpec | None = None) -> Iterator[Trial | Parts]:
+    """Yield the trials of one source as `stream_input` does, a long local recording's in parts."""
+    if source.url is not None or source.in_dataset:
+        yield from stream_input(source, spec)
+        return
+    spec = spec or ReadSpec()
+    yield from stream_parts(source.path, format=spec.format, options=source.options, meta=spec.meta,
+                            id_base=source.id_base)  # fmt: skip
 
 
 def _given(trial: Trial, path: Path, spec: ReadSpec | None) -> Trial:
@@ -320,4 +363,6 @@ __all__ = [
     "read_all",
     "read_input",
     "read_trials",
+    "stream_input_parts",
+    "stream_parts",
 ]  # fmt: skip

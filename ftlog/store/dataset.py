@@ -15,6 +15,7 @@ import pyarrow as pa
 
 from ftlog.core.arrow import table_from_rows
 from ftlog.core.names import safe_name
+from ftlog.core.parts import Parts
 from ftlog.core.schema import POSE, WRENCH, Trial
 from ftlog.errors import DatasetError
 from ftlog.store.journal import commit, dead_journals, journaled
@@ -27,6 +28,7 @@ from ftlog.store.trialfile import (
     read_meta,
     read_trial,
     write_atomic,
+    write_parts,
     write_trial,
 )
 
@@ -94,14 +96,17 @@ def _read_index(path: Path, columns: Sequence[str] | None, rows: int | None) -> 
     return pa.Table.from_batches([first]) if first is not None else index.schema_arrow.empty_table()
 
 
-def index_row(trial: Trial, file: str) -> dict[str, Any]:
-    """Return the index.parquet row that describes a trial stored in `file`."""
+def index_row(trial: Trial, file: str, samples: int | None = None) -> dict[str, Any]:
+    """Return the index.parquet row that describes a trial stored in `file`.
+
+    `samples`: the trial is the summary of one written in parts (`ftlog.core.parts`), of this many.
+    """
     meta = trial.meta
     offset = meta.offset
     return {
         "id": meta.id,
         "file": file,
-        "samples": len(trial),
+        "samples": len(trial) if samples is None else samples,
         "duration": trial.duration,
         "sample_rate": meta.sample_rate,
         "shape_sides": meta.shape_sides,
@@ -327,11 +332,15 @@ class Dataset:
             listed = {str(r["id"]): str(r["file"]) for r in self.index(columns=("file",)).to_pylist()}
             return commit(self.root, staged, listed, self._merge)
 
-    def write_file(self, trial: Trial) -> dict[str, Any]:
+    def write_file(self, trial: Trial | Parts) -> dict[str, Any]:
         """Write one trial's file under its own name, not touching the index; return its index row.
 
-        For a stage folder: files enter a dataset through `commit`.
+        For a stage folder: files enter a dataset through `commit`. A trial in parts is written
+        part by part (its id, which names the file, is its first part's).
         """
+        if isinstance(trial, Parts):
+            name = write_parts(trial, self.root, lambda meta: file_name(meta.id))
+            return index_row(trial.summary, name, samples=trial.samples)
         name = file_name(trial.meta.id)
         write_trial(trial, self.root / name)
         return index_row(trial, name)

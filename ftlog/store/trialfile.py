@@ -11,6 +11,8 @@ import hashlib
 import json
 import os
 import tempfile
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +21,7 @@ import pyarrow.parquet as pq
 
 from ftlog.core.arrow import arrow_file, table_from_columns, to_numpy
 from ftlog.core.names import is_utf8
+from ftlog.core.parts import Parts
 from ftlog.core.schema import Trial, TrialMeta
 from ftlog.errors import DatasetError, SchemaError
 from ftlog.store.recovery import temp_prefix
@@ -47,27 +50,70 @@ def encodings(schema: pa.Schema) -> dict[str, str]:
     return chosen
 
 
-def write_atomic(table: pa.Table, path: Path) -> None:
-    """Write a Parquet file under a temporary name in the same folder, then rename it."""
+OPTIONS = {"compression": "lz4", "use_dictionary": False}  # with `encodings`: ftlog's one way to write
+
+
+@contextmanager
+def _atomic(path: Path, named: Callable[[], Path] | None = None) -> Iterator[str]:
+    """Yield a temporary name beside `path`, renamed to it (or to `named()`) when the block ends well."""
     tmp: str | None = None
     try:
         fd, tmp = tempfile.mkstemp(prefix=temp_prefix(path.name), suffix=".tmp", dir=path.parent)
         os.close(fd)
-        options = {"compression": "lz4", "use_dictionary": False, "column_encoding": encodings(table.schema)}
-        write_parquet(table, tmp, **options)
+        yield tmp
         Path(tmp).chmod(0o666 & ~_UMASK)
-        Path(tmp).replace(path)
+        Path(tmp).replace(path if named is None else named())
     except BaseException:  # Ctrl-C included: no temporary file is left behind
         if tmp is not None:
             Path(tmp).unlink(missing_ok=True)
         raise
 
 
+def write_atomic(table: pa.Table, path: Path) -> None:
+    """Write a Parquet file under a temporary name in the same folder, then rename it."""
+    with _atomic(path) as tmp:
+        write_parquet(table, tmp, **OPTIONS, column_encoding=encodings(table.schema))
+
+
+def write_parts(parts: Parts, folder: Path, name: Callable[[TrialMeta], str]) -> str:
+    """Write a trial given in parts to one Parquet file in `folder`, a row group per part, atomically.
+
+    Memory holds one part: the metadata, known once the last part has passed, goes into the
+    footer at the end, with the digest of what the footer then says; the file is then given
+    the name `name(meta)`, which is returned.
+    """
+    path = folder / "parts.parquet"  # the temporary name's stem
+    with _atomic(path, lambda: folder / name(parts.meta)) as tmp, arrow_file(tmp, "wb") as sink:
+        writer: pq.ParquetWriter | None = None
+        try:
+            for part in parts:
+                table = table_from_columns(part.to_dict())
+                if writer is None:
+                    writer = pq.ParquetWriter(sink, table.schema, write_page_checksum=True, **OPTIONS,
+                                              column_encoding=encodings(table.schema))  # fmt: skip
+                elif not table.schema.equals(writer.schema):
+                    raise SchemaError(f"{path}: a part of the trial has the columns {table.column_names}, "
+                                      f"its first part {writer.schema.names}")  # fmt: skip
+                writer.write_table(table, row_group_size=len(table))
+            if writer is None:
+                raise SchemaError(f"{path}: a trial of no parts")
+            footer = {META_KEY: json.dumps(parts.meta.to_dict(), allow_nan=False, sort_keys=True).encode()}
+            writer.add_key_value_metadata(
+                {**footer, CHECK_KEY: _digest(writer.schema, parts.samples, footer)}
+            )
+        finally:
+            if writer is not None:
+                writer.close()
+    return name(parts.meta)
+
+
 def is_trial(path: Path) -> bool:
     """Return True for a Parquet file that carries ftlog's trial metadata."""
     try:
         with arrow_file(path) as source:
-            return META_KEY in (pq.read_schema(source).metadata or {})
+            return META_KEY in (
+                pq.ParquetFile(source).metadata.metadata or {}
+            )  # the footer (parts: at its end)
     except (pa.ArrowException, OSError, UnicodeDecodeError):
         return False
 
@@ -184,5 +230,6 @@ __all__ = [
     "trial_table",
     "write_atomic",
     "write_parquet",
+    "write_parts",
     "write_trial",
 ]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import math
 import subprocess
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -14,9 +14,10 @@ import numpy as np
 import rerun as rr
 
 from ftlog.core.geometry import SceneParams, peg_outline, wall_boxes
-from ftlog.core.schema import PHASE, PHASES, POSE, STAMP, TIME, Offset, Trial
+from ftlog.core.parts import Parts
+from ftlog.core.schema import PHASE, PHASES, POSE, STAMP, TIME, Offset, Trial, TrialMeta
 from ftlog.core.vocab import MIN_CONFIDENCE
-from ftlog.errors import OptionsError
+from ftlog.errors import BugError, OptionsError
 from ftlog.store.atomic import writable_file
 from ftlog.store.recovery import remove_stale, scratch_folder, temp_prefix
 from ftlog.view.entities import (
@@ -112,7 +113,8 @@ def log_geometry(rec: rr.RecordingStream, trial: Trial) -> None:
     rec.log(PEG_SHAPE, _prism(peg_outline(scene), PEG_HEIGHT), static=True)
 
 
-def _log_pose(rec: rr.RecordingStream, trial: Trial) -> None:
+def _log_pose(rec: rr.RecordingStream, trial: Trial, path: _Path) -> None:
+    """Log the peg's pose and the force arrow of some rows; their points go into `path`."""
     known = np.ones(len(trial), dtype=bool)
     for name in POSE:  # channel by channel: no N x 4 copy
         known &= np.isfinite(trial[name])
@@ -135,19 +137,99 @@ def _log_pose(rec: rr.RecordingStream, trial: Trial) -> None:
     rec.send_columns(
         PEG, indexes=index, columns=rr.Transform3D.columns(translation=translation, quaternion=quats)
     )
-    span = float(np.ptp(translation, axis=0).max()) if n else 0.0
-    radius = max(0.0004, span / 400)  # a path of 30 cm drawn as thick as one of 3 mm reads
-    rec.log(PATH, rr.LineStrips3D([translation], colors=(240, 200, 80, 255), radii=radius), static=True)
+    if not path.seen:  # the first rows with a pose
+        rec.log(
+            WRENCH_ARROW,
+            rr.Arrows3D.from_fields(
+                origins=[(0.0, 0.0, PEG_HEIGHT)], colors=(250, 220, 60, 255), radii=0.0015
+            ),
+            static=True,
+        )
+    path.add(translation)
     # The force on the peg (the opposite of the sensor's reading), drawn from the peg's top.
     vectors = np.empty((n, 3))
     for k, name in enumerate(("Fx", "Fy", "Fz")):
         vectors[:, k] = pick(name) * -ARROW_SCALE
-    rec.log(
-        WRENCH_ARROW,
-        rr.Arrows3D.from_fields(origins=[(0.0, 0.0, PEG_HEIGHT)], colors=(250, 220, 60, 255), radii=0.0015),
-        static=True,
-    )
     rec.send_columns(WRENCH_ARROW, indexes=index, columns=rr.Arrows3D.columns(vectors=vectors))
+
+
+class _Path:
+    """The path of the peg as its rows are sent, thinned to at most 2 x MOST points (every k-th kept)."""
+
+    MOST = 500_000
+
+    def __init__(self) -> None:
+        self.kept: list[np.ndarray[Any, Any]] = []
+        self.step, self.seen = 1, 0
+
+    def add(self, points: np.ndarray[Any, Any]) -> None:
+        """Take in some consecutive points of the path."""
+        start = (-self.seen) % self.step  # every step-th point of the whole path, wherever a batch begins
+        self.kept.append(points[start :: self.step].copy())
+        self.seen += len(points)
+        if sum(len(k) for k in self.kept) > 2 * self.MOST:
+            joined = np.concatenate(self.kept)
+            self.kept, self.step = [joined[::2]], self.step * 2
+
+    def log(self, rec: rr.RecordingStream) -> None:
+        """Log the path as one static line (nothing when no pose was sent)."""
+        if not self.seen:
+            return
+        points = np.concatenate(self.kept)
+        span = float(np.ptp(points, axis=0).max())
+        radius = max(0.0004, span / 400)  # a path of 30 cm drawn as thick as one of 3 mm reads
+        rec.log(PATH, rr.LineStrips3D([points], colors=(240, 200, 80, 255), radii=radius), static=True)
+
+
+# Rows per send_columns call, and between two waits for Rerun's writer: its one encoding thread holds
+# several copies of what it is given, so a 500 k-row call took 633 MB to write 4 M samples where 25 k-row
+# calls took 195 MB; with no wait its queue grows with the recording (577 MB at 16 M), with one every
+# 500 k rows it stays at ~210 MB, and is faster (benchmarks/bench_rrd.py measures it). A trial in
+# parts waits before sending each part after the first: the writer works while the next is read.
+SEND_ROWS = 25_000
+WAIT_ROWS = 500_000
+
+
+class _Sender:
+    """Sends a trial's rows to a recording in batches, whole or part by part; `finish` sends the rest."""
+
+    def __init__(self, rec: rr.RecordingStream, *, wait: bool) -> None:
+        self.rec, self.wait = rec, wait
+        self.path = _Path()
+        self.rows = 0
+
+    def send(self, trial: Trial) -> None:
+        """Send the F/T, the pose and the phases of some consecutive rows (a whole trial, or a part)."""
+        rec = self.rec
+        if not self.rows:
+            rec.log(FORCE, rr.SeriesLines(names=["Fx", "Fy", "Fz"], colors=FORCE_COLORS, widths=1.5),
+                    static=True)  # fmt: skip
+            rec.log(TORQUE, rr.SeriesLines(names=["Mx", "My", "Mz"], colors=TORQUE_COLORS, widths=1.5),
+                    static=True)  # fmt: skip
+        if trial.has_pose and not self.path.seen:
+            rec.log(WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+            log_geometry(rec, trial)
+        _log_phases(rec, trial, first=not self.rows)
+        if self.wait and self.rows:  # the part before is written, while this one was being read
+            rec.flush()
+        for start in range(0, len(trial), SEND_ROWS):
+            batch = trial.rows(start, start + SEND_ROWS)
+            times = time_columns(batch)
+            wrench = batch.wrench
+            rec.send_columns(FORCE, indexes=times, columns=rr.Scalars.columns(scalars=wrench[:, :3]))
+            rec.send_columns(TORQUE, indexes=times, columns=rr.Scalars.columns(scalars=wrench[:, 3:]))
+            _log_pose(rec, batch, self.path)
+            self.rows += len(batch)
+            sent = start + SEND_ROWS
+            if self.wait and sent % WAIT_ROWS == 0 and len(trial) - sent > WAIT_ROWS // 2:
+                rec.flush()  # within a long trial sent whole (parts wait between them)
+
+    def finish(self, whole: Trial, samples: int | None = None) -> None:
+        """Send what needs the whole trial (its summary, for one in parts): path, labels, facts."""
+        self.path.log(self.rec)
+        _log_labels(self.rec, whole)
+        text = rr.TextDocument(_markdown(whole, samples), media_type=rr.MediaType.MARKDOWN)
+        self.rec.log(META, text, static=True)
 
 
 def _segmentation_confidence(trial: Trial) -> float | None:
@@ -171,8 +253,8 @@ def _prediction_text(label: str, confidence: float, number: int | None) -> str:
     return text if number is None else f"{number + 1}: {text}"
 
 
-def _log_states(rec: rr.RecordingStream, trial: Trial) -> None:
-    """Log the phase lane (at each change) and the labels (at the start)."""
+def _log_phases(rec: rr.RecordingStream, trial: Trial, *, first: bool = True) -> None:
+    """Log the phase lane at each change (the lane's states too, for a trial's first part)."""
     if PHASE in trial:
         phase = np.asarray(trial[PHASE])
         changes = np.flatnonzero(np.r_[True, phase[1:] != phase[:-1]])
@@ -182,16 +264,21 @@ def _log_states(rec: rr.RecordingStream, trial: Trial) -> None:
         if sure is not None and sure < MIN_CONFIDENCE:  # a guess: pale, and it says so
             labels = [f"{name}? (confidence {sure:.2f})" for name in labels]
             colors = [_pale(c) for c in colors]
-        rec.log(
-            PHASE_LANE,
-            rr.StateConfiguration(values=[str(k) for k in PHASES], labels=labels, colors=colors),
-            static=True,
-        )
+        if first:
+            rec.log(
+                PHASE_LANE,
+                rr.StateConfiguration(values=[str(k) for k in PHASES], labels=labels, colors=colors),
+                static=True,
+            )
         rec.send_columns(
             PHASE_LANE,
             indexes=time_columns(trial, changes),
             columns=rr.StateChange.columns(state=[str(int(phase[i])) for i in changes]),
         )
+
+
+def _log_labels(rec: rr.RecordingStream, trial: Trial) -> None:
+    """Log the labels (at the start) and the predictions (each where its window starts)."""
     first = np.array([0])
     for name, value in sorted(trial.meta.labels.items()):
         rec.send_columns(
@@ -228,11 +315,12 @@ def _offset_text(offset: Offset | None) -> str:
     return f"x {offset.x * 1e3:.2f} mm, y {offset.y * 1e3:.2f} mm, angle {math.degrees(offset.angle):.1f}°"
 
 
-def _markdown(trial: Trial) -> str:
+def _markdown(trial: Trial, samples: int | None = None) -> str:
+    """Return the trial's facts as Markdown (`samples`: of the whole, when `trial` is a summary)."""
     meta = trial.meta
     lines = [f"# {meta.id}", ""]
     facts = {
-        "samples": len(trial),
+        "samples": len(trial) if samples is None else samples,
         "duration": f"{trial.duration:.3f} s",
         "sample rate": f"{meta.sample_rate:g} Hz" if meta.sample_rate else "unknown",
         "shape": f"{meta.shape_sides}-gon" if meta.shape_sides else "unknown",
@@ -270,11 +358,16 @@ def _markdown(trial: Trial) -> str:
 
 
 def log_trial(
-    trial: Trial, recording: rr.RecordingStream | None = None, *, blueprint: str | None = "trial"
+    trial: Trial,
+    recording: rr.RecordingStream | None = None,
+    *,
+    blueprint: str | None = "trial",
+    wait: bool = False,
 ) -> rr.RecordingStream:
     """Log one trial into `recording`, else the active one (as `rr.log` does), else a new one; return it.
 
-    The layout `blueprint` (from ftlog.blueprints) is sent first, unless None.
+    The layout `blueprint` (from ftlog.blueprints) is sent first, unless None. `wait`: wait for
+    the recording's sink every WAIT_ROWS rows (a file: its writer's queue then stays bounded).
     """
     rec = recording or rr.get_data_recording()
     if rec is None:
@@ -284,18 +377,9 @@ def log_trial(
         from ftlog.blueprints import get  # noqa: PLC0415 - the layouts need this module's entities
 
         rec.send_blueprint(get(blueprint, [trial]))
-    times = time_columns(trial)
-    rec.log(FORCE, rr.SeriesLines(names=["Fx", "Fy", "Fz"], colors=FORCE_COLORS, widths=1.5), static=True)
-    rec.log(TORQUE, rr.SeriesLines(names=["Mx", "My", "Mz"], colors=TORQUE_COLORS, widths=1.5), static=True)
-    wrench = trial.wrench
-    rec.send_columns(FORCE, indexes=times, columns=rr.Scalars.columns(scalars=wrench[:, :3]))
-    rec.send_columns(TORQUE, indexes=times, columns=rr.Scalars.columns(scalars=wrench[:, 3:]))
-    if trial.has_pose:
-        rec.log(WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        log_geometry(rec, trial)
-        _log_pose(rec, trial)
-    _log_states(rec, trial)
-    rec.log(META, rr.TextDocument(_markdown(trial), media_type=rr.MediaType.MARKDOWN), static=True)
+    sender = _Sender(rec, wait=wait)
+    sender.send(trial)
+    sender.finish(trial)
     return rec
 
 
@@ -344,7 +428,33 @@ def save_rrd(trial: Trial, path: Path | str, *, blueprint: str = "trial", listed
 
     layout = get(blueprint, [trial], listed=listed)
     with recording_file(path, trial.meta.id, layout, trial_application(trial.meta.id)) as rec:
-        log_trial(trial, rec, blueprint=None)
+        log_trial(trial, rec, blueprint=None, wait=True)
+    return path
+
+
+def save_rrd_parts(parts: Parts, folder: Path, name: Callable[[TrialMeta], str]) -> Path:
+    """Write a trial given in parts as `folder/name(meta)`, an .rrd, part by part; return its path.
+
+    Each part's columns are sent as they come (Rerun's writer encodes them on its own thread
+    meanwhile); the layout, the path of the peg (thinned past a million points), the labels
+    and the facts, which need the whole trial, are sent after the last part, from its summary.
+    """
+    from ftlog.blueprints import get  # noqa: PLC0415 - blueprints import this module's constants
+
+    remaining = iter(parts)
+    first = next(remaining)
+    path = folder / name(first.meta)
+    with recording_file(path, first.meta.id, None, trial_application(first.meta.id)) as rec:
+        sender = _Sender(rec, wait=True)
+        sender.send(first)
+        del first  # held no longer than the parts after it
+        for part in remaining:
+            sender.send(part)
+        whole = parts.summary
+        if whole.meta.predictions:
+            raise BugError("a trial read in parts carries predictions (only a dataset's trials do)")
+        sender.finish(whole, parts.samples)
+        rec.send_blueprint(get("trial", [whole]), make_active=False, make_default=True)
     return path
 
 
@@ -406,6 +516,7 @@ __all__ = [
     "recording_file",
     "save_rrd",
     "save_rrd_dir",
+    "save_rrd_parts",
     "save_rrds",
     "time_columns",
 ]

@@ -5,6 +5,7 @@ from __future__ import annotations
 import sqlite3
 import struct
 from collections.abc import Iterator
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -14,6 +15,7 @@ from ftlog.converters.bags.backends.db3 import Db3Recording
 from ftlog.converters.bags.backends.mcapbulk import McapBulkRecording
 from ftlog.converters.bags.backends.ros1 import BulkUnavailable
 from ftlog.converters.options import ReadOptions
+from ftlog.core.parts import Parts
 from ftlog.core.schema import Trial
 from ftlog.errors import BugError, FormatError, FtlogError, OptionsError
 
@@ -64,6 +66,12 @@ class _RosbagsConverter:
 
     def read(self, path: Path, options: ReadOptions) -> Iterator[Trial]:
         """Yield the trials of a recording: F/T and pose streams found by their fields."""
+        for trial in self.read_parts(path, options, parts=False):
+            assert isinstance(trial, Trial)
+            yield trial
+
+    def read_parts(self, path: Path, options: ReadOptions, *, parts: bool = True) -> Iterator[Trial | Parts]:
+        """Yield the trials of a recording as `read` does, a long one read whole as `Parts` (bounded)."""
         if options.time_source not in (None, *TIME_SOURCES):
             choices = ", ".join(TIME_SOURCES)
             raise OptionsError(f"--time-source {options.time_source!r}: choose one of {choices}")
@@ -72,30 +80,53 @@ class _RosbagsConverter:
         try:
             recording = self._open(path)
             session = Session(path, recording, self.name)
-            trials = session.trials(options)
+            trials = session.trials(options, parts=parts)
             if options.hole_frame is not None:
                 trials = session.relative_to_hole_frame(trials, options.hole_frame)
             for trial in trials:  # one trial at a time: each is written before the next is built
+                if isinstance(trial, Parts):  # read as its sink takes them: damage said as here
+                    trial.wrap(partial(self._guarded, path=path, recording=recording))
                 if redirected is not None:
-                    trial.meta.source.notes.append(redirected)
-                yield trial
+                    note = partial(_noted, note=redirected)
+                    yield trial.map(note) if isinstance(trial, Parts) else note(trial)
+                else:
+                    yield trial
                 del trial  # not held while the next one is made
         except FtlogError:
             raise
         except Exception as exc:
-            read = recording.read if recording is not None else 0
-            if is_damage(exc):
-                raise FormatError(
-                    f"{path}: damaged or unreadable {self.name} ({one_line(exc)}); "
-                    f"{read} messages were read before it, nothing was written"
-                ) from exc
-            raise BugError(
-                f"{path}: an ftlog bug while reading this {self.name} ({one_line(exc)}); nothing was "
-                "written; run with --debug for the traceback and report it"
-            ) from exc
+            raise self._failed(exc, path, recording) from exc
         finally:
             if recording is not None:
                 recording.close()
+
+    def _guarded(self, parts: Iterator[Trial], path: Path, recording: Recording) -> Iterator[Trial]:
+        """Yield the parts of a long trial; what goes wrong on the way is said as for a whole trial."""
+        try:
+            yield from parts
+        except FtlogError:
+            raise
+        except Exception as exc:
+            raise self._failed(exc, path, recording) from exc
+
+    def _failed(self, exc: Exception, path: Path, recording: Recording | None) -> FtlogError:
+        """Return the error to raise for an exception while reading: damage, or a bug of ftlog's."""
+        read = recording.read if recording is not None else 0
+        if is_damage(exc):
+            return FormatError(
+                f"{path}: damaged or unreadable {self.name} ({one_line(exc)}); "
+                f"{read} messages were read before it, nothing was written"
+            )
+        return BugError(
+            f"{path}: an ftlog bug while reading this {self.name} ({one_line(exc)}); nothing was "
+            "written; run with --debug for the traceback and report it"
+        )
+
+
+def _noted(trial: Trial, note: str) -> Trial:
+    """Return a trial with one more note."""
+    trial.meta.source.notes.append(note)
+    return trial
 
 
 class Rosbag1Converter(_RosbagsConverter):

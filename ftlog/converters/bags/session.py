@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from ftlog.converters.options import ReadOptions
+from ftlog.core.parts import Parts, part_rows
 from ftlog.core.pose import relative_to_hole, yaw_from_quaternion
 from ftlog.core.progress import expect
 from ftlog.core.schema import Trial
@@ -42,8 +43,12 @@ class Session:
         self.path, self.recording, self.format = path, recording, format_name
         self.connections = recording.connections
 
-    def trials(self, options: ReadOptions) -> Iterator[Trial]:
-        """Yield the trials of the recording: the F/T and pose streams chosen, read, split, counted."""
+    def trials(self, options: ReadOptions, *, parts: bool = False) -> Iterator[Trial | Parts]:
+        """Yield the trials of the recording: the F/T and pose streams chosen, read, split, counted.
+
+        `parts`: a recording of over 2 x `part_rows()` F/T messages read whole (no split) gives one
+        `Parts`, read as a stream in bounded memory, where the recording allows it (`_streamable`).
+        """
         wrench_topic, pose_frame, split_topic = options.wrench_topic, options.pose_frame, options.split_topic
         notes: list[str] = []
         streams = read_streams(self.connections, self.recording.leaves)
@@ -66,7 +71,9 @@ class Session:
         chosen = [wrench] if pose is None or pose.topic == wrench.topic else [wrench, pose]
         expect(sum(s.count for s in chosen))  # the progress bar's total, from the index
         split = options.split_gap is not None or bool(split_topic)
-        if split and pose_frame is None and self._streamable(streams, wrench, pose, wrench_topic):
+        rows = part_rows()
+        long = parts and not split and wrench.count > 2 * rows
+        if (split or long) and pose_frame is None and self._streamable(streams, wrench, pose, wrench_topic):
             splits, labels = self._markers(split_topic) if split_topic else (None, [])
             used = {wrench.topic, pose.topic if pose else "", split_topic or ""}
             unused = describe_topics(sorted(self.connections, key=lambda c: c.topic), used)
@@ -76,9 +83,9 @@ class Session:
             frame_of = cache(lambda raw: self._frame(ft, raw))  # the first message, decoded once
             recipe = Recipe(
                 self.recording, self.path, self.format, self.connections, ft, pose, notes, frame_of, options,
-                splits, labels,
+                splits, labels, rows if long else None,
             )  # fmt: skip
-            return split_trials(recipe)
+            return iter([Parts(split_trials(recipe))]) if long else split_trials(recipe)
         if pose_frame is not None:
             pose_read = self._tf(pose_frame)
         elif pose is not None:
@@ -95,23 +102,27 @@ class Session:
         if unused:
             notes.append(f"topics not read: {unused}")
         notes += self.recording.integrity_notes()
-        parts = TrialParts(
+        gathered = TrialParts(
             self.path, self.format, wrench_read.read, pose_read, self.connections, frame, notes
         )
-        return iter_trials(parts, options, splits=splits, split_labels=labels)
+        return iter_trials(gathered, options, splits=splits, split_labels=labels)
 
-    def relative_to_hole_frame(self, trials: Iterable[Trial], frame: str) -> Iterator[Trial]:
+    def relative_to_hole_frame(self, trials: Iterable[Trial | Parts], frame: str) -> Iterator[Trial | Parts]:
         """Express the pose of every trial in the frame of the hole, a /tf child frame (its median pose)."""
         hole = self._tf(frame, option="--hole-frame")
         columns = hole.decoded.columns
         x, y, z = (float(np.median(columns[c])) for c in ("Px", "Py", "Pz"))
         yaw = float(np.median(yaw_from_quaternion(*(columns[c] for c in ("qx", "qy", "qz", "qw")))))
-        for trial in trials:
+
+        def moved(trial: Trial) -> Trial:
             meta = trial.meta.replaced()
             meta.user["hole_pose"] = [x, y, z, yaw]
             where = f"{x:.6g}, {y:.6g}, {z:.6g}, {yaw:.6g} (median of {len(hole.log_ns)} transforms)"
             meta.source.notes.append(f"pose made relative to the hole frame {frame!r} at x,y,z,yaw = {where}")
-            yield trial.with_columns(**relative_to_hole(trial.to_dict(), (x, y, z, yaw))).with_meta(meta)
+            return trial.with_columns(**relative_to_hole(trial.to_dict(), (x, y, z, yaw))).with_meta(meta)
+
+        for trial in trials:
+            yield trial.map(moved) if isinstance(trial, Parts) else moved(trial)
 
     def _upstream(
         self, streams: list[Stream], chosen: Stream, read: StreamRead, notes: list[str]

@@ -11,18 +11,22 @@ import numpy as np
 
 from ftlog.converters.options import ReadOptions
 from ftlog.converters.rowsel import add
-from ftlog.core.schema import WRENCH, Trial
+from ftlog.core.schema import STAMP, WRENCH, Trial
 from ftlog.errors import FormatError
 
 from .layout import Decoded, iter_decoded
 from .recordings import Recording
 from .streams import Connection, Read, Stream
-from .trials import TrialParts, iter_trials, marker_of, warn_short
+from .trials import Pauses, TrialParts, iter_trials, marker_of, warn_short
 
 Array = np.ndarray[Any, Any]
 Rows = tuple[Decoded, Array]  # decoded rows of one stream and their log times
 UNSTAMPED = "message without a header stamp (the stream's clock is its header stamps)"
 STALE = "message stamped within an earlier trial but logged after it was written"
+STALE_PART = (
+    "message stamped within an earlier part of the trial but logged after that part was written "
+    "(a recording this long is read in parts, in bounded memory)"
+)
 
 
 def _join(pieces: Sequence[Rows], paths: Sequence[str]) -> Rows:
@@ -81,11 +85,13 @@ class _PoseFeed:
     done: bool = False
     lead: Rows | None = None  # the last decoded message handed out: lent to the next trial
 
-    def until(self, boundary: int | None) -> Read:
+    def until(self, boundary: int | None, *, trail: bool = False) -> Read:
         """Return the pose messages not handed out yet that were logged before `boundary` (None: all).
 
         The last decoded message handed to the trial before leads them, lent (`Read.lent`, counted
         once, by that trial): the pose sample before a trial's first row brackets it with the next.
+        `trail` (a part of one trial): the first decoded message after them is lent too, so that the
+        part's last rows are bracketed as they are in the whole trial.
         """
         while not self.done and (boundary is None or self.blocks.last is None or self.blocks.last < boundary):
             block = self.blocks.pull()
@@ -107,7 +113,31 @@ class _PoseFeed:
         if len(good):
             last = len(lent) + int(good[-1])
             self.lead = _take((decoded, log), slice(last, last + 1), lead=False)
-        return Read(self.blocks.stream, log, decoded, self.blocks.encoding, lent=len(lent))
+        after = self._next_good() if trail else None
+        if after is not None:  # lent too: the other side of the bracket of the part's last rows
+            decoded, log = _join([(decoded, log), after], self.blocks.paths)
+        return Read(
+            self.blocks.stream, log, decoded, self.blocks.encoding, lent=len(lent) + (after is not None)
+        )
+
+    def _next_good(self) -> Rows | None:
+        """Return the first decoded message not handed out yet, left where it is (None when none is left)."""
+        k = 0
+        while True:
+            while k < len(self.held):
+                decoded, _ = self.held[k]
+                good = np.flatnonzero(~decoded.failed)
+                if len(good):
+                    at = int(good[0])
+                    return _take(self.held[k], slice(at, at + 1), lead=False)
+                k += 1
+            if self.done:
+                return None
+            block = self.blocks.pull()
+            if block is None:
+                self.done = True
+            else:
+                self.held.append(block)
 
 
 @dataclass
@@ -125,6 +155,7 @@ class Recipe:
     options: ReadOptions  # as given: split_gap, time_source, units, reorder
     splits: Array | None = None
     split_labels: Sequence[str] = ()
+    part_rows: int | None = None  # one trial read in parts of this many rows (no split)
 
 
 @dataclass
@@ -160,6 +191,8 @@ class _Splitter:
         self.next_marker = 0
         self.top: int | None = None  # the latest F/T time so far
         self.envelope: int | None = None  # the latest log time so far
+        self.part_rows = recipe.part_rows
+        self.since = 0  # complete rows since the last part began
 
     def cuts(self, stamp: Array, log: Array, complete: Array) -> list[int]:
         """Return the rows of a block before which a new trial begins (at complete rows only)."""
@@ -182,6 +215,11 @@ class _Splitter:
             self.next_marker += len(at)
             found.update(rows[at].tolist())
             self.envelope = int(envelope[-1])
+        if self.part_rows is not None:  # a part ends at a block's start, once it holds enough rows
+            if self.since >= self.part_rows:
+                found.add(int(rows[0]))
+                self.since = 0
+            self.since += len(rows)
         return sorted(found)
 
 
@@ -201,15 +239,30 @@ def split_trials(recipe: Recipe) -> Iterator[Trial]:
         else None
     )
     splitter = _Splitter(recipe)
-    by_time = recipe.options.split_gap is not None  # trials apart in time: a row goes by its stamp
+    in_parts = recipe.part_rows is not None
+    by_time = recipe.options.split_gap is not None or in_parts  # apart in time: a row goes by its stamp
+    stale_reason = STALE_PART if in_parts else STALE
     clock: str | None = None
     current, pending = _Segment(), None
     made = 0
     written_top = None  # the latest F/T time in the trials already made
     read: dict[str, int] = {}
 
-    def make(segment: _Segment, number: int | None) -> Trial:
-        return _made(recipe, segment, wrench, feed, clock or "log", number, read)
+    origin: tuple[int, int] | None = None  # the next part's: the trial's first stamp, the part's first row
+    pauses = Pauses()
+
+    def make(segment: _Segment, number: int | None, *, more: bool = True) -> Trial:
+        nonlocal origin
+        if not in_parts:
+            return _made(recipe, segment, wrench, feed, clock or "log", number, read)
+        part = _made(recipe, segment, wrench, feed, clock or "log", None, read, origin, trail=more)
+        t0 = int(part[STAMP][0]) if origin is None else origin[0]
+        origin = (t0, (0 if origin is None else origin[1]) + len(part))
+        pauses.add(np.asarray(part[STAMP]))
+        if not more:  # what a whole trial says of itself, said by its last part
+            pauses.note(part.meta.source.notes)
+            warn_short(recipe.connections, read, part.meta.source.notes)
+        return part
 
     for index, pulled in enumerate(iter(wrench.pull, None)):
         if clock is None:  # the first block decides the clock, as a whole recording's does
@@ -228,7 +281,7 @@ def split_trials(recipe: Recipe) -> Iterator[Trial]:
             rows[start:cut] = True
             if by_time and written_top is not None:  # stamped within a trial already made: counted
                 stale = rows & complete & (stamp <= written_top)
-                add(current.dropped, STALE, int(stale.sum()))
+                add(current.dropped, stale_reason, int(stale.sum()))
                 rows &= ~stale
             if by_time and pending is not None:  # stamped within the trial just ended: it joins that one
                 late = rows & complete & (stamp <= pending.top)
@@ -248,14 +301,15 @@ def split_trials(recipe: Recipe) -> Iterator[Trial]:
             yield make(pending, made)
             made, written_top, pending = made + 1, pending.top, None
     if pending is not None:
-        yield make(pending, made)
+        yield make(pending, made, more=current.first_log is not None)
         made += 1
     if current.first_log is None:
         if made == 0:
             raise FormatError(f"{recipe.path}: no complete F/T message on {recipe.wrench.name}")
         return
-    last = make(current, made or None)
-    warn_short(recipe.connections, read, last.meta.source.notes)
+    last = make(current, made or None, more=False)
+    if not in_parts:
+        warn_short(recipe.connections, read, last.meta.source.notes)
     yield last
 
 
@@ -302,21 +356,30 @@ def _made(
     clock: str,
     number: int | None,
     read: dict[str, int],
+    origin: tuple[int, int] | None = None,
+    *,
+    trail: bool = False,
 ) -> Trial:
-    """Make a trial of the rows gathered, with the pose logged before `boundary` (the next trial's start)."""
+    """Make a trial of the rows gathered, with the pose logged before `boundary` (the next trial's start).
+
+    A part of one trial (`recipe.part_rows`) has its times from `origin`, and, when more parts
+    follow (`trail`), the pose message after its rows to bracket its last ones.
+    """
     decoded, log = _join(segment.pieces, wrench.paths)
     segment.pieces.clear()
     wrench_read = Read(recipe.wrench, log, decoded, wrench.encoding)
     pose: Read | None = None
     if feed is not None:
-        pose = feed.until(segment.boundary)
+        pose = feed.until(segment.boundary, trail=trail)
     elif recipe.pose is not None:  # the same messages carry the pose
         pose = Read(recipe.pose, log, decoded, wrench.encoding)
     frame = recipe.frame_of(wrench.first_raw) if wrench.first_raw is not None else None
     notes = [*recipe.notes, *recipe.recording.integrity_notes()]
     parts = TrialParts(recipe.path, recipe.format, wrench_read, pose, recipe.connections, frame, notes,
                        segment.dropped)  # fmt: skip
-    (trial,) = iter_trials(parts, recipe.options.but(time_source=clock, split_gap=None), whole=False)
+    options = recipe.options.but(time_source=clock, split_gap=None)
+    in_part = recipe.part_rows is not None
+    (trial,) = iter_trials(parts, options, whole=False, origin=origin if in_part else None, beyond=trail)
     for topic, count in trial.meta.counts.read.items():
         read[topic] = read.get(topic, 0) + count
     meta = trial.meta

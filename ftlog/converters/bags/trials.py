@@ -44,13 +44,17 @@ def iter_trials(
     splits: Array | None = None,
     split_labels: Sequence[str] = (),
     whole: bool = True,
+    origin: tuple[int, int] | None = None,
+    beyond: bool = False,
 ) -> Iterator[Trial]:
     """Yield the trials of decoded streams one at a time: times, duplicates, order, pose, splits, counts.
 
     ROS messages are in SI units (REP 103); `units` ({'force': 'kN', …}) says otherwise for a
     custom message, and the F/T and position columns are scaled once here. `whole` is False for
     one trial's share of a recording read as a stream: what concerns the whole recording (pauses,
-    the index's counts) is then said by the caller.
+    the index's counts) is then said by the caller. `origin` (the first stamp and row of the whole
+    trial) makes one part of a trial read in parts: its times and counter run on from there;
+    `beyond`, the pose message after its last row brackets that row (more parts follow).
     """
     time_source, split_gap, units = options.time_source or "auto", options.split_gap, options.units
     wrench = parts.wrench
@@ -96,7 +100,7 @@ def iter_trials(
         notes.append(f"pose from the same messages ({parts.pose.stream.name})")
     elif parts.pose is not None:
         track = _PoseTrack.of(parts.pose, time_source, notes)
-        pose = track.onto(kept_stamp, segments)
+        pose = track.onto(kept_stamp, segments, beyond=beyond)
     read_per_topic = {wrench.stream.topic: len(stamp)}
     if track is not None and parts.pose is not None:
         read_per_topic[parts.pose.stream.topic] = len(parts.pose.log_ns) - parts.pose.lent
@@ -117,9 +121,12 @@ def iter_trials(
     for index, (start, stop) in enumerate(segments):
         rows: Array | slice = slice(start, stop) if keep is None else keep[start:stop]
         t_ns = stamp[rows]
-        cols: dict[str, Array] = {TIME: (t_ns - t_ns[0]).astype(np.float64) / 1e9, STAMP: t_ns}
+        t0, row0 = (int(t_ns[0]), 0) if origin is None else origin
+        cols: dict[str, Array] = {TIME: (t_ns - t0).astype(np.float64) / 1e9, STAMP: t_ns}
         if wrench.stream.seq is not None and np.all(np.isfinite(columns[wrench.stream.seq][rows])):
             cols[COUNTER] = columns[wrench.stream.seq][rows].astype(np.int64)
+        elif origin is not None:
+            cols[COUNTER] = np.arange(row0, row0 + len(t_ns), dtype=np.int64)
         for channel, column in zip(WRENCH, values, strict=True):
             cols[channel] = np.ascontiguousarray(column[rows])
         for channel, column in pose.items():
@@ -224,7 +231,9 @@ class _PoseTrack:
         """Return the pose messages that could not be decoded."""
         return int((~self.known).sum())
 
-    def onto(self, at_ns: Array, segments: list[tuple[int, int]]) -> dict[str, Array]:
+    def onto(
+        self, at_ns: Array, segments: list[tuple[int, int]], *, beyond: bool = False
+    ) -> dict[str, Array]:
         """Return the pose at F/T times, each trial from its own span of pose messages.
 
         The span takes the last pose message before the trial's first F/T time too (when it
@@ -240,7 +249,7 @@ class _PoseTrack:
             low = int(np.searchsorted(stamps, at_ns[start], side="left"))
             if low > 0 and stamps[low - 1] > previous_end:
                 low -= 1  # the pose sample just before the first row: the other side of its bracket
-            high = int(np.searchsorted(stamps, at_ns[stop - 1], side="right"))
+            high = int(np.searchsorted(stamps, at_ns[stop - 1], side="right")) + int(beyond)
             previous_end = int(at_ns[stop - 1])
             inside = np.zeros(len(self.stamp), dtype=bool)
             inside[known[low:high]] = True
@@ -276,19 +285,42 @@ PAUSE = 10.0  # sample periods: a step this much longer than the median one is a
 
 def _note_pauses(stamp: Array, notes: list[str]) -> None:
     """Say, once, how often the F/T stream pauses for much longer than its period (and how to split)."""
-    if len(stamp) < 3:
-        return
-    steps = np.diff(stamp).astype(np.float64)
-    period = float(np.median(steps))
-    if period <= 0:
-        return
-    long = steps[steps > PAUSE * period]
-    if len(long):
-        notes.append(
-            f"the F/T stream pauses {len(long)} times for over {PAUSE:g} times its period of "
-            f"{period / 1e6:.3g} ms (the longest {long.max() / 1e9:.3g} s): --split-gap SECONDS makes a "
-            "trial of each stretch"
-        )
+    pauses = Pauses()
+    pauses.add(stamp)
+    pauses.note(notes)
+
+
+class Pauses:
+    """The F/T stream's pauses, taken in as its stamps come (the period is the first stamps' median step)."""
+
+    def __init__(self) -> None:
+        self.period: float | None = None
+        self.count, self.longest = 0, 0.0
+        self.last: int | None = None
+
+    def add(self, stamp: Array) -> None:
+        """Take in the next stamps of the stream."""
+        if self.period is None:
+            if len(stamp) < 3:
+                return
+            self.period = float(np.median(np.diff(stamp).astype(np.float64)))
+        ahead = stamp if self.last is None else np.concatenate([[self.last], stamp])
+        steps = np.diff(ahead).astype(np.float64)
+        if len(stamp):
+            self.last = int(stamp[-1])
+        if self.period > 0:
+            long = steps[steps > PAUSE * self.period]
+            self.count += len(long)
+            self.longest = max(self.longest, float(long.max()) if len(long) else 0.0)
+
+    def note(self, notes: list[str]) -> None:
+        """Add the note on the pauses found, if any."""
+        if self.count and self.period:
+            notes.append(
+                f"the F/T stream pauses {self.count} times for over {PAUSE:g} times its period of "
+                f"{self.period / 1e6:.3g} ms (the longest {self.longest / 1e9:.3g} s): --split-gap SECONDS "
+                "makes a trial of each stretch"
+            )
 
 
 def _marker_cuts(log_ns: Array, markers: Array | None) -> list[int]:
