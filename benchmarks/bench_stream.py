@@ -8,13 +8,13 @@ median of --repeat runs:
 
   ftlog convert FILE -o DIR          (every file: one trial of all the messages, read whole)
   ftlog convert FILE -o DIR --split-gap 1  (every file: trials of 500 k, read as a stream)
-  ftlog convert X.mcap -o x.rrd      (the MCAP)
+  ftlog convert X.mcap -o x.rrd      (the MCAP: one trial; and with --split-gap 1, trials of 500 k)
   rerun mcap convert X.mcap -o x.rrd (the anchor on the MCAP: Rust, an opaque struct per message)
   the rosbags AnyReader loop         (the anchor on every file: deserialize each message, no output)
 
-The issue's targets: peak <= 300 MB for recordings split into trials of <= 1 M samples; ftlog to
-a dataset at least as fast as `rerun mcap convert`; to .rrd within 1.5x of it; ROS 1 >= 10x the
-rosbags loop; sqlite3 >= 5x.
+The issues' targets: peak <= 300 MB for recordings split into trials of <= 1 M samples, and <= 400 MB
+for one trial of any length read whole (to a dataset or to .rrd); ftlog to a dataset at least as
+fast as `rerun mcap convert`; to .rrd within 1.5x of it; ROS 1 >= 10x the rosbags loop; sqlite3 >= 5x.
 """
 
 from __future__ import annotations
@@ -102,7 +102,7 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args()
     ftlog, rerun = str(BIN / "ftlog"), str(BIN / "rerun")
-    print(f"{'messages':>9} {'input':<10} {'command':<34} {'wall s':>7} {'cpu s':>7} {'peak MB':>8}")
+    print(f"{'messages':>9} {'input':<10} {'command':<38} {'wall s':>7} {'cpu s':>7} {'peak MB':>8}")
     for size in (float(s) for s in args.sizes.split(",")):
         n = int(size * 1_000_000)
         with tempfile.TemporaryDirectory(prefix="ftlog-bench-") as scratch:
@@ -122,10 +122,14 @@ def main() -> None:
             rrd = work / "x.rrd"
             to_rrd = [ftlog, "convert", str(mcap), "-o", str(rrd), "-q"]
             rows.append(("mcap", "ftlog convert -o x.rrd", median_of(to_rrd, args.repeat, rrd)))
+            to_rrds = [*to_rrd, "--split-gap", "1"]
+            rows.append(
+                ("mcap", "ftlog convert -o x.rrd --split-gap 1", median_of(to_rrds, args.repeat, rrd))
+            )
             anchor = [rerun, "mcap", "convert", str(mcap), "-o", str(rrd)]
             rows.append(("mcap", "rerun mcap convert", median_of(anchor, args.repeat, rrd)))
             for name, command, (wall, cpu, peak) in rows:
-                print(f"{n:>9,} {name:<10} {command:<34} {wall:>7.2f} {cpu:>7.2f} {peak:>8.0f}", flush=True)
+                print(f"{n:>9,} {name:<10} {command:<38} {wall:>7.2f} {cpu:>7.2f} {peak:>8.0f}", flush=True)
 
 
 if __name__ == "__main__":

@@ -136,9 +136,8 @@ def _convert_command(
                 from ftlog.view.trial import merge_rrds  # noqa: PLC0415 - rerun loads only when needed
 
                 merge_rrds([Path(report.out) / str(row["file"]) for row in report.rows()], out)
-                console.print(
-                    f"{len(report.rows())} trials written to {out}, one recording each", markup=False
-                )
+                written = counted(len(report.rows()), "trial")
+                console.print(f"{written} written to {out}, one recording each", markup=False)
         return 0 if report.ok and report.rows() else 1
     report = _convert(inputs, out, spec, work)
     _print_report(report, verbose=verbose)

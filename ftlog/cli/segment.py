@@ -18,7 +18,7 @@ from ftlog.cli.common import (
     say_error,
     storage_options,
 )
-from ftlog.core.vocab import MIN_CONFIDENCE, SEGMENT_METHODS, STATUSES
+from ftlog.core.vocab import MIN_CONFIDENCE, SEGMENT_METHODS, STATUSES, counted
 from ftlog.errors import OptionsError
 
 if TYPE_CHECKING:
@@ -169,9 +169,9 @@ def segment_command(
             markup=False,
         )
     if table is not None:
-        console.print(f"phases of {len(rows)} trials written to {table}", markup=False)
+        console.print(f"phases of {counted(len(rows), 'trial')} written to {table}", markup=False)
     if dataset_out is not None:
-        console.print(f"{len(trials)} segmented trials written to {dataset_out}", markup=False)
+        console.print(f"{counted(len(trials), 'segmented trial')} written to {dataset_out}", markup=False)
     if rrd_dir is not None:
         console.print(f"{len(trials)} Rerun recordings written to {rrd_dir}", markup=False)
     return 1 if report.failed or not verdicts.ok else 0

@@ -178,7 +178,7 @@ def simulate_command(
         trials = list(dataset)
         for fmt in formats:
             written = export(trials, out / fmt, fmt)
-            console.print(f"{len(written)} trials written as {fmt} to {out / fmt}")
+            console.print(f"{counted(len(written), 'trial')} written as {fmt} to {out / fmt}")
     return 0
 
 

@@ -11,7 +11,7 @@ import click
 
 from ftlog.cli.common import Location, console, err, read_spec, reader_options, storage_options
 from ftlog.cli.live import follow_options
-from ftlog.core.vocab import LOCAL_VIEWER
+from ftlog.core.vocab import LOCAL_VIEWER, counted
 from ftlog.errors import OptionsError
 from ftlog.view.views import OFFERED, VIEWS, view_of
 
@@ -105,7 +105,7 @@ def view_command(
         if recordings or not trials:
             raise OptionsError("--save writes the trials of inputs that are not .rrd files")
         view.save_all(trials, save)
-        console.print(f"{len(trials)} trials written to {save}", markup=False)
+        console.print(f"{counted(len(trials), 'trial')} written to {save}", markup=False)
         return 0
     if connect is not None:
         listening(connect)  # before any work: a viewer must be there
