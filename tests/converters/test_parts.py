@@ -183,7 +183,7 @@ def test_a_damaged_long_recording_fails_in_one_line_and_leaves_nothing(tmp_path:
 
 
 def test_a_trial_not_long_enough_is_read_at_once(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(parts, "PART_ROWS", N)  # 5000 samples: not over two parts
+    monkeypatch.setattr(parts, "PART_ROWS", N)  # 5000 samples: not over one part
     path = write("ros1", tmp_path, one_push(ros1=True))
     convert([path], tmp_path / "ds", jobs=1)
     assert pq.ParquetFile(tmp_path / "ds" / "long.parquet").metadata.num_row_groups == 1

@@ -46,7 +46,7 @@ class Session:
     def trials(self, options: ReadOptions, *, parts: bool = False) -> Iterator[Trial | Parts]:
         """Yield the trials of the recording: the F/T and pose streams chosen, read, split, counted.
 
-        `parts`: a recording of over 2 x `part_rows()` F/T messages read whole (no split) gives one
+        `parts`: a recording of over `part_rows()` F/T messages read whole (no split) gives one
         `Parts`, read as a stream in bounded memory, where the recording allows it (`_streamable`).
         """
         wrench_topic, pose_frame, split_topic = options.wrench_topic, options.pose_frame, options.split_topic
@@ -72,7 +72,7 @@ class Session:
         expect(sum(s.count for s in chosen))  # the progress bar's total, from the index
         split = options.split_gap is not None or bool(split_topic)
         rows = part_rows()
-        long = parts and not split and wrench.count > 2 * rows
+        long = parts and not split and wrench.count > rows
         if (split or long) and pose_frame is None and self._streamable(streams, wrench, pose, wrench_topic):
             splits, labels = self._markers(split_topic) if split_topic else (None, [])
             used = {wrench.topic, pose.topic if pose else "", split_topic or ""}
