@@ -24,7 +24,7 @@ demo: $(STAMP)
 	mkdir -p build/demo
 	$(BIN)/ftlog view demo-dataset --blueprint overview --save build/demo/overview.rrd
 	$(BIN)/ftlog view demo-dataset --save build/demo/trials.rrd
-	RUST_LOG=warn $(BIN)/rerun rrd merge build/demo/overview.rrd build/demo/trials.rrd -o demo.rrd
+	RUST_LOG=warn $(BIN)/rerun rrd filter build/demo/overview.rrd build/demo/trials.rrd -o demo.rrd
 	@echo "demo.rrd: the overview and every trial. Look at it with:"
 	@echo "  $(BIN)/ftlog view demo.rrd        (add --web where there is no display)"
 

@@ -11,6 +11,8 @@ import sys
 import time
 import urllib.parse
 import urllib.request
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -103,23 +105,30 @@ def open_viewer(browser, port: int, recording: str, errors: list[str], *, within
     return page
 
 
-def shoot(browser, path: Path, recording_id: str, png: Path, *, settle: float = 3.0) -> tuple[str, bytes]:
-    """Serve `path` (an .rrd or any input) with `ftlog view --web`, wait until the viewer has the
-    recording open (its own state names it), screenshot it to `png`; return (viewer state, PNG)."""
+@contextmanager
+def served(path: Path) -> Iterator[int]:
+    """Serve `path` (an .rrd or any input) with `ftlog view --web`; yield its port, end it after."""
     port = free_port()
     command = [sys.executable, "-m", "ftlog", "view", str(path), "--web", "--port", str(port)]
     server = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                               start_new_session=True)  # fmt: skip
-    errors: list[str] = []
     try:
+        yield port
+    finally:
+        os.killpg(server.pid, signal.SIGTERM)
+        server.communicate(timeout=20)
+
+
+def shoot(browser, path: Path, recording_id: str, png: Path, *, settle: float = 3.0) -> tuple[str, bytes]:
+    """Serve `path` (an .rrd or any input) with `ftlog view --web`, wait until the viewer has the
+    recording open (its own state names it), screenshot it to `png`; return (viewer state, PNG)."""
+    errors: list[str] = []
+    with served(path) as port:
         page = open_viewer(browser, port, urllib.parse.quote(recording_id, safe=""), errors)
         state = page.evaluate(STATE)
         time.sleep(settle)  # let the first frames draw before the screenshot
         shot = shot_when_drawn(page, png)
         page.close()
-    finally:
-        os.killpg(server.pid, signal.SIGTERM)
-        server.communicate(timeout=20)
     assert not errors, errors
     assert not state.startswith("PANIC"), state
     return state, shot
@@ -139,12 +148,8 @@ def active_recording(page) -> str | None:
 def shoot_each(browser, path: Path, wanted: set[str], prefix: str) -> dict[str, bytes]:
     """Serve a file of several recordings, switch to each one as a user does (a click on it in the
     recordings' list, scrolled a row at a time), and screenshot it; return the PNG of each."""
-    port = free_port()
-    command = [sys.executable, "-m", "ftlog", "view", str(path), "--web", "--port", str(port)]
-    server = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                              start_new_session=True)  # fmt: skip
     shots: dict[str, bytes] = {}
-    try:
+    with served(path) as port:
         wait_http(f"http://127.0.0.1:{port}/", 60)
         page = browser.new_page(viewport={"width": 1400, "height": 900})
         proxy = f"rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{port + 1}%2Fproxy"
@@ -169,8 +174,5 @@ def shoot_each(browser, path: Path, wanted: set[str], prefix: str) -> dict[str, 
             page.mouse.wheel(0, 30)
             time.sleep(0.4)
         page.close()
-    finally:
-        os.killpg(server.pid, signal.SIGTERM)
-        server.communicate(timeout=20)
     assert set(shots) == wanted, sorted(shots)
     return shots

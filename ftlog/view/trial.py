@@ -469,7 +469,7 @@ def save_rrd_dir(trials: Iterable[Trial], folder: Path | str) -> list[Path]:
 
 
 def save_rrds(trials: Sequence[Trial], path: Path | str, *, blueprint: str = "trial") -> Path:
-    """Write several trials into one .rrd, one recording each (merged with `rerun rrd merge`)."""
+    """Write several trials into one .rrd, one recording each (joined by `merge_rrds`)."""
     path = Path(path)
     if len(trials) == 1:
         return save_rrd(trials[0], path, blueprint=blueprint)
@@ -485,7 +485,13 @@ def save_rrds(trials: Sequence[Trial], path: Path | str, *, blueprint: str = "tr
 
 
 def merge_rrds(parts: Sequence[Path], path: Path | str) -> Path:
-    """Join .rrd (or .rbl) files into one at `path` (one moved there), atomically; the parts are used up."""
+    """Join .rrd (or .rbl) files into one at `path` (one moved there), atomically; the parts are used up.
+
+    `rerun rrd filter` with nothing filtered joins them as a stream, in the order given (the
+    viewer opens on the first recording) and in flat memory: `rerun rrd merge` holds every
+    recording to compact it (595 MB for 4 M samples in eight trials) and orders them by its
+    own hash. Both write a file `rerun rrd verify` passes.
+    """
     path = writable_file(Path(path))
     if path.suffix not in (".rrd", ".rbl"):
         raise OptionsError(f"{path}: a Rerun recording must end in .rrd (a layout alone in .rbl)")
@@ -495,14 +501,14 @@ def merge_rrds(parts: Sequence[Path], path: Path | str) -> Path:
     merged = path.with_name(f"{temp_prefix(path.name)}merge.rrd")
     try:
         result = subprocess.run(  # noqa: S603 - the rerun CLI of the installed rerun-sdk
-            [rerun_binary(), "rrd", "merge", *map(str, parts), "-o", str(merged)],
+            [rerun_binary(), "rrd", "filter", *map(str, parts), "-o", str(merged)],
             capture_output=True,
             text=True,
             check=False,
         )
         if result.returncode != 0:
             tail = result.stderr.strip().splitlines()[-1:] or ["no message"]
-            raise OptionsError(f"rerun rrd merge failed: {tail[0]}")
+            raise OptionsError(f"rerun rrd filter (joining the recordings) failed: {tail[0]}")
         merged.replace(path)
     finally:
         merged.unlink(missing_ok=True)

@@ -1,6 +1,7 @@
 """Rerun recordings: read back what was written (entities, rows, values, timelines, blueprint)."""
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -276,3 +277,23 @@ def test_the_replay_plots_say_their_colours_instead_of_a_legend_over_the_curves(
         assert view.properties["PlotLegend"].visible.as_arrow_array().to_pylist() == [False]
         assert "green" in view.name  # the colour of y
         assert "dark" in view.name  # the simulated series
+
+
+def test_a_file_of_several_recordings_keeps_their_order_and_verifies(tmp_path):
+    """The recordings of one .rrd are in the order given (the viewer opens on the first), and the
+    file passes `rerun rrd verify`; `rerun rrd merge` had put the recordings (not their layouts)
+    in the order of its own hash."""
+    from ftlog.view.trial import save_rrds
+    from ftlog.view.viewer import rerun_binary
+
+    ids = [f"trial-{k}" for k in (3, 1, 4, 0, 2)]
+    trials = [make_trial(seed=k, duration=1.0, trial_id=i) for k, i in enumerate(ids)]
+    path = save_rrds(trials, tmp_path / "five.rrd")
+    assert sorted(r.recording_id for r in RrdReader(path).recordings()) == sorted(ids)
+    printed = subprocess.run([rerun_binary(), "rrd", "print", str(path)], capture_output=True, text=True,
+                             check=True).stdout  # fmt: skip
+    found = re.findall(r'StoreId\(\s*Recording,\s*"ftlog:(trial-\d)"', printed)
+    assert list(dict.fromkeys(found)) == ids  # the recordings, in file order
+    verified = subprocess.run([rerun_binary(), "rrd", "verify", str(path)], capture_output=True, text=True,
+                              check=False)  # fmt: skip
+    assert verified.returncode == 0, verified.stderr[-500:]

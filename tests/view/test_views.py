@@ -12,6 +12,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 from rerun.chunk import RrdReader
 
@@ -212,3 +213,69 @@ def test_two_trials_compared(browser, cli, tmp_path: Path) -> None:
     state, shot = shoot(browser, path, "compare", ARTIFACTS / "layout-compare.png")
     assert "Recording:ftlog compare:" in state
     assert len(shot) > 50_000
+
+
+TRANSIENT = (240, 170, 40)  # the transient phase's colour (ftlog.view.entities.PHASE_COLORS)
+
+
+def _columns_of(png: bytes, colour: tuple[int, int, int], rows: slice) -> np.ndarray:
+    """Return the pixel columns of the left half of a 1400x900 shot where `colour` shows in `rows`."""
+    import io
+
+    from PIL import Image
+
+    pixels = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)[rows, :830]
+    return np.flatnonzero(np.all(np.abs(pixels - np.array(colour)) < 30, axis=-1).any(axis=0))
+
+
+def _lowest_column(png: bytes, colour: tuple[int, int, int]) -> int:
+    """Return the column of the lowest pixel of `colour` in the force plot (the Fz spike), 1400x900 shot."""
+    import io
+
+    from PIL import Image
+
+    pixels = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)[80:360, 40:830]
+    found = np.all(np.abs(pixels - np.array(colour)) < 30, axis=-1)
+    rows, columns = np.nonzero(found)
+    return int(columns[np.argmax(rows)]) + 40 if len(rows) else -1
+
+
+def test_a_zoom_on_the_force_plot_zooms_the_torque_plot_and_the_lanes(browser, tmp_path: Path) -> None:
+    """'Zoom one, all follow': a Ctrl+wheel over the force plot widens the push in every panel.
+
+    Measured on the pixels: the Fz drop (force plot), the torque curves' span and the transient
+    bar of the phase lane, before and after the zoom.
+    """
+    import time
+
+    from ..webviewer import open_viewer, served, shot_when_drawn
+
+    trial = make_trial(duration=10.0)
+    trial = apply(trial, segment(trial))
+    path = save_rrd(trial, tmp_path / "zoom.rrd")
+    errors: list[str] = []
+    with served(path) as port:
+        page = open_viewer(browser, port, trial.meta.id, errors)
+        time.sleep(3.0)
+        before = shot_when_drawn(page, ARTIFACTS / "zoom-before.png")
+        page.mouse.move(200, 250)  # over the force plot, left of the push
+        page.keyboard.down("Control")
+        for _ in range(6):
+            page.mouse.wheel(0, -120)
+            time.sleep(0.2)
+        page.keyboard.up("Control")
+        time.sleep(3.0)
+        after = shot_when_drawn(page, ARTIFACTS / "zoom-after.png")
+        page.close()
+    assert not errors, errors
+    lane = slice(790, 820)  # the /phase bar's row
+    bar_before, bar_after = _columns_of(before, TRANSIENT, lane), _columns_of(after, TRANSIENT, lane)
+    assert len(bar_before), "no transient bar before the zoom"
+    assert len(bar_after) > 1.5 * len(bar_before), (len(bar_before), len(bar_after))  # the lane followed
+    spike_before, spike_after = _lowest_column(before, FZ), _lowest_column(after, FZ)
+    assert spike_after > spike_before + 50, (spike_before, spike_after)  # the force plot zoomed
+    torque = slice(420, 700)
+    mz = (150, 190, 255)  # Mz's colour (TORQUE_COLORS)
+    span_before, span_after = _columns_of(before, mz, torque), _columns_of(after, mz, torque)
+    assert len(span_before)
+    assert not np.array_equal(span_before, span_after)  # the torque plot moved with the zoom
