@@ -215,7 +215,7 @@ def test_two_trials_compared(browser, cli, tmp_path: Path) -> None:
     assert len(shot) > 50_000
 
 
-TRANSIENT = (240, 170, 40)  # the transient phase's colour (ftlog.view.entities.PHASE_COLORS)
+TRANSIENT = (243, 188, 86)  # the transient bar as the lane draws PHASE_COLORS' (240, 170, 40)
 
 
 def _columns_of(png: bytes, colour: tuple[int, int, int], rows: slice) -> np.ndarray:
@@ -228,13 +228,13 @@ def _columns_of(png: bytes, colour: tuple[int, int, int], rows: slice) -> np.nda
     return np.flatnonzero(np.all(np.abs(pixels - np.array(colour)) < 30, axis=-1).any(axis=0))
 
 
-def _lowest_column(png: bytes, colour: tuple[int, int, int]) -> int:
-    """Return the column of the lowest pixel of `colour` in the force plot (the Fz spike), 1400x900 shot."""
+def _lowest_column(png: bytes, colour: tuple[int, int, int], rows: slice = slice(80, 360)) -> int:
+    """Return the column of the lowest pixel of `colour` in some rows of a 1400x900 shot's left side."""
     import io
 
     from PIL import Image
 
-    pixels = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)[80:360, 40:830]
+    pixels = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)[rows, 40:830]
     found = np.all(np.abs(pixels - np.array(colour)) < 30, axis=-1)
     rows, columns = np.nonzero(found)
     return int(columns[np.argmax(rows)]) + 40 if len(rows) else -1
@@ -258,9 +258,9 @@ def test_a_zoom_on_the_force_plot_zooms_the_torque_plot_and_the_lanes(browser, t
         page = open_viewer(browser, port, trial.meta.id, errors)
         time.sleep(3.0)
         before = shot_when_drawn(page, ARTIFACTS / "zoom-before.png")
-        page.mouse.move(200, 250)  # over the force plot, left of the push
+        page.mouse.move(100, 250)  # over the force plot, at +1 s, left of the push
         page.keyboard.down("Control")
-        for _ in range(6):
+        for _ in range(2):
             page.mouse.wheel(0, -120)
             time.sleep(0.2)
         page.keyboard.up("Control")
@@ -274,8 +274,8 @@ def test_a_zoom_on_the_force_plot_zooms_the_torque_plot_and_the_lanes(browser, t
     assert len(bar_after) > 1.5 * len(bar_before), (len(bar_before), len(bar_after))  # the lane followed
     spike_before, spike_after = _lowest_column(before, FZ), _lowest_column(after, FZ)
     assert spike_after > spike_before + 50, (spike_before, spike_after)  # the force plot zoomed
-    torque = slice(420, 700)
-    mz = (150, 190, 255)  # Mz's colour (TORQUE_COLORS)
-    span_before, span_after = _columns_of(before, mz, torque), _columns_of(after, mz, torque)
-    assert len(span_before)
-    assert not np.array_equal(span_before, span_after)  # the torque plot moved with the zoom
+    mx = (250, 160, 120)  # Mx's colour (TORQUE_COLORS): its dip at +0.8 s, the torque plot's lowest point
+    dip_before = _lowest_column(before, mx, slice(420, 712))
+    dip_after = _lowest_column(after, mx, slice(420, 712))
+    assert dip_before > 0
+    assert dip_after != dip_before, dip_before  # the torque plot moved with the zoom
