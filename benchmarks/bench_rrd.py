@@ -32,7 +32,8 @@ from rosbags.typesys import Stores, get_typestore
 
 from ftlog.core.schema import Trial
 from ftlog.sim.synthetic import make_trial
-from ftlog.view.trial import FORCE, PEG, TORQUE, save_rrd
+from ftlog.view.entities import FORCE, PEG, TORQUE
+from ftlog.view.rrdfiles import save_rrd
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_bags import MSGTYPE, cdr_records, stamps_of

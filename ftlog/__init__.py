@@ -32,7 +32,8 @@ if TYPE_CHECKING:
     from ftlog.inputs.read import read_trials
     from ftlog.store.dataset import Dataset
     from ftlog.view.notebook import show
-    from ftlog.view.trial import log_trial, save_rrd
+    from ftlog.view.rrdfiles import save_rrd
+    from ftlog.view.trial import log_trial
 
 # Public name -> the module that defines it.
 _WHERE = {
@@ -57,7 +58,7 @@ _WHERE = {
     "load": "ftlog.api",
     "save": "ftlog.api",
     "log_trial": "ftlog.view.trial",
-    "save_rrd": "ftlog.view.trial",
+    "save_rrd": "ftlog.view.rrdfiles",
     "show": "ftlog.view.notebook",
 }
 

@@ -317,7 +317,7 @@ def _bytes(job: Job) -> int:
 
 def _write_rrd(stage: Path, trial: Trial | Parts) -> dict[str, Any]:
     """Write one trial as a Rerun recording in the stage folder; return its index row."""
-    from ftlog.view.trial import save_rrd, save_rrd_parts  # noqa: PLC0415 - rerun loads only for this sink
+    from ftlog.view.rrdfiles import save_rrd, save_rrd_parts  # noqa: PLC0415 - rerun loads only for this sink
 
     if isinstance(trial, Parts):
         path = save_rrd_parts(trial, stage, lambda meta: file_name(meta.id).removesuffix(SUFFIX) + RRD)

@@ -85,7 +85,7 @@ def segment_all(
     if outputs.dataset is not None:
         Dataset.create(outputs.dataset).write(report.trials)
     if outputs.rrd_dir is not None:
-        from ftlog.view.trial import save_rrd_dir  # noqa: PLC0415 - rerun loads only when needed
+        from ftlog.view.rrdfiles import save_rrd_dir  # noqa: PLC0415 - rerun loads only when needed
 
         save_rrd_dir(report.trials, outputs.rrd_dir)
     if outputs.junit is not None:

@@ -133,7 +133,7 @@ def _convert_command(
             report = _convert(inputs, Path(scratch) / "dataset", spec, work, sink="rrd")
             _print_report(report, verbose=verbose, target=out)
             if report.rows():
-                from ftlog.view.trial import merge_rrds  # noqa: PLC0415 - rerun loads only when needed
+                from ftlog.view.rrdfiles import merge_rrds  # noqa: PLC0415 - rerun loads only when needed
 
                 merge_rrds([Path(report.out) / str(row["file"]) for row in report.rows()], out)
                 written = counted(len(report.rows()), "trial")
@@ -143,7 +143,7 @@ def _convert_command(
     _print_report(report, verbose=verbose)
     if rrd_dir is not None:
         from ftlog.store.location import open_dataset  # noqa: PLC0415
-        from ftlog.view.trial import save_rrd_dir  # noqa: PLC0415 - rerun loads only when needed
+        from ftlog.view.rrdfiles import save_rrd_dir  # noqa: PLC0415 - rerun loads only when needed
 
         dataset = open_dataset(report.out)
         save_rrd_dir(dataset.read_rows(report.rows()), rrd_dir)

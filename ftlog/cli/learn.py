@@ -233,7 +233,7 @@ def predict_command(
     if dataset_out is not None:
         Dataset.create(dataset_out).write(trials)
     if rrd_dir is not None:
-        from ftlog.view.trial import save_rrd_dir  # noqa: PLC0415 - rerun loads only here
+        from ftlog.view.rrdfiles import save_rrd_dir  # noqa: PLC0415 - rerun loads only here
 
         save_rrd_dir(trials, rrd_dir)
     return 0

@@ -201,7 +201,7 @@ def _simulate_to_rrd(out: Path, points: list[Any], scene: Any, protocol: Any, wo
     from ftlog.store.atomic import writable_file  # noqa: PLC0415
     from ftlog.store.dataset import Dataset  # noqa: PLC0415
     from ftlog.store.recovery import scratch_folder  # noqa: PLC0415
-    from ftlog.view.trial import save_rrds  # noqa: PLC0415
+    from ftlog.view.rrdfiles import save_rrds  # noqa: PLC0415
 
     writable_file(out)
     with scratch_folder("simulate", out.parent) as scratch:

@@ -78,7 +78,7 @@ def export(trials: Sequence[Trial], out: Path | str, fmt: str) -> list[Path]:
             path = out / f"{name}.mcap"
             write_atomically(path, partial(write_mcap, trial))
         elif fmt == "rrd":
-            from ftlog.view.trial import save_rrd  # noqa: PLC0415 - rerun loads only here (atomic itself)
+            from ftlog.view.rrdfiles import save_rrd  # noqa: PLC0415 - rerun loads only here (atomic itself)
 
             path = save_rrd(trial, out / f"{name}.rrd")
         else:

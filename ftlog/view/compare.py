@@ -22,7 +22,8 @@ from ftlog.view.entities import (
     SIM_TORQUE,
     TORQUE_COLORS,
 )
-from ftlog.view.trial import log_trial, recording_file, time_columns
+from ftlog.view.rrdfiles import recording_file
+from ftlog.view.trial import log_trial, time_columns
 
 
 def _t1(trial: Trial) -> str:

@@ -23,7 +23,8 @@ def save_episode(episode: Episode, path: Path) -> Path:
 
     from ftlog.blueprints import policy_blueprint  # noqa: PLC0415
     from ftlog.view.entities import FORCE, FORCE_COLORS, TORQUE, TORQUE_COLORS, WORLD  # noqa: PLC0415
-    from ftlog.view.trial import log_geometry, recording_file  # noqa: PLC0415
+    from ftlog.view.rrdfiles import recording_file  # noqa: PLC0415
+    from ftlog.view.trial import log_geometry  # noqa: PLC0415
 
     starts = np.cumsum([0.0] + [float(p["t"][-1]) + 0.5 for p in episode.pushes[:-1]])
     forces = np.vstack([p.wrench[:, :3] for p in episode.pushes]) if episode.pushes else None

@@ -61,7 +61,7 @@ class View:
 
     def save(self, trials: Sequence[Trial], path: Path, *, listed: bool = False) -> Path:
         """Write one recording's trials as an .rrd file, its layout in it, atomically."""
-        from ftlog.view.trial import recording_file  # noqa: PLC0415
+        from ftlog.view.rrdfiles import recording_file  # noqa: PLC0415
 
         name = self.name if self.whole else trials[0].meta.id
         layout = self.layout(trials, listed=listed)
@@ -78,7 +78,7 @@ class View:
         """
         import tempfile  # noqa: PLC0415
 
-        from ftlog.view.trial import merge_rrds  # noqa: PLC0415
+        from ftlog.view.rrdfiles import merge_rrds  # noqa: PLC0415
 
         pairs = [(self.application_of(g), self.layout(g)) for g in self.groups(trials)] if trials else []
         pairs += [(app, self.layout(trials)) for app in dict.fromkeys(applications)]
@@ -94,7 +94,7 @@ class View:
         """Write every recording this view makes of `trials` into one .rrd file."""
         if self.whole:
             return self.save(trials, path)
-        from ftlog.view.trial import save_rrds  # noqa: PLC0415
+        from ftlog.view.rrdfiles import save_rrds  # noqa: PLC0415
 
         return save_rrds(trials, path, blueprint=self.name)
 

@@ -132,7 +132,7 @@ def test_a_press_from_the_start_is_contact_and_a_moving_one_is_sure():
 
 
 def test_apply_and_align_put_the_phases_in_the_trial(tmp_path):
-    from ftlog.view.trial import save_rrd
+    from ftlog.view.rrdfiles import save_rrd
 
     trial = _trial(_push())
     done = apply(trial, segment(trial))

@@ -15,7 +15,7 @@ from rerun.chunk import RrdReader
 import ftlog
 from ftlog.sim.synthetic import make_trial
 from ftlog.view.entities import trial_application
-from ftlog.view.trial import save_rrd
+from ftlog.view.rrdfiles import save_rrd
 
 from ..conftest import SAMPLES
 from ..webviewer import free_port
@@ -283,7 +283,7 @@ def test_a_file_of_several_recordings_keeps_their_order_and_verifies(tmp_path):
     """The recordings of one .rrd are in the order given (the viewer opens on the first), and the
     file passes `rerun rrd verify`; `rerun rrd merge` had put the recordings (not their layouts)
     in the order of its own hash."""
-    from ftlog.view.trial import save_rrds
+    from ftlog.view.rrdfiles import save_rrds
     from ftlog.view.viewer import rerun_binary
 
     ids = [f"trial-{k}" for k in (3, 1, 4, 0, 2)]

@@ -18,7 +18,7 @@ from rerun.chunk import RrdReader
 
 from ftlog.analysis.segment import apply, segment
 from ftlog.sim.synthetic import make_trial
-from ftlog.view.trial import save_rrd
+from ftlog.view.rrdfiles import save_rrd
 
 from ..conftest import SAMPLES
 from ..webviewer import ARTIFACTS, shoot, shoot_each
@@ -185,7 +185,7 @@ def test_each_trial_of_a_file_is_shown_on_its_own_range_after_switching_to_it(
     """
     import numpy as np
 
-    from ftlog.view.trial import save_rrds
+    from ftlog.view.rrdfiles import save_rrds
 
     long = make_trial(seed=2, duration=10.0, trial_id="long")
     trials = [make_trial(seed=1, duration=4.0, trial_id="short"),
