@@ -380,18 +380,6 @@ def log_one(trials: Sequence[Trial], rec: rr.RecordingStream) -> None:
     log_trial(trial, rec, blueprint=None)
 
 
-MOVED = ("merge_rrds", "recording_file", "save_rrd", "save_rrd_dir", "save_rrd_parts", "save_rrds")
-
-
-def __getattr__(name: str) -> Any:  # noqa: ANN401 - the writers, at the path they had (ftlog.view.rrdfiles)
-    """Return a writer of .rrd files from `ftlog.view.rrdfiles`, where it is now."""
-    if name in MOVED:
-        from ftlog.view import rrdfiles  # noqa: PLC0415 - it imports this module
-
-        return getattr(rrdfiles, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
 __all__ = [
     "Sender",
     "log_geometry",
