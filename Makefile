@@ -24,7 +24,8 @@ demo: $(STAMP)
 	mkdir -p build/demo
 	$(BIN)/ftlog view demo-dataset --blueprint overview --save build/demo/overview.rrd
 	$(BIN)/ftlog view demo-dataset --save build/demo/trials.rrd
-	RUST_LOG=warn $(BIN)/rerun rrd filter build/demo/overview.rrd build/demo/trials.rrd -o demo.rrd
+	# joined in this order (rrd filter keeps it): the viewer opens on the last recording, the overview
+	RUST_LOG=warn $(BIN)/rerun rrd filter build/demo/trials.rrd build/demo/overview.rrd -o demo.rrd
 	@echo "demo.rrd: the overview and every trial. Look at it with:"
 	@echo "  $(BIN)/ftlog view demo.rrd        (add --web where there is no display)"
 

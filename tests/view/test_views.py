@@ -279,3 +279,28 @@ def test_a_zoom_on_the_force_plot_zooms_the_torque_plot_and_the_lanes(browser, t
     dip_after = _lowest_column(after, mx, slice(420, 712))
     assert dip_before > 0
     assert dip_after != dip_before, dip_before  # the torque plot moved with the zoom
+
+
+def test_the_demo_file_opens_on_its_overview(browser, cli, tmp_path: Path) -> None:
+    """`make demo` joins the trials, then the overview: the viewer opens on the last recording."""
+    import time
+
+    from ftlog.view.rrdfiles import merge_rrds
+
+    from ..webviewer import active_recording, open_viewer, served
+
+    paper = sorted((SAMPLES / "paper").glob("peg4_*.csv"))[:2]
+    segmented = tmp_path / "ds"
+    assert cli("segment", *paper, "--dataset", segmented).code == 0
+    assert cli("view", segmented, "--blueprint", "overview", "--save", tmp_path / "overview.rrd").code == 0
+    assert cli("view", segmented, "--save", tmp_path / "trials.rrd").code == 0
+    demo = merge_rrds([tmp_path / "trials.rrd", tmp_path / "overview.rrd"], tmp_path / "demo.rrd")
+    errors: list[str] = []
+    with served(demo) as port:
+        page = open_viewer(browser, port, "overview", errors)
+        time.sleep(5.0)  # every recording in
+        shown = active_recording(page)
+        page.screenshot(path=str(ARTIFACTS / "demo-first-screen.png"))
+        page.close()
+    assert not errors, errors
+    assert shown == "overview", shown
