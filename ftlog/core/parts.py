@@ -52,8 +52,8 @@ def extreme_rows(trial: Trial) -> Array:
     return np.array(sorted(rows), dtype=np.int64)
 
 
-def rows_of(trial: Trial, rows: Array | slice) -> Trial:
-    """Return a trial of some of a trial's rows (the same metadata; a slice's are views, no copies)."""
+def rows_of(trial: Trial, rows: Array) -> Trial:
+    """Return a trial of some of a trial's rows, by index (the same metadata); `Trial.rows` takes a slice."""
     return Trial({name: np.asarray(trial[name])[rows] for name in trial.columns}, trial.meta)
 
 
@@ -151,10 +151,16 @@ class Parts:
     def map(
         self, change: Callable[[Trial], Trial], finish: Callable[[Parts], TrialMeta] | None = None
     ) -> Parts:
-        """Return the parts, each changed by `change`, and the whole metadata by `finish` at the end."""
-        if self._finish is not None:
-            raise BugError("parts with a finish of their own are not mapped (it would be lost)")
-        return Parts((change(p) for p in self), finish=finish)
+        """Change each part by `change` as it passes (and the whole metadata by `finish` at the end).
+
+        The same Parts, its iterator wrapped: what it keeps of the parts is kept once, of the
+        changed ones, however many layers (converter, input layer) change them.
+        """
+        if finish is not None:
+            if self._finish is not None:
+                raise BugError("a trial in parts is finished once")
+            self._finish = finish
+        return self.wrap(lambda parts: (change(p) for p in parts))
 
     def wrap(self, around: Callable[[Iterator[Trial]], Iterator[Trial]]) -> Parts:
         """Pass the parts, before any has passed, through `around` (which may check or translate errors)."""

@@ -23,7 +23,7 @@ from ftlog.converters.bags.backends import sqlitepages
 from ftlog.converters.bags.split import STALE_PART
 from ftlog.core import parts
 from ftlog.core.schema import COLUMNS, POSE
-from ftlog.inputs.read import read_trials
+from ftlog.inputs.read import read_trials, stream_parts
 from ftlog.store.dataset import index_row
 
 from ..bags import pose, ros2_schema, signal, typestore, wrench, write_ros1, write_ros2
@@ -182,8 +182,17 @@ def test_a_damaged_long_recording_fails_in_one_line_and_leaves_nothing(tmp_path:
     assert not list(tmp_path.rglob("*.tmp"))
 
 
-def test_a_trial_not_long_enough_is_read_at_once(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(parts, "PART_ROWS", N)  # 5000 samples: not over one part
+def test_a_trial_not_longer_than_a_part_is_read_at_once(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """N samples with parts of N are one trial read at once; with parts of N - 1, a trial in parts."""
     path = write("ros1", tmp_path, one_push(ros1=True))
-    convert([path], tmp_path / "ds", jobs=1)
-    assert pq.ParquetFile(tmp_path / "ds" / "long.parquet").metadata.num_row_groups == 1
+    monkeypatch.setattr(parts, "PART_ROWS", N)
+    (whole,) = stream_parts(path)
+    assert isinstance(whole, ftlog.Trial)
+    monkeypatch.setattr(parts, "PART_ROWS", N - 1)
+    (long,) = stream_parts(path)
+    assert isinstance(long, parts.Parts)
+    sizes = [len(p) for p in long]
+    assert sizes[0] >= N - 1  # a part ends at a chunk's start once it holds enough rows
+    assert sum(sizes) == long.samples == N

@@ -76,6 +76,7 @@ class _RosbagsConverter:
             choices = ", ".join(TIME_SOURCES)
             raise OptionsError(f"--time-source {options.time_source!r}: choose one of {choices}")
         recording: Recording | None = None
+        handed = False  # a trial in parts was handed out: the recording is its to close, once read
         path, redirected = self._resolve(path)
         try:
             recording = self._open(path)
@@ -86,6 +87,7 @@ class _RosbagsConverter:
             for trial in trials:  # one trial at a time: each is written before the next is built
                 if isinstance(trial, Parts):  # read as its sink takes them: damage said as here
                     trial.wrap(partial(self._guarded, path=path, recording=recording))
+                    handed = True
                 if redirected is not None:
                     note = partial(_noted, note=redirected)
                     yield trial.map(note) if isinstance(trial, Parts) else note(trial)
@@ -97,17 +99,22 @@ class _RosbagsConverter:
         except Exception as exc:
             raise self._failed(exc, path, recording) from exc
         finally:
-            if recording is not None:
+            if recording is not None and not handed:
                 recording.close()
 
     def _guarded(self, parts: Iterator[Trial], path: Path, recording: Recording) -> Iterator[Trial]:
-        """Yield the parts of a long trial; what goes wrong on the way is said as for a whole trial."""
+        """Yield the parts of a long trial, then close its recording (a caller may have read past it first).
+
+        What goes wrong on the way is said as for a whole trial.
+        """
         try:
             yield from parts
         except FtlogError:
             raise
         except Exception as exc:
             raise self._failed(exc, path, recording) from exc
+        finally:
+            recording.close()
 
     def _failed(self, exc: Exception, path: Path, recording: Recording | None) -> FtlogError:
         """Return the error to raise for an exception while reading: damage, or a bug of ftlog's."""
