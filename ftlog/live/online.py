@@ -10,6 +10,7 @@ plus the time between two looks (`every`, or twenty times what a look costs when
 from __future__ import annotations
 
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -74,15 +75,15 @@ class OnlinePhases:
         self.push = 0
         self.cost = 0.0  # s of CPU spent segmenting
 
-    def add(self, t: Array, wrench: Array) -> list[PhaseChange]:
-        """Take samples (t in s from the stream's start); return the phase changes found now.
+    def looks(self, t: Array, wrench: Array) -> Iterator[list[PhaseChange]]:
+        """Take samples (t in s from the stream's start); yield the changes found at each look.
 
         A batch longer than `every` (a backlog) is looked at every `every` s of it, so that each
-        change is said where it could first be decided, as it would have been live.
+        change is said where it could first be decided, as it would have been live; whatever
+        else decides on what has landed (a prediction) does so between two yields.
         """
         t = np.asarray(t, dtype=np.float64)
         wrench = np.asarray(wrench, dtype=np.float64)
-        found: list[PhaseChange] = []
         while len(t):
             cut = int(np.searchsorted(t, max(self._looked, float(t[0])) + self._gap, side="right"))
             cut = max(cut, 1)
@@ -90,8 +91,7 @@ class OnlinePhases:
             self._w.append(wrench[:cut])
             t, wrench = t[cut:], wrench[cut:]
             if self._t[-1][-1] - self._looked >= self._gap:
-                found += self._look()
-        return found
+                yield self._look()
 
     def finish(self) -> list[PhaseChange]:
         """Look once more at what landed last (the stream ended)."""

@@ -201,10 +201,11 @@ def run(
         report.samples += len(batch)
         report.seconds = float(t[-1])
         if online is not None:
-            for change in online.add(t, batch.wrench):
-                _said_change(change, view, origin, said)
-            if predictor is not None and (made := predictor.look(online)) is not None:
-                _said_prediction(made, view, origin, said)
+            for found in online.looks(t, batch.wrench):
+                for change in found:
+                    _said_change(change, view, origin, said)
+                if predictor is not None and (made := predictor.look(online)) is not None:
+                    _said_prediction(made, view, origin, said)
         if seconds is not None and time.monotonic() - began >= seconds:
             source.stop()
     if view is not None:

@@ -5,12 +5,16 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import ftlog
 from ftlog.analysis.classify import predict, save_model, train
 from ftlog.analysis.features import FeatureParams
 from ftlog.analysis.labels import label_trial
+from ftlog.core.schema import TIME
+from ftlog.live.samples import Batch, Tally
+from ftlog.live.session import run
 from ftlog.sim.synthetic import make_trial
 
 from .servers import RdtBox
@@ -47,6 +51,32 @@ def test_a_push_recorded_live_is_predicted_as_offline(cli, tmp_path: Path, model
     assert (made["start"], made["time"]) == pytest.approx((expected["start"], expected["time"]))
     assert made["decided"] - made["time"] <= 0.1  # said within a look (20 ms, more when looks cost more)
     assert f"t1: {made['label']}" in run.out
+
+
+class Backlog:
+    """A source whose samples all land at once, as after a stall: one batch of the whole push."""
+
+    name = "backlog"
+
+    def __init__(self, trial: ftlog.Trial) -> None:
+        self.tally = Tally(read=len(trial))
+        self.trial = trial
+
+    def batches(self) -> list[Batch]:
+        stamp = np.round(self.trial[TIME] * 1e9).astype(np.int64)
+        return [Batch(stamp=stamp, wrench=self.trial.wrench, landed=0.0)]
+
+    def stop(self) -> None:
+        pass
+
+
+def test_a_prediction_in_a_backlog_is_said_where_its_window_ends(model_file: Path) -> None:
+    trial = make_trial(offset=(0.003, 0.0, 0.0), seed=40, duration=4.0, contact_time=0.8)
+    report = run(Backlog(trial), model=ftlog.analysis.classify.load_model(model_file))
+    (made,) = report.predictions
+    # Looked at every 20 ms of the backlog, as it would have been live: not at its end (4 s).
+    assert 0.0 <= made.decided - made.time <= 0.03
+    assert all(c.latency < 1.0 for c in report.changes)
 
 
 def test_a_model_of_another_rate_says_so_and_predicts_nothing(cli, tmp_path: Path, model_file: Path) -> None:
