@@ -50,7 +50,9 @@ test: lint typecheck pytest
 
 # The newest rerun-sdk ftlog takes (0.41 is pinned), in a virtualenv of its own: the tests that touch
 # Rerun (recordings, views, the web viewer, the API, `ftlog view`, live sessions). Not the notebook:
-# rerun-notebook stops at 0.41 on the package index.
+# rerun-notebook stops at 0.41 on the package index. Not the screenshots of one layout each (marked
+# `layout`): the blueprints are read back on both versions, and the viewer's own behaviour (switching
+# recordings, linked zoom, the recording it opens on, live drawing) is still looked at.
 RERUN_NEWEST ?= 0.47.0
 NEWEST := .venv-rerun-newest
 test-rerun-newest: browser
@@ -59,7 +61,7 @@ test-rerun-newest: browser
 	grep -v '^rerun-sdk==' constraints.txt > $(NEWEST)/constraints.txt
 	$(NEWEST)/bin/pip install --quiet -c $(NEWEST)/constraints.txt -e ".[dev]" "rerun-sdk==$(RERUN_NEWEST)"
 	$(NEWEST)/bin/python -c "import rerun; assert rerun.__version__ == '$(RERUN_NEWEST)', rerun.__version__"
-	$(NEWEST)/bin/pytest -p no:cacheprovider -q -n 2 tests/view/test_recording.py tests/view/test_views.py \
+	$(NEWEST)/bin/pytest -p no:cacheprovider -q -n 2 -m "not layout" tests/view/test_recording.py tests/view/test_views.py \
 		tests/view/test_view_registry.py tests/view/test_comparison.py tests/view/test_browser.py \
 		tests/test_api.py tests/cli/test_view.py tests/live
 

@@ -86,6 +86,7 @@ def check_lanes_have_width(path: Path) -> dict[str, tuple[list[str], int, int]]:
     return lanes
 
 
+@pytest.mark.layout
 def test_trial_with_a_prediction(browser, tmp_path: Path) -> None:
     trial = make_trial(duration=10.0)
     trial = apply(trial, segment(trial))
@@ -101,6 +102,7 @@ def test_trial_with_a_prediction(browser, tmp_path: Path) -> None:
     assert len(shot) > 50_000
 
 
+@pytest.mark.layout
 def test_overview_of_a_five_shape_grid(browser, cli, tmp_path: Path) -> None:
     grid = tmp_path / "grid"
     run = cli("simulate", "--grid", "--shapes", "3,4,5,6,200", "--step", "3", "--limit", "3", "-o", grid)
@@ -121,6 +123,7 @@ def test_overview_of_a_five_shape_grid(browser, cli, tmp_path: Path) -> None:
     assert len(shot) > 50_000
 
 
+@pytest.mark.layout
 def test_a_real_bag(browser, cli, realdata: Path, tmp_path: Path) -> None:
     path = tmp_path / "real.rrd"
     assert cli("convert", realdata / "ros1" / "Test_metal_1.bag", "-o", path, "-q").code == 0
@@ -133,6 +136,7 @@ def test_a_real_bag(browser, cli, realdata: Path, tmp_path: Path) -> None:
     assert len(shot) > 50_000
 
 
+@pytest.mark.layout
 def test_a_replay(browser, cli, tmp_path: Path) -> None:
     path = tmp_path / "replay.rrd"
     run = cli("replay", SAMPLES / "sim" / f"{SIM_TRIAL}.bag", "-o", path)
@@ -143,6 +147,7 @@ def test_a_replay(browser, cli, tmp_path: Path) -> None:
     assert len(shot) > 50_000
 
 
+@pytest.mark.layout
 def test_a_policy_episode(browser, cli, tmp_path: Path) -> None:
     run = cli("policy", "--shape", "4", "--episodes", "1", "--max-actions", "4", "--rrd", tmp_path)
     assert run.code == 0, run.err
@@ -199,6 +204,7 @@ def test_each_trial_of_a_file_is_shown_on_its_own_range_after_switching_to_it(
         assert down > 0.5, (trial_id, down)  # its own range: neither flattened nor cut
 
 
+@pytest.mark.layout
 def test_two_trials_compared(browser, cli, tmp_path: Path) -> None:
     paper = sorted((SAMPLES / "paper").glob("peg4_*.csv"))[:2]
     segmented = tmp_path / "ds"
