@@ -43,8 +43,9 @@ browser:
 		sudo=$$( [ "$$(id -u)" -eq 0 ] || echo sudo ); \
 		$$sudo apt-get update -qq && $$sudo env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium; }
 
+# Two workers (this machine's two cores): 15 min instead of 19.5, the browser tests being most of it.
 pytest: $(STAMP) browser
-	$(BIN)/pytest
+	$(BIN)/pytest -n 2
 
 test: lint typecheck pytest
 
