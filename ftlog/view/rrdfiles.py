@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import subprocess
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
@@ -18,6 +19,9 @@ from ftlog.store.recovery import remove_stale, scratch_folder, temp_prefix
 from ftlog.view.entities import APPLICATION, trial_application
 from ftlog.view.trial import Sender, log_trial
 from ftlog.view.viewer import rerun_binary
+
+ANSI = re.compile(r"\x1b\[[0-9;]*m")  # the colours of Rerun's log lines
+LOG_PREFIX = re.compile(r"^\S+\s+(?:ERROR|WARN|INFO|DEBUG)\s+\S+:\s*")  # its time, level and module
 
 
 @contextmanager
@@ -119,9 +123,9 @@ def merge_rrds(parts: Sequence[Path], path: Path | str) -> Path:
     """Join .rrd (or .rbl) files into one at `path` (one moved there), atomically; the parts are used up.
 
     `rerun rrd filter` with nothing filtered joins them as a stream, in the order given (the
-    viewer opens on the first recording) and in flat memory: `rerun rrd merge` holds every
-    recording to compact it (595 MB for 4 M samples in eight trials) and orders them by its
-    own hash. Both write a file `rerun rrd verify` passes.
+    viewer opens on the last recording) and in flat memory (305 MB for 4 M samples in eight
+    trials, 313 MB for 16 M in 32): `rerun rrd merge` holds every recording to compact them
+    (595 MB at 4 M) and orders them by its own hash. Both write a file `rerun rrd verify` passes.
     """
     path = writable_file(Path(path))
     if path.suffix not in (".rrd", ".rbl"):
@@ -137,9 +141,13 @@ def merge_rrds(parts: Sequence[Path], path: Path | str) -> Path:
             text=True,
             check=False,
         )
-        if result.returncode != 0:
-            tail = result.stderr.strip().splitlines()[-1:] or ["no message"]
-            raise OptionsError(f"rerun rrd filter (joining the recordings) failed: {tail[0]}")
+        lines = [ANSI.sub("", line).strip() for line in result.stderr.splitlines()]
+        # Past bytes it cannot decode it says so in an ERROR line, and on a pipe still exits 0.
+        errors = [line for line in lines if " ERROR " in f" {line} "]
+        if result.returncode != 0 or errors:
+            tail = (errors or lines)[-1:] or ["no message"]
+            said = LOG_PREFIX.sub("", tail[0])
+            raise OptionsError(f"rerun rrd filter (joining the recordings) failed: {said}")
         merged.replace(path)
     finally:
         merged.unlink(missing_ok=True)

@@ -280,7 +280,7 @@ def test_the_replay_plots_say_their_colours_instead_of_a_legend_over_the_curves(
 
 
 def test_a_file_of_several_recordings_keeps_their_order_and_verifies(tmp_path):
-    """The recordings of one .rrd are in the order given (the viewer opens on the first), and the
+    """The recordings of one .rrd are in the order given (the viewer opens on the last), and the
     file passes `rerun rrd verify`; `rerun rrd merge` had put the recordings (not their layouts)
     in the order of its own hash."""
     from ftlog.view.rrdfiles import save_rrds
@@ -297,3 +297,21 @@ def test_a_file_of_several_recordings_keeps_their_order_and_verifies(tmp_path):
     verified = subprocess.run([rerun_binary(), "rrd", "verify", str(path)], capture_output=True, text=True,
                               check=False)  # fmt: skip
     assert verified.returncode == 0, verified.stderr[-500:]
+
+
+def test_a_part_that_cannot_be_joined_fails_in_one_line_and_writes_nothing(tmp_path):
+    """A part `rerun rrd filter` cannot decode fails the join in one line that says what it met
+    (Rerun's ERROR line, without its terminal colours), not a file of the recordings before it."""
+    from ftlog.errors import OptionsError
+    from ftlog.view.rrdfiles import merge_rrds
+
+    good = save_rrd(make_trial(seed=1, duration=1.0, trial_id="good"), tmp_path / "good.rrd")
+    bad = tmp_path / "bad.rrd"
+    bad.write_bytes(b"# a README, not a recording\n" * 100)
+    out = tmp_path / "joined.rrd"
+    with pytest.raises(OptionsError, match=r"joining the recordings\) failed: .*\S") as raised:
+        merge_rrds([good, bad], out)
+    assert "\n" not in str(raised.value)
+    assert "\x1b" not in str(raised.value)
+    assert "RRF2" in str(raised.value) or "RRD" in str(raised.value)  # what it found: not an RRD header
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.rrd", "good.rrd"]
