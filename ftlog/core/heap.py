@@ -26,7 +26,8 @@ def release() -> None:
 
     Between the trials of a recording written to one .rrd, the heap that a trial's columns and
     Rerun's encoding of them used stays with the process, so the next trial's peak sits on top
-    of it: releasing it took 30 MB off the peak of a 16 M-message recording split in 32 trials.
+    of it: releasing it took ftlog's peak from 328 to 306 MB on a 16 M-message recording split
+    in 32 trials.
     """
     libc = _libc()
     if libc is not None:

@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 import rerun as rr
+import rerun_bindings
 
 from ftlog.core.parts import Parts
 from ftlog.core.schema import Trial, TrialMeta
@@ -22,6 +23,44 @@ from ftlog.view.viewer import rerun_binary
 
 ANSI = re.compile(r"\x1b\[[0-9;]*m")  # the colours of Rerun's log lines
 LOG_PREFIX = re.compile(r"^\S+\s+(?:ERROR|WARN|INFO|DEBUG)\s+\S+:\s*")  # its time, level and module
+
+
+@contextmanager
+def layout_of(application: str, blueprint: Any) -> Iterator[Any]:  # noqa: ANN401 - a rerun BlueprintLike
+    """Yield a layout as Rerun sends it (a memory sink's storage); its stream is ended after.
+
+    Rerun's own way (`save(default_blueprint=…)`, `send_blueprint`) makes a blueprint stream
+    that the memory sink it writes to holds, so it is never freed: in 0.41 and 0.47, two
+    threads and about 1 MB for every recording written (4 000 threads for 2 000 trials in one
+    .rrd). These are its steps, with the stream disconnected once its storage is taken.
+    """
+    stream = rr.RecordingStream._from_native(  # noqa: SLF001 - the stream Rerun's own helper makes
+        rerun_bindings.new_blueprint(
+            application_id=application, make_default=False, make_thread_default=False, default_enabled=True
+        )
+    )
+    try:
+        stream.set_time("blueprint", sequence=0)
+        blueprint.to_blueprint()._log_to_stream(stream)  # noqa: SLF001
+        yield stream.memory_recording().storage
+    finally:
+        stream.disconnect()
+
+
+def let_go() -> None:
+    """Free the recordings written and no longer referenced (their threads and buffers).
+
+    A RecordingStream dropped by Python keeps its four threads until this sweep, which Rerun
+    itself makes only in `rr.init`: without it a process writing a recording per trial grows
+    by four threads and about 1 MB per trial. It flushes every recording still open first.
+    """
+    rerun_bindings.flush_and_cleanup_orphaned_recordings()
+
+
+def send_layout(rec: rr.RecordingStream, application: str, blueprint: Any) -> None:  # noqa: ANN401
+    """Send a layout as the recording's default (`rec.send_blueprint`, without its leak)."""
+    with layout_of(application, blueprint) as layout:
+        rerun_bindings.send_blueprint(layout, make_active=False, make_default=True, recording=rec.to_native())
 
 
 @contextmanager
@@ -43,7 +82,11 @@ def recording_file(
     rec = rr.RecordingStream(application, recording_id=recording_id)
     remove_stale(path.parent, ours_alone=True)  # the part files of runs killed while writing here
     tmp = path.with_name(f"{temp_prefix(path.name)}part.tmp")
-    rec.save(tmp, default_blueprint=blueprint)
+    if blueprint is None:
+        rec.save(tmp)
+    else:
+        with layout_of(application, blueprint) as layout:
+            rerun_bindings.save(path=str(tmp), default_blueprint=layout, recording=rec.to_native())
     rec.send_recording_name(recording_id)  # the viewer lists it by its trial id, not by its start time
     try:
         yield rec
@@ -64,6 +107,8 @@ def save_rrd(trial: Trial, path: Path | str, *, blueprint: str = "trial", listed
     layout = get(blueprint, [trial], listed=listed)
     with recording_file(path, trial.meta.id, layout, trial_application(trial.meta.id)) as rec:
         log_trial(trial, rec, blueprint=None, wait=True)
+    del rec
+    let_go()
     return path
 
 
@@ -79,7 +124,8 @@ def save_rrd_parts(parts: Parts, folder: Path, name: Callable[[TrialMeta], str])
     remaining = iter(parts)
     first = next(remaining)
     path = folder / name(first.meta)
-    with recording_file(path, first.meta.id, None, trial_application(first.meta.id)) as rec:
+    application = trial_application(first.meta.id)
+    with recording_file(path, first.meta.id, None, application) as rec:
         sender = Sender(rec, wait=True)
         sender.send(first)
         del first  # held no longer than the parts after it
@@ -89,7 +135,9 @@ def save_rrd_parts(parts: Parts, folder: Path, name: Callable[[TrialMeta], str])
         if whole.meta.predictions:
             raise BugError("a trial read in parts carries predictions (only a dataset's trials do)")
         sender.finish(whole, parts.samples)
-        rec.send_blueprint(get("trial", [whole]), make_active=False, make_default=True)
+        send_layout(rec, application, get("trial", [whole]))
+    del rec, sender  # the sender holds the recording too
+    let_go()
     return path
 
 
