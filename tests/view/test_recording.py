@@ -321,13 +321,16 @@ def test_writing_many_recordings_leaves_no_thread_or_layout_behind(tmp_path):
     """Rerun's own default layout (`save(default_blueprint=…)`, `send_blueprint`) makes a stream
     its memory sink holds forever: two threads and about 1 MB per recording written, so 2 000
     trials to one .rrd had left 4 000 threads. Each layout's stream ends with its recording."""
-    import threading
+    from pathlib import Path
 
     from ftlog.core.parts import Parts
     from ftlog.view.rrdfiles import save_rrd_parts
 
+    def names():
+        return sorted(task.joinpath("comm").read_text().strip() for task in Path("/proc/self/task").iterdir())
+
     def threads():
-        return int(open("/proc/self/status").read().split("Threads:")[1].split()[0])
+        return len(names())
 
     trial = make_trial(seed=3, duration=1.0)
     save_rrd(trial, tmp_path / "warm.rrd")  # Rerun's own threads, started once
@@ -335,8 +338,8 @@ def test_writing_many_recordings_leaves_no_thread_or_layout_behind(tmp_path):
     for k in range(6):
         path = save_rrd(trial, tmp_path / f"t{k}.rrd")
     parts = Parts(iter([trial.rows(0, 50), trial.rows(50, len(trial))]))
-    save_rrd_parts(parts, tmp_path, lambda meta: "parts.rrd")
-    assert threads() - before <= 1, threading.enumerate()
+    save_rrd_parts(parts, tmp_path, lambda _meta: "parts.rrd")
+    assert threads() - before <= 1, names()
     for written in (path, tmp_path / "parts.rrd"):  # each with its recording and its layout
         reader = RrdReader(written)
         assert [r.recording_id for r in reader.recordings()] == [trial.meta.id]
