@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import os
 import re
 import subprocess
 from collections.abc import Callable, Iterable, Iterator, Sequence
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from pathlib import Path
 from typing import Any
 
@@ -54,7 +55,10 @@ def let_go() -> None:
     itself makes only in `rr.init`: without it a process writing a recording per trial grows
     by four threads and about 1 MB per trial. It flushes every recording still open first.
     """
-    rerun_bindings.flush_and_cleanup_orphaned_recordings()
+    # "Fork detected during flush": a pool worker forked from a process that had recordings of its
+    # own, which are not its to flush; the worker's own then stay until it ends.
+    with suppress(RuntimeError):
+        rerun_bindings.flush_and_cleanup_orphaned_recordings()
 
 
 def send_layout(rec: rr.RecordingStream, application: str, blueprint: Any) -> None:  # noqa: ANN401
@@ -188,6 +192,7 @@ def merge_rrds(parts: Sequence[Path], path: Path | str) -> Path:
             capture_output=True,
             text=True,
             check=False,
+            env={**os.environ, "RUST_LOG": "warn"},  # its ERROR lines, even where ftlog silenced Rerun's
         )
         lines = [ANSI.sub("", line).strip() for line in result.stderr.splitlines()]
         # Past bytes it cannot decode it says so in an ERROR line, and on a pipe still exits 0.

@@ -344,3 +344,22 @@ def test_writing_many_recordings_leaves_no_thread_or_layout_behind(tmp_path):
         reader = RrdReader(written)
         assert [r.recording_id for r in reader.recordings()] == [trial.meta.id]
         assert len(reader.blueprints()) == 1
+
+
+def test_a_pool_forked_from_a_process_with_a_recording_writes_every_trial(tmp_path):
+    """Workers forked from a process that has a recording of its own (a notebook, a script) must
+    not flush the parent's: Rerun refuses ("Fork detected during flush") and each trial failed."""
+    script = f"""
+import sys
+import rerun as rr
+rec = rr.RecordingStream("parent", recording_id="parent")
+rec.save({str(tmp_path / "parent.rrd")!r})
+rec.log("/x", rr.Scalars([1.0]))
+from ftlog.cli import run
+sys.argv = ["ftlog", "convert", {str(SAMPLES / "paper")!r}, "-o", {str(tmp_path / "x.rrd")!r}, "-q", "-j", "2"]
+sys.exit(run())
+"""
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stderr[-800:]
+    written = sorted(r.recording_id for r in RrdReader(tmp_path / "x.rrd").recordings())
+    assert len(written) == len(list((SAMPLES / "paper").glob("*.csv")))
