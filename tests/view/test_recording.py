@@ -356,7 +356,8 @@ rec = rr.RecordingStream("parent", recording_id="parent")
 rec.save({str(tmp_path / "parent.rrd")!r})
 rec.log("/x", rr.Scalars([1.0]))
 from ftlog.cli import run
-sys.argv = ["ftlog", "convert", {str(SAMPLES / "paper")!r}, "-o", {str(tmp_path / "x.rrd")!r}, "-q", "-j", "2"]
+sys.argv = ["ftlog", "convert", {str(SAMPLES / "paper")!r}, "-o", {str(tmp_path / "x.rrd")!r},
+            "-q", "-j", "2"]
 sys.exit(run())
 """
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=False)
