@@ -252,13 +252,14 @@ def _on_dask(
 
     The tasks go in as one `map`; the results come back in runs: the next one waited for, and
     with it every following one already done, in one `gather` (a round trip per task would
-    cost more than a small task).
+    cost more than a small task). A pack lost to KilledWorker is submitted once more (`_killed`).
     """
     distributed = _distributed()
     workers = sum(client.nthreads().values()) or 1
     runs = packs([size(item) if size else 0 for item in work], workers)
     futures: list[Any] = client.map(_run_pack, [task] * len(runs), [[work[i] for i in r] for r in runs],
                                     pure=False)  # fmt: skip
+    retried: set[int] = set()  # packs given a second try after a KilledWorker
     try:
         at = 0
         while at < len(futures):
@@ -275,7 +276,14 @@ def _on_dask(
             run = 0
             while run < len(statuses) and statuses[run] in TERMINAL:
                 run += 1
-            if run == 0:  # its worker died after it finished: the scheduler runs it again
+            for j in range(run):  # a task killed with its workers, which may have been another's doing
+                if statuses[j] == "error" and at + j not in retried and _killed(futures[at + j]):
+                    again = [work[i] for i in runs[at + j]]
+                    futures[at + j] = client.submit(_run_pack, task, again, pure=False)
+                    retried.add(at + j)
+                    run = j
+                    break
+            if run == 0:  # its worker died after it finished, or it goes again: wait for it
                 continue
             batch, kinds = futures[at : at + run], statuses[:run]
             results = _gathered(client, [f for f, k in zip(batch, kinds, strict=True) if k == "finished"])
@@ -316,6 +324,16 @@ def _gathered(client: Any, futures: list[Any]) -> Iterator[Any]:  # noqa: ANN401
             except Exception as exc:  # noqa: BLE001 - that pack's error
                 out.append(exc)
         return iter(out)
+
+
+def _killed(future: Any) -> bool:  # noqa: ANN401 - a distributed.Future
+    """Return whether a task failed because the workers it ran on died (Dask's KilledWorker).
+
+    Dask blames every task running on a worker when it dies: one that runs beside a task that
+    kills its workers can reach the limit of deaths with it. Such a task gets one more try, on
+    its own; the one that kills its workers dies again and is that item's error.
+    """
+    return type(_exception_of(future)).__name__ == "KilledWorker"
 
 
 def _exception_of(future: Any) -> BaseException:  # noqa: ANN401 - a distributed.Future
