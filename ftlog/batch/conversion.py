@@ -19,7 +19,6 @@ from typing import Any
 from ftlog.batch.engine import run_all
 from ftlog.converters import registry
 from ftlog.converters.options import ReadOptions
-from ftlog.core.heap import release
 from ftlog.core.parts import Parts
 from ftlog.core.sameness import Seen, Signature, signature
 from ftlog.core.schema import Trial
@@ -322,11 +321,9 @@ def _write_rrd(stage: Path, trial: Trial | Parts) -> dict[str, Any]:
 
     if isinstance(trial, Parts):
         path = save_rrd_parts(trial, stage, lambda meta: file_name(meta.id).removesuffix(SUFFIX) + RRD)
-        release()
         return index_row(trial.summary, path.name, samples=trial.samples)
     name = file_name(trial.meta.id).removesuffix(SUFFIX) + RRD
     save_rrd(trial, stage / name)
-    release()
     return index_row(trial, name)
 
 

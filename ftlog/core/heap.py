@@ -24,7 +24,7 @@ def _libc() -> Any:  # noqa: ANN401 - a ctypes library, or None
 def release() -> None:
     """Give freed heap memory back to the system, where the C library allows it.
 
-    Between the trials of a recording written to one .rrd, the heap that a trial's columns and
+    Between the trials written as .rrd files (`rrdfiles.let_go`), the heap that a trial's columns and
     Rerun's encoding of them used stays with the process, so the next trial's peak sits on top
     of it: releasing it took ftlog's peak from 328 to 306 MB on a 16 M-message recording split
     in 32 trials.

@@ -13,6 +13,7 @@ from typing import Any
 import rerun as rr
 import rerun_bindings
 
+from ftlog.core.heap import release
 from ftlog.core.parts import Parts
 from ftlog.core.schema import Trial, TrialMeta
 from ftlog.errors import BugError, OptionsError
@@ -53,12 +54,14 @@ def let_go() -> None:
 
     A RecordingStream dropped by Python keeps its four threads until this sweep, which Rerun
     itself makes only in `rr.init`: without it a process writing a recording per trial grows
-    by four threads and about 1 MB per trial. It flushes every recording still open first.
+    by four threads and about 1 MB per trial. It flushes every recording still open first,
+    then gives the freed heap back (`heap.release`), so every writer of .rrd files gets both.
     """
     # "Fork detected during flush": a pool worker forked from a process that had recordings of its
     # own, which are not its to flush; the worker's own then stay until it ends.
     with suppress(RuntimeError):
         rerun_bindings.flush_and_cleanup_orphaned_recordings()
+    release()  # and the heap the trial's columns and their encoding used
 
 
 def send_layout(rec: rr.RecordingStream, application: str, blueprint: Any) -> None:  # noqa: ANN401
@@ -195,7 +198,7 @@ def merge_rrds(parts: Sequence[Path], path: Path | str) -> Path:
             env={**os.environ, "RUST_LOG": "warn"},  # its ERROR lines, even where ftlog silenced Rerun's
         )
         lines = [ANSI.sub("", line).strip() for line in result.stderr.splitlines()]
-        # Past bytes it cannot decode it says so in an ERROR line, and on a pipe still exits 0.
+        # Rerun's ERROR line says what it met (the last line only "check logs"); one is a failure too.
         errors = [line for line in lines if " ERROR " in f" {line} "]
         if result.returncode != 0 or errors:
             tail = (errors or lines)[-1:] or ["no message"]
