@@ -76,6 +76,7 @@ def test_a_prediction_in_a_backlog_is_said_where_its_window_ends(model_file: Pat
     (made,) = report.predictions
     # Looked at every 20 ms of the backlog, as it would have been live: not at its end (4 s).
     assert 0.0 <= made.decided - made.time <= 0.03
+    assert [c.name for c in report.changes][:2] == ["transient", "steady"]  # the push's onset and settling
     assert all(c.latency < 1.0 for c in report.changes)
 
 

@@ -362,5 +362,6 @@ sys.exit(run())
 """
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=False)
     assert done.returncode == 0, done.stderr[-800:]
-    written = sorted(r.recording_id for r in RrdReader(tmp_path / "x.rrd").recordings())
-    assert len(written) == len(list((SAMPLES / "paper").glob("*.csv")))
+    written = [r.recording_id for r in RrdReader(tmp_path / "x.rrd").recordings()]
+    assert len(set(written)) == len(written) == len(list((SAMPLES / "paper").glob("*.csv")))
+    assert "parent" not in written  # the parent's recording stayed its own
